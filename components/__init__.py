@@ -6,7 +6,7 @@ if __name__ != "blindgrasp.components":
 from .controller import BlindGraspController
 from .errors import InitializationError, ModelError
 from .finger import PlanarFinger
-from .ports import Frame2D, JointSensorInput, JointSensorOutput, JointTorqueInput, JointTorqueOutput
+from .ports import Frame2D, Frame3D, JointSensorInput, JointSensorOutput, JointTorqueInput, JointTorqueOutput
 from .rigid_object import RigidObject2D
 from .soft_tip import SoftTip
 from .sources import ConstantTorque, FreeFrame
@@ -16,5 +16,5 @@ COMPONENT_TYPES = {cls.type_name: cls for cls in (PlanarFinger, SoftTip, RigidOb
                                                    BlindGraspController, ConstantTorque, FreeFrame)}
 
 __all__ = ["BlindGraspController", "ConstantTorque", "COMPONENT_TYPES", "FlatSystem", "FreeFrame",
-           "Frame2D", "InitializationError", "JointSensorInput", "JointSensorOutput", "JointTorqueInput",
+           "Frame2D", "Frame3D", "InitializationError", "JointSensorInput", "JointSensorOutput", "JointTorqueInput",
            "JointTorqueOutput", "ModelError", "PlanarFinger", "RigidObject2D", "SoftTip", "System"]

@@ -103,6 +103,28 @@ class Frame2D(Port):
         return ca.vertcat(self.a, self.dw)
 
 
+class Frame3D(Port):
+    """Spatial frame: pose, its velocity and acceleration (potentials); force and moment (flows).
+
+    Orientation R is the rotation matrix body -> base, its 9 entries column by column (the frame's
+    X, Y, Z axes; components/frames3d.py: flat/unflat). w, dw, t are base-frame vectors."""
+
+    type_name = "Frame3D"
+    variables = (
+        ("r", 3, "potential", "m", "origin position in the base frame"),
+        ("R", 9, "potential", "1", "orientation: axes X, Y, Z in base coordinates, column by column"),
+        ("v", 3, "potential", "m/s", "origin velocity"),
+        ("w", 3, "potential", "rad/s", "angular velocity (base frame)"),
+        ("a", 3, "potential", "m/s2", "origin acceleration"),
+        ("dw", 3, "potential", "rad/s2", "angular acceleration (base frame)"),
+        ("f", 3, "flow", "N", "force on the owning component, at the origin"),
+        ("t", 3, "flow", "N.m", "moment on the owning component, about the origin (base frame)"),
+    )
+
+    def __init__(self, component, name, description=""):
+        super().__init__(component, name, None, description)
+
+
 class JointSensorOutput(Port):
     """Joint angles q [rad] and velocities qd [rad/s] of a finger (signal output)."""
 
