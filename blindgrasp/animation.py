@@ -46,16 +46,12 @@ def _tip_outline(centre, r, surface, normal, m=40):
 def animate(prepared: Prepared, result: Result, path: str | Path, frames: int = 60, fps: int = 15,
             title: str = "") -> Path:
     """Write the animation (GIF unless the path ends in .mp4 and ffmpeg exists); returns its path."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     c, t = result.columns, result.time
     if not len(t):
         raise ValueError("nothing to animate: the run has no samples")
-    path = Path(path)
-    if path.suffix == ".mp4" and shutil.which("ffmpeg") is None:
-        path = path.with_suffix(".gif")
-    idx = np.unique(np.linspace(0, len(t) - 1, max(2, min(frames, len(t)))).round().astype(int))
+    idx = frame_indices(len(t), frames)
     fingers = _fingers(prepared, result)
     tips = result.info.get("tips", [])
     obj = [n for n, comp in prepared.flat.components.items() if comp.type_name == "RigidObject2D"]
@@ -109,8 +105,20 @@ def animate(prepared: Prepared, result: Result, path: str | Path, frames: int = 
         if result.status != "ok" and k == idx[-1]:
             note.set_text(result.message[:70])
 
-    # blitting: the axes (ticks, labels) are drawn once; each frame restores them and draws the artists
     moving = [a for a in [body, *links.values(), *pads.values(), arrows, label, note] if a is not None]
+    return write_frames(record(fig, moving, draw, idx), path, fps)
+
+
+def frame_indices(n_samples: int, frames: int):
+    """Up to `frames` sample indices spread evenly over the run, first and last included."""
+    return np.unique(np.linspace(0, n_samples - 1, max(2, min(frames, n_samples))).round().astype(int))
+
+
+def record(fig, moving, draw, idx, before_draw=None) -> list[np.ndarray]:
+    """RGB frames: draw(k) moves the artists for sample k. Blitting: the axes (ticks, labels) are
+    drawn once; each frame restores them and draws only the moving artists (redrawing the axes
+    costs ten times more). before_draw(artist), if given, runs before each artist is drawn."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     for a in moving:
         a.set_animated(True)
     canvas = FigureCanvasAgg(fig)
@@ -121,8 +129,18 @@ def animate(prepared: Prepared, result: Result, path: str | Path, frames: int = 
         draw(k)
         canvas.restore_region(background)
         for a in moving:
+            if before_draw is not None:
+                before_draw(a)
             fig.draw_artist(a)
         shots.append(np.asarray(canvas.buffer_rgba())[..., :3].copy())
+    return shots
+
+
+def write_frames(shots, path: Path, fps: int) -> Path:
+    """The frames as a GIF, or an MP4 when the path ends in .mp4 and ffmpeg exists; atomic."""
+    path = Path(path)
+    if path.suffix == ".mp4" and shutil.which("ffmpeg") is None:
+        path = path.with_suffix(".gif")
     with atomic_path(path) as tmp:
         (_mp4 if path.suffix == ".mp4" else _gif)(shots, tmp, fps)
     return path

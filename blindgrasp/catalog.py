@@ -17,26 +17,48 @@ from .errors import suggest
 from .scenario import ScenarioModel, constructor_parameters
 
 # Values for a type's required constructor arguments, to build the instance that shows its
-# parameters' units: a 2-link finger, the paper's tip and object (Table I), unit gains.
+# parameters' units: a 2-link finger, the paper's tip and object (Table I), unit gains; per type
+# what differs (3-D: Table III's inertia triples, a 5 mm plate, Table IV's base-joint gains).
 EXAMPLE = {"lengths": [0.065, 0.065], "masses": [0.045, 0.040], "inertias": [1.584e-5, 1.408e-5],
            "r": 0.01, "k": 3.0e5, "c": 1.0, "M": 0.04, "I": 1.248e-5, "l1": 0.013, "l2": 0.023,
            "h": 0.05, "radii": 0.01, "f_d": 1.0, "gamma_M": 0.01, "gamma_N": 0.001, "u": 0.0}
+EXAMPLE_OF = {
+    "SpatialFinger": {"inertias": [[5.625e-7, 1.613e-5, 1.613e-5], [4.375e-7, 1.254e-5, 1.254e-5]]},
+    "RigidObject3D": {"M": 6.667e-3, "inertia": [1.89e-6, 5.14e-7, 1.40e-6], "l1": 2.5e-3, "l2": 2.5e-3,
+                      "depth": 0.03},
+    "BlindGraspController3D": {"f_d": 0.1, "c_q20": 0.006, "gamma_N0": 0.001},
+}
+
+
+def _arguments(cls):
+    """The example's keyword arguments for cls's required constructor parameters, or None."""
+    kwargs = {}
+    values = {**EXAMPLE, **EXAMPLE_OF.get(cls.type_name, {})}
+    for name, default in constructor_parameters(cls).items():
+        if name in getattr(cls, "references", ()):
+            kwargs[name] = _fingers(cls)
+        elif default is inspect.Parameter.empty:
+            if name not in values:
+                return None
+            kwargs[name] = values[name]
+    return kwargs
+
+
+def _fingers(cls):
+    """Two example fingers of the type a controller knows; the second with a base joint if the
+    type has one (the paper's 3-D pair: a planar finger and a spatial one)."""
+    finger = COMPONENT_TYPES[getattr(cls, "finger_type", "PlanarFinger")]
+    kwargs = _arguments(finger)
+    based = "base_joint" in constructor_parameters(finger)
+    return [finger(f"finger{i}", **kwargs, **({"base_joint": True} if based and i == 2 else {}))
+            for i in (1, 2)]
 
 
 def example(cls):
     """A default instance of a component type, or None if it cannot be made from EXAMPLE."""
-    kwargs = {}
-    for name, default in constructor_parameters(cls).items():
-        if name in getattr(cls, "references", ()):
-            finger = COMPONENT_TYPES["PlanarFinger"]
-            kwargs[name] = [finger(f"finger{i}", EXAMPLE["lengths"], EXAMPLE["masses"], EXAMPLE["inertias"])
-                            for i in (1, 2)]
-        elif default is inspect.Parameter.empty:
-            if name not in EXAMPLE:
-                return None
-            kwargs[name] = EXAMPLE[name]
     try:
-        return cls("example", **kwargs)
+        kwargs = _arguments(cls)
+        return None if kwargs is None else cls("example", **kwargs)
     except Exception:         # noqa: BLE001 - a type we cannot build still gets its signature listed
         return None
 
@@ -45,7 +67,10 @@ _EQ = re.compile(r"eqs?\.\s*\(?(\d+)\)?(?:\s*[-\u2013]\s*\(?(\d+)\)?)?")
 _LABEL = re.compile(r"(?<=\s)\(([1-9]\d?)\)\s*$", re.M)     # an equation label ending a line: "... (18)"
 # Constructor arguments that are not parameters (no symbol, no unit): what they mean.
 OPTIONS = {"handedness": "+1, or -1 to mirror the joint sense (structural)",
-           "theta0_deg": "theta0 given in degrees (the same as theta0: '-15 deg')"}
+           "theta0_deg": "theta0 given in degrees (the same as theta0: '-15 deg')",
+           "base_joint": "true: a base joint q_0 about the vertical axis comes first (structural)",
+           "gravity_compensation": "true: the law adds the fingers' gravity g_i(q_i) as eq. (18) does "
+                                   "(structural)"}
 
 
 def equations(cls, instance=None) -> list[str]:
@@ -84,6 +109,8 @@ def _default_text(default, params) -> str:
         return default
     if default is inspect.Parameter.empty:
         return "required"
+    if isinstance(default, bool):
+        return "true" if default else "false"       # as YAML spells it
     if default is None and params and any(v != v for v in (p.value for p in params)):   # NaN until bound
         return "bound"
     if default is None and params:
@@ -97,6 +124,14 @@ def _default_text(default, params) -> str:
 def _subkeys(params, name) -> list[str]:
     """Parameters `name.key` of an instance: the constructor argument `name` is a mapping of keys."""
     return [k.split(".", 1)[1] for k in params if k.startswith(name + ".")]
+
+
+def _per_link(name, ps, params) -> str:
+    """' (one per link)' for a per-link vector, ' (3 per link)' for the 3-D inertia triples."""
+    links = len(params.get("lengths", []))
+    if name not in ("lengths", "masses", "inertias", "com") or not links or len(ps) % links:
+        return ""
+    return " (one per link)" if len(ps) == links else f" ({len(ps) // links} per link)"
 
 
 def summary(cls) -> str:
@@ -134,8 +169,7 @@ def describe(type_name: str, full: bool = False) -> list[str]:
         if name in getattr(cls, "references", ()):
             unit, what = "", "names of the components it refers to"
         elif ps:
-            unit, what = ps[0].unit, ps[0].description + (" (one per link)" if name in ("lengths", "masses",
-                                                                                         "inertias", "com") else "")
+            unit, what = ps[0].unit, ps[0].description + _per_link(name, ps, params)
         elif _subkeys(params, name):
             unit, what = "", f"a mapping of {', '.join(_subkeys(params, name))} (below)"
             default = "bound" if default is None else default
@@ -199,6 +233,8 @@ def _component_schema(type_name: str) -> dict:
             prop = {"type": "object", "properties": {k: item for k in subkeys}, "additionalProperties": False}
         elif name == "handedness":
             prop = {"enum": [1, -1], "description": "joint sense: +1, or -1 mirrored"}
+        elif isinstance(default, bool):
+            prop = {"type": "boolean", "description": OPTIONS.get(name, "a switch (structural)")}
         elif name in getattr(cls, "structural", ()) or isinstance(default, str):
             prop = {"type": "string", "description": "a word that chooses the equations (structural)"}
         else:
@@ -207,7 +243,7 @@ def _component_schema(type_name: str) -> dict:
                 prop["description"] = f"{ps[0].description} [{ps[0].unit}]"
         if default is inspect.Parameter.empty:
             required.append(name)
-        elif isinstance(default, (int, float, list, tuple)) and not isinstance(default, bool):
+        elif isinstance(default, (int, float, list, tuple)):
             prop["default"] = list(default) if isinstance(default, tuple) else default
         props[name] = prop
     return {"type": "object", "title": type_name, "description": doc[0] if doc else "",

@@ -20,32 +20,52 @@ _FINGER = {
     "base": (-100.0, 100.0, "a base coordinate"),
     "g": (0.0, 100.0, "a gravity acceleration"),
 }
+_TIP = {
+    "r": (1e-4, 1.0, "a tip radius"),
+    "k": (1.0, 1e13, "a tip stiffness"),
+    "c": (0.0, 1e9, "a tip viscosity"),
+    "alpha": (0.0, 1e6, "a Baumgarte gain"),
+    "mu_s": (0.0, 10.0, "a friction coefficient"),
+    "mu_k": (0.0, 10.0, "a friction coefficient"),
+}
+_OBJECT = {
+    "M": (1e-6, 1e3, "an object mass"),
+    "l1": (1e-5, 10.0, "a surface distance"),
+    "l2": (1e-5, 10.0, "a surface distance"),
+    "h": (1e-5, 10.0, "an object height"),
+    "g": _FINGER["g"],
+}
+_LAW = {
+    "f_d": (1e-6, 1e4, "a desired internal force"),
+    "c": (0.0, 1e4, "a joint damping gain"),
+    "gamma_M": (1e-9, 1e9, "an estimator gain"),
+    "gamma_N": (1e-9, 1e9, "an estimator gain"),
+    "M_hat0": (-1e3, 1e3, "an initial mass estimate"),
+    "g": _FINGER["g"],
+    "radii": (1e-4, 1.0, "a tip radius"),
+    **{f"finger.{k}": v for k, v in _FINGER.items()},
+}
 _RIGHT_ANGLE = math.pi / 2 - 1e-9
 
 RANGES: dict[tuple[str, str], tuple[float, float, str]] = {
     **{("PlanarFinger", k): v for k, v in _FINGER.items()},
-    ("SoftTip", "r"): (1e-4, 1.0, "a tip radius"),
-    ("SoftTip", "k"): (1.0, 1e13, "a tip stiffness"),
-    ("SoftTip", "c"): (0.0, 1e9, "a tip viscosity"),
-    ("SoftTip", "alpha"): (0.0, 1e6, "a Baumgarte gain"),
-    ("SoftTip", "mu_s"): (0.0, 10.0, "a friction coefficient"),
-    ("SoftTip", "mu_k"): (0.0, 10.0, "a friction coefficient"),
-    ("RigidObject2D", "M"): (1e-6, 1e3, "an object mass"),
+    **{("SoftTip", k): v for k, v in _TIP.items()},
+    **{("RigidObject2D", k): v for k, v in _OBJECT.items()},
     ("RigidObject2D", "I"): (1e-15, 1e3, "an object inertia"),
-    ("RigidObject2D", "l1"): (1e-5, 10.0, "a surface distance"),
-    ("RigidObject2D", "l2"): (1e-5, 10.0, "a surface distance"),
-    ("RigidObject2D", "h"): (1e-5, 10.0, "an object height"),
     ("RigidObject2D", "theta0"): (-_RIGHT_ANGLE, _RIGHT_ANGLE, "a surface inclination (|theta0| < 90 deg)"),
-    ("RigidObject2D", "g"): _FINGER["g"],
-    ("BlindGraspController", "f_d"): (1e-6, 1e4, "a desired internal force"),
-    ("BlindGraspController", "c"): (0.0, 1e4, "a joint damping gain"),
-    ("BlindGraspController", "gamma_M"): (1e-9, 1e9, "an estimator gain"),
-    ("BlindGraspController", "gamma_N"): (1e-9, 1e9, "an estimator gain"),
-    ("BlindGraspController", "M_hat0"): (-1e3, 1e3, "an initial mass estimate"),
-    ("BlindGraspController", "g"): _FINGER["g"],
-    ("BlindGraspController", "radii"): (1e-4, 1.0, "a tip radius"),
-    **{("BlindGraspController", f"finger.{k}"): v for k, v in _FINGER.items()},
+    **{("BlindGraspController", k): v for k, v in _LAW.items()},
     ("ConstantTorque", "u"): (-1e4, 1e4, "a joint torque"),
+    # 3-D (Sec. VI): the 2-D magnitudes, and what the third dimension adds
+    **{("SpatialFinger", k): v for k, v in _FINGER.items()},
+    ("SpatialFinger", "base_inertia"): (0.0, 1e3, "a base-joint inertia"),
+    **{("SoftTip3D", k): v for k, v in _TIP.items()},
+    **{("RigidObject3D", k): v for k, v in _OBJECT.items()},
+    ("RigidObject3D", "inertia"): (1e-15, 1e3, "an object inertia"),
+    ("RigidObject3D", "depth"): (1e-5, 10.0, "an object depth"),
+    **{("BlindGraspController3D", k): v for k, v in _LAW.items()},
+    ("BlindGraspController3D", "c_q20"): _LAW["c"],
+    ("BlindGraspController3D", "gamma_N0"): _LAW["gamma_N"],
+    ("BlindGraspController3D", "N_hat0"): (-1e4, 1e4, "an initial estimate of N_i or N_0"),
 }
 
 _INDEX = re.compile(r"\[\d+\]$")

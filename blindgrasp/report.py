@@ -5,7 +5,8 @@ An output directory holds
   results.units.json    the unit of every column
   summary.json          the judged outcome (blindgrasp.solver.outcome) and the figures behind it
   scenario.yaml         the resolved scenario actually run (after --set): `blindgrasp run` it again
-  fig4.png, joints.png  with --plots; pinch.gif (or .mp4) with --animate
+  fig4.png, joints.png  with --plots (fig6.png, the Fig. 6/7 panels, for a 3-D scenario);
+                        pinch.gif (or .mp4) with --animate, on 3-D axes for a 3-D scenario
 Every file is written to a temporary name in the same directory and renamed: complete or absent.
 """
 from __future__ import annotations
@@ -31,6 +32,12 @@ def output_dir(path: str | Path) -> Path:
     out = Path(path)
     out.mkdir(parents=True, exist_ok=True)
     return out
+
+
+def spatial(prepared) -> bool:
+    """A 3-D run: some component has a Frame3D port (SpatialFinger, SoftTip3D, RigidObject3D)."""
+    return any(port.type_name == "Frame3D" for comp in prepared.flat.components.values()
+               for port in comp.ports.values())
 
 
 def figure_title(scenario: Scenario) -> str:
@@ -86,13 +93,18 @@ def write_outputs(prepared, scenario, result, out: Path, plots=False, animate=Fa
     written.append(write_text(out / "scenario.yaml", header + scenario.to_yaml()))
     figures_error = None
     if (plots or animate) and len(result.time):
+        in_3d = spatial(prepared)
         try:
             if plots and prepared.roles is not None:
-                written.append(result.plot(out / "fig4.png", kind="fig4"))
+                kind = "fig6" if in_3d else "fig4"
+                written.append(result.plot(out / f"{kind}.png", kind=kind))
             if plots:
                 written.append(result.plot(out / "joints.png", kind="joints"))
             if animate:
-                from .animation import animate as draw
+                if in_3d:
+                    from .animation3d import animate3d as draw
+                else:
+                    from .animation import animate as draw
                 written.append(draw(prepared, result, out / "pinch.mp4" if animate == "mp4" else out / "pinch.gif",
                                     title=scenario.model.name))
         except Exception as err:            # a figure must not cost the results and the summary

@@ -1,5 +1,7 @@
 """Figures of a Result, drawn with matplotlib's object API (no pyplot: cheaper to import, no global
-state): the paper's Fig. 4 and the joints figure (joint angles, torques, contact forces)."""
+state): the paper's Fig. 4, a grid of panels from a panel spec (the 3-D runs' Fig. 6/7 layout) and
+the joints figure (joint angles, torques, contact forces). Each `*_figure` returns the matplotlib
+Figure (what the tests read: axes titles, lines); the writers save it as PNG."""
 from __future__ import annotations
 
 import re
@@ -30,6 +32,11 @@ def _figure(rows, cols, size):
 
 def _finish(fig, result: Result, path, title: str):
     """Title, a red note if the run stopped early, fixed margins (in inches), atomic PNG."""
+    return _save(_decorate(fig, result, title), path)
+
+
+def _decorate(fig, result: Result, title: str):
+    """Title, a red note if the run stopped early, fixed margins (in inches)."""
     height = fig.get_figheight()
     if title:
         fig.suptitle(title, fontsize=11, y=1 - 0.1 / height, va="top")
@@ -38,10 +45,7 @@ def _finish(fig, result: Result, path, title: str):
     # fixed margins instead of constrained layout: the same look at half the cost
     top = 1 - (0.35 + (0.2 * (title.count("\n") + 1) if title else 0)) / height
     fig.subplots_adjust(left=0.1, right=0.97, bottom=0.55 / height, top=top, hspace=0.35, wspace=0.3)
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100, format="png")
-    return path
+    return fig
 
 
 def fig4(result: Result, path: str | Path, title: str = "") -> Path:
@@ -61,6 +65,53 @@ def fig4(result: Result, path: str | Path, title: str = "") -> Path:
     return _finish(fig, result, path, title)
 
 
+def panel_figure(result: Result, spec, title: str = "", ncols: int = 2):
+    """A grid of panels from a panel spec [(title, [columns], unit), ...]: one line per column
+    (labelled by its name when a panel has several), titled "title [unit]", in the spec's order row
+    by row. A column the run lacks is a ValueError naming it (a figure never silently loses a line)."""
+    missing = [col for _, cols, _ in spec for col in cols if col not in result.columns]
+    if missing:
+        raise ValueError(f"the panel spec needs the columns {', '.join(missing)}, which this run does not have")
+    rows = -(-len(spec) // ncols)
+    fig, axes = _figure(rows, ncols, (5 * ncols, 2.5 * rows + 0.5))
+    for ax, (label, cols, unit) in zip(axes.flat, spec):
+        for col in cols:
+            ax.plot(result.time, result.columns[col], lw=1.2, label=col)
+        ax.set_title(label + (f" [{unit}]" if unit not in ("", "1") else ""), fontsize=10)
+        ax.grid(True, alpha=0.3)
+        ax.axhline(0, color="k", lw=0.5)
+        if len(cols) > 1:
+            ax.legend(fontsize=7, ncol=min(len(cols), 3))
+    for ax in axes.flat[len(spec):]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel("time $t$ [s]")
+    for k in range(len(spec) - ncols, len(spec)):       # the last row may be partial: label its bottoms
+        if k >= 0:
+            axes.flat[k].set_xlabel("time $t$ [s]")
+            axes.flat[k].xaxis.set_tick_params(labelbottom=True)
+    return _decorate(fig, result, title)
+
+
+def fig6_figure(result: Result, title: str = ""):
+    """The 3-D runs' transient responses in the layout of the paper's Figs. 6 and 7 (the panel spec
+    PANELS_3D of solver/diagnostics3d.py)."""
+    from .diagnostics3d import PANELS_3D
+    return panel_figure(result, PANELS_3D, title)
+
+
+def fig6(result: Result, path: str | Path, title: str = "") -> Path:
+    """fig6_figure as PNG."""
+    return _save(fig6_figure(result, title), path)
+
+
+def _save(fig, path) -> Path:
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100, format="png")
+    return path
+
+
 def _indexed(cols, prefix):
     """[prefix[1], prefix[2], ...] present in cols, in order."""
     pat = re.compile(re.escape(prefix) + r"\[(\d+)\]$")
@@ -68,11 +119,12 @@ def _indexed(cols, prefix):
     return [n for _, n in found]
 
 
-def joints(result: Result, path: str | Path, title: str = "") -> Path:
-    """Joint angles q_i, joint torques u_i, normal forces f_i and tangential forces lambda_i."""
+def joints_figure(result: Result, title: str = ""):
+    """Joint angles q_i, joint torques u_i, normal forces f_i and tangential forces: lambda_i of a
+    planar tip, lambda_Yi and lambda_Zi (dashed) of a spatial one (SoftTip3D)."""
     c, t = result.columns, result.time
     fingers = result.info.get("fingers") or sorted({n.split(".")[0] for n in c if re.match(r"^\w+\.q\[\d+\]$", n)})
-    tips = result.info.get("tips") or sorted({n.split(".")[0] for n in c if re.match(r"^\w+\.lambda$", n)})
+    tips = result.info.get("tips") or sorted({n.split(".")[0] for n in c if re.match(r"^\w+\.lambda(_Y)?$", n)})
     fig, axes = _figure(2, 2, (10, 7))
     (aq, au), (af, al) = axes
     for f in fingers:
@@ -85,6 +137,9 @@ def joints(result: Result, path: str | Path, title: str = "") -> Path:
             af.plot(t, c[f"{tip}.f"], lw=1.2, label=f"{tip} $f_{i}$")
         if f"{tip}.lambda" in c:
             al.plot(t, c[f"{tip}.lambda"], lw=1.2, label=f"{tip} $\\lambda_{i}$")
+        for axis, style in (("Y", "-"), ("Z", "--")):
+            if f"{tip}.lambda_{axis}" in c:
+                al.plot(t, c[f"{tip}.lambda_{axis}"], style, lw=1.2, label=f"{tip} $\\lambda_{{{axis}{i}}}$")
     for ax, label in ((aq, "(a) joint angles $q$ [rad]"), (au, "(b) joint torques $u$ [N$\\cdot$m]"),
                       (af, "(c) normal forces $f_i$ [N]"), (al, r"(d) tangential forces $\lambda_i$ [N]")):
         ax.set_title(label, fontsize=10)
@@ -94,7 +149,12 @@ def joints(result: Result, path: str | Path, title: str = "") -> Path:
             ax.legend(fontsize=7, ncol=2)
     for ax in axes[-1]:
         ax.set_xlabel("time $t$ [s]")
-    return _finish(fig, result, path, title)
+    return _decorate(fig, result, title)
 
 
-FIGURES = {"fig4": fig4, "joints": joints}
+def joints(result: Result, path: str | Path, title: str = "") -> Path:
+    """joints_figure as PNG."""
+    return _save(joints_figure(result, title), path)
+
+
+FIGURES = {"fig4": fig4, "fig6": fig6, "joints": joints}
