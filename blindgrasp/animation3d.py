@@ -96,6 +96,8 @@ class Pinch3D:
         everything = to_plot(np.concatenate(pts))
         lo, hi = everything.min(axis=0), everything.max(axis=0)
         centre, half = (lo + hi) / 2, 0.55 * max(hi - lo) + 0.01
+        # the same scale on every axis; the depth (plot y) only as deep as the scene needs
+        halves = np.array([half, max(0.35 * half, 0.55 * (hi[1] - lo[1]) + 0.01), half])
         f_peak = max([np.nanmax(np.abs(_vectors(c, f"{tip}.force"))) for tip in self.tip_names] + [1e-9])
         self.force_scale = 0.3 * half / f_peak          # [m/N]: the largest force a third of the view
 
@@ -104,8 +106,8 @@ class Pinch3D:
         fig.subplots_adjust(left=0.02, right=0.98, bottom=0.02, top=0.9)
         ax.view_init(**VIEW)
         for setter, k in ((ax.set_xlim, 0), (ax.set_ylim, 1), (ax.set_zlim, 2)):
-            setter(centre[k] - half, centre[k] + half)
-        ax.set_box_aspect((1, 1, 1))
+            setter(centre[k] - halves[k], centre[k] + halves[k])
+        ax.set_box_aspect(tuple(halves / half), zoom=0.95)
         ax.set_xlabel("x [m]", fontsize=8)
         ax.set_ylabel("z [m]", fontsize=8)
         ax.set_zlabel("-y [m] (up)", fontsize=8)

@@ -16,13 +16,27 @@ import argparse
 import json
 import os
 import statistics
+import subprocess
 import tempfile
+import time
 from pathlib import Path
 
-from .bench_run import COMMAND, timed, wait_for_compile
+from .bench_run import COMMAND, wait_for_compile
+from .report import EXIT_CODES
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 DEFAULT = [SCENARIOS / f"{name}.yaml" for name in ("paper_3d", "paper_3d_card", "paper_3d_card_stiff")]
+
+
+def timed(cmd, env) -> float:
+    """Wall seconds of one command; any judged outcome is a measurement (the stiff card may lose
+    contact), bad input (exit 2) ends the bench."""
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if proc.returncode not in EXIT_CODES.values():
+        raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr}")
+    return wall
 
 
 def measure(scenario: Path, repeat: int, work: Path) -> dict:
@@ -35,7 +49,7 @@ def measure(scenario: Path, repeat: int, work: Path) -> dict:
         wait_for_compile(work / "cache")
     walls, integrate, summary = [], [], first
     for _ in range(repeat):
-        wall, _cpu = timed([*COMMAND, str(scenario), "-o", str(out), "--no-progress"], env)
+        wall = timed([*COMMAND, str(scenario), "-o", str(out), "--no-progress"], env)
         summary = json.loads((out / "summary.json").read_text())
         walls.append(wall)
         integrate.append(summary["timing"]["integrate"])

@@ -70,7 +70,8 @@ OPTIONS = {"handedness": "+1, or -1 to mirror the joint sense (structural)",
            "theta0_deg": "theta0 given in degrees (the same as theta0: '-15 deg')",
            "base_joint": "true: a base joint q_0 about the vertical axis comes first (structural)",
            "gravity_compensation": "true: the law adds the fingers' gravity g_i(q_i) as eq. (18) does "
-                                   "(structural)"}
+                                   "(structural)",
+           "spin": "viscous | free | locked: the moment about the contact normal (structural)"}
 
 
 def equations(cls, instance=None) -> list[str]:
@@ -215,6 +216,9 @@ def components(args) -> int:
 
 # -- schema ------------------------------------------------------------------------------------
 _QUANTITY = {"anyOf": [{"type": "number"}, {"type": "string", "pattern": r"^\s*[-+0-9.eE]+\s*(deg)?\s*$"}]}
+# a parameter's value: a quantity, a list of them, or a list of lists (SpatialFinger's inertia triples)
+_VALUE = {"anyOf": [_QUANTITY, {"type": "array", "items": {"anyOf": [_QUANTITY, {"type": "array",
+                                                                                 "items": _QUANTITY}]}}]}
 
 
 def _component_schema(type_name: str) -> dict:
@@ -229,7 +233,7 @@ def _component_schema(type_name: str) -> dict:
         if name in getattr(cls, "references", ()):
             prop = {"type": "array", "items": {"type": "string"}, "description": "component names"}
         elif subkeys and not ps:
-            item = {"anyOf": [_QUANTITY, {"type": "array", "items": _QUANTITY}]}
+            item = _VALUE
             prop = {"type": "object", "properties": {k: item for k in subkeys}, "additionalProperties": False}
         elif name == "handedness":
             prop = {"enum": [1, -1], "description": "joint sense: +1, or -1 mirrored"}
@@ -238,7 +242,7 @@ def _component_schema(type_name: str) -> dict:
         elif name in getattr(cls, "structural", ()) or isinstance(default, str):
             prop = {"type": "string", "description": "a word that chooses the equations (structural)"}
         else:
-            prop = {"anyOf": [_QUANTITY, {"type": "array", "items": _QUANTITY}]}
+            prop = dict(_VALUE)
             if ps:
                 prop["description"] = f"{ps[0].description} [{ps[0].unit}]"
         if default is inspect.Parameter.empty:

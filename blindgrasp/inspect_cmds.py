@@ -20,7 +20,9 @@ from blindgrasp.solver import prepare as prepare_problem
 
 from .errors import ScenarioError
 from .runner import check_prepared
-from .scenario import Scenario
+from .scenario import Scenario, constructor_parameters
+
+CONTROLLERS = ("BlindGraspController", "BlindGraspController3D")    # the types that know the plant
 
 
 @dataclass
@@ -102,6 +104,9 @@ def describe(checked: Checked) -> list[str]:
         w = [max((len(r[i]) for r in rows), default=0) for i in range(4)]
         for key, value, what, source in rows:
             out.append(f"      {key:<{w[0]}}  {value:<{w[1]}}  {source:<{w[3]}}  {what}")
+        switches = _structural(sc, comp)
+        if switches:
+            out.append("    structural (choose the equations): " + ", ".join(switches))
     out += [""] + _knowledge(system)
     out.append("")
     out.append("connections")
@@ -138,6 +143,20 @@ def _initial(checked: Checked) -> list[str]:
         out.append(f"  solved: {name} = {value:.6g}{deg}")
     if ini.conditions:
         out.append(f"  so that {', '.join(ini.conditions)} = 0")
+    return out
+
+
+def _structural(sc: Scenario, comp) -> list[str]:
+    """'key = value (origin)' of each structural choice of a component (handedness, base_joint,
+    law, spin, gravity_compensation, ...): the words and switches that change its equations."""
+    keys = [k for k in ("handedness", *getattr(type(comp), "structural", ())) if k in constructor_parameters(type(comp))]
+    defaults = constructor_parameters(type(comp))
+    out = []
+    for key in dict.fromkeys(keys):
+        given = getattr(comp, "arguments", {}).get(key)
+        value = defaults[key] if given is None else given
+        text = ("true" if value else "false") if isinstance(value, bool) else str(value)
+        out.append(f"{key} = {text} ({_source(sc, ('components', comp.name, key))})")
     return out
 
 
@@ -204,9 +223,9 @@ def _source(sc: Scenario, path) -> str:
 
 def _knowledge(system) -> list[str]:
     """The controller's model of the plant: each parameter bound to the plant's, or its own value."""
-    ctrls = [c for c in system.components.values() if c.type_name == "BlindGraspController"]
+    ctrls = [c for c in system.components.values() if c.type_name in CONTROLLERS]
     if not ctrls:
-        return ["controller knowledge: no BlindGraspController"]
+        return [f"controller knowledge: no {' or '.join(CONTROLLERS)}"]
     out = []
     for c in ctrls:
         bound = [k for k, ps in c.parameters.items() if any(getattr(p, "binding", None) for p in ps)]

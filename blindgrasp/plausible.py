@@ -59,6 +59,7 @@ RANGES: dict[tuple[str, str], tuple[float, float, str]] = {
     **{("SpatialFinger", k): v for k, v in _FINGER.items()},
     ("SpatialFinger", "base_inertia"): (0.0, 1e3, "a base-joint inertia"),
     **{("SoftTip3D", k): v for k, v in _TIP.items()},
+    ("SoftTip3D", "c_spin"): _TIP["c"],
     **{("RigidObject3D", k): v for k, v in _OBJECT.items()},
     ("RigidObject3D", "inertia"): (1e-15, 1e3, "an object inertia"),
     ("RigidObject3D", "depth"): (1e-5, 10.0, "an object depth"),

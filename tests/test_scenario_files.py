@@ -249,6 +249,24 @@ EXPECTED = {
     "empty_name.yaml": ["empty_name.yaml:3: name: String should have at least 1 character, got ''"],
     "infinite_parameter.yaml": ["infinite_parameter.yaml:4: components.tip1.c", "'c' = inf [N.s/m2] is not "
                                 "physical"],
+    # 3-D (they extend tests/scenarios3d/pinch3d.yaml)
+    "frame3d_to_frame2d.yaml": ["frame3d_to_frame2d.yaml: connections[1] (from ", "pinch3d.yaml:",
+                                "connect(finger1.tip, tip1.frame_a)",
+                                "a Frame3D port cannot be connected to a Frame2D port"],
+    "spatial_inertia_shape.yaml": ["spatial_inertia_shape.yaml:4: components.finger1.inertias", "(SpatialFinger)",
+                                   "'inertias' needs one triple [I_X, I_Y, I_Z] per link (2 links"],
+    "quaternion_not_unit.yaml": ["quaternion_not_unit.yaml:3: initial", "object.unit_quat = 4.000e-02",
+                                 "quaternion quat = (w, x, y, z) must have unit length"],
+    "plate_negative_inertia.yaml": ["plate_negative_inertia.yaml:4: components.object.inertia",
+                                    "'inertia[1]' = -1.889e-06 [kg.m2] is not physical", "expected > 0"],
+    "plate_absurd_mass.yaml": ["plate_absurd_mass.yaml:4: components.object.M", "(RigidObject3D)",
+                               "'M' = 1e+300 kg is implausible", "expected 1e-06 to 1000 kg"],
+    "two_base_joints.yaml": ["two_base_joints.yaml: components.controller", "(BlindGraspController3D)",
+                             "finger1 and finger2 both have a base joint", "at most one finger may have one"],
+    "base_joint_not_boolean.yaml": ["base_joint_not_boolean.yaml:4: components.finger2.base_joint",
+                                    "'base_joint' must be true or false, got 1"],
+    "unknown_spin.yaml": ["unknown_spin.yaml:4: components.tip2.spin", "'spin' = 'stiff'",
+                          "expected one of viscous, free, locked"],
 }
 
 
