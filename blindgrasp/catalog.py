@@ -21,20 +21,22 @@ from .scenario import ScenarioModel, constructor_parameters
 EXAMPLE = {"lengths": [0.065, 0.065], "masses": [0.045, 0.040], "inertias": [1.584e-5, 1.408e-5],
            "r": 0.01, "k": 3.0e5, "c": 1.0, "M": 0.04, "I": 1.248e-5, "l1": 0.013, "l2": 0.023,
            "h": 0.05, "radii": 0.01, "f_d": 1.0, "gamma_M": 0.01, "gamma_N": 0.001, "u": 0.0}
+# Where a type's argument has another shape than EXAMPLE's: per type, over EXAMPLE (Table III).
+EXAMPLE_OF = {"SpatialFinger": {"inertias": [[5.625e-7, 1.613e-5, 1.613e-5], [4.375e-7, 1.254e-5, 1.254e-5]]}}
 
 
 def example(cls):
     """A default instance of a component type, or None if it cannot be made from EXAMPLE."""
-    kwargs = {}
+    kwargs, values = {}, {**EXAMPLE, **EXAMPLE_OF.get(cls.type_name, {})}
     for name, default in constructor_parameters(cls).items():
         if name in getattr(cls, "references", ()):
             finger = COMPONENT_TYPES["PlanarFinger"]
             kwargs[name] = [finger(f"finger{i}", EXAMPLE["lengths"], EXAMPLE["masses"], EXAMPLE["inertias"])
                             for i in (1, 2)]
         elif default is inspect.Parameter.empty:
-            if name not in EXAMPLE:
+            if name not in values:
                 return None
-            kwargs[name] = EXAMPLE[name]
+            kwargs[name] = values[name]
     try:
         return cls("example", **kwargs)
     except Exception:         # noqa: BLE001 - a type we cannot build still gets its signature listed
@@ -199,6 +201,8 @@ def _component_schema(type_name: str) -> dict:
             prop = {"type": "object", "properties": {k: item for k in subkeys}, "additionalProperties": False}
         elif name == "handedness":
             prop = {"enum": [1, -1], "description": "joint sense: +1, or -1 mirrored"}
+        elif isinstance(default, bool):
+            prop = {"type": "boolean", "description": "a switch that chooses the equations (structural)"}
         elif name in getattr(cls, "structural", ()) or isinstance(default, str):
             prop = {"type": "string", "description": "a word that chooses the equations (structural)"}
         else:

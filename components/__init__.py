@@ -9,12 +9,15 @@ from .finger import PlanarFinger
 from .ports import Frame2D, Frame3D, JointSensorInput, JointSensorOutput, JointTorqueInput, JointTorqueOutput
 from .rigid_object import RigidObject2D
 from .soft_tip import SoftTip
-from .sources import ConstantTorque, FreeFrame
+from .sources import ConstantTorque, FreeFrame, FreeFrame3D
+from .spatial_finger import SpatialFinger
 from .system import FlatSystem, System
 
 COMPONENT_TYPES = {cls.type_name: cls for cls in (PlanarFinger, SoftTip, RigidObject2D,
-                                                   BlindGraspController, ConstantTorque, FreeFrame)}
+                                                   BlindGraspController, ConstantTorque, FreeFrame,
+                                                   SpatialFinger, FreeFrame3D)}
 
 __all__ = ["BlindGraspController", "ConstantTorque", "COMPONENT_TYPES", "FlatSystem", "FreeFrame",
            "Frame2D", "Frame3D", "InitializationError", "JointSensorInput", "JointSensorOutput", "JointTorqueInput",
-           "JointTorqueOutput", "ModelError", "PlanarFinger", "RigidObject2D", "SoftTip", "System"]
+           "JointTorqueOutput", "ModelError", "PlanarFinger", "RigidObject2D", "SoftTip", "System",
+           "FreeFrame3D", "SpatialFinger"]

@@ -5,7 +5,7 @@ import casadi as ca
 
 from .component import Component
 from .parameters import finite
-from .ports import Frame2D, JointTorqueOutput
+from .ports import Frame2D, Frame3D, JointTorqueOutput
 
 
 class ConstantTorque(Component):
@@ -31,3 +31,15 @@ class FreeFrame(Component):
         fr = self.port(Frame2D, "frame")
         self.define(fr.f, ca.DM.zeros(2))
         self.define(fr.t, 0)
+
+
+class FreeFrame3D(Component):
+    """A spatial frame end on which nothing acts: zero force and moment. Connector: frame (Frame3D)."""
+
+    type_name = "FreeFrame3D"
+
+    def __init__(self, name):
+        super().__init__(name)
+        fr = self.port(Frame3D, "frame")
+        self.define(fr.f, ca.DM.zeros(3))
+        self.define(fr.t, ca.DM.zeros(3))
