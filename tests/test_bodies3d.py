@@ -4,9 +4,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from blindgrasp.components import (ConstantTorque, FreeFrame, FreeFrame3D, ModelError, PlanarFinger,
-                                   SpatialFinger, System)
-from blindgrasp.components.frames3d import planar
+from blindgrasp.components import (ConstantTorque, FreeFrame, FreeFrame3D, InitializationError, ModelError,
+                                   PlanarFinger, RigidObject2D, RigidObject3D, SpatialFinger, System)
+from blindgrasp.components.component import Component
+from blindgrasp.components.ports import Frame2D, Frame3D
+from blindgrasp.solver import InitialSpec, Problem, prepare
 from blindgrasp.solver.initialize import algebraic_state
 from blindgrasp.solver.simulate import SolverOptions, Simulator
 
@@ -98,3 +100,239 @@ def test_tip_force_and_moment_enter_as_in_2d():
             a3 = np.array(acc3(np.r_[0.0, q], np.r_[0.0, qd])).ravel()
             assert abs(a3[0]) < 1e-12 * np.max(np.abs(a2))
             assert np.allclose(a3[1:], a2, rtol=1e-11, atol=1e-12 * np.max(np.abs(a2)))
+
+
+# -- SpatialFinger: 3-D motion ---------------------------------------------------------------------
+X3D = [0.4, 0.3, 0.4, 0.2, 3.0, 1.0, -2.0, 1.5]     # q_0 swings the chain plane round while the links swing
+
+
+def test_spatial_finger_energy_in_3d_motion():
+    """Free of torque the stored energy K + P is conserved; under constant torques its change is
+    the work the torques did (int q'.u dt, integrated by IDAS): Lagrange's equations are consistent."""
+    free = run(spatial(base_joint=True, base_inertia=2e-6), [0.0] * 4, X3D, t_end=1.0, n=101,
+               outputs=["f.P", "f.tip.r[3]"])
+    assert np.ptp(free["f.q[1]"]) > 1.0 and np.ptp(free["f.tip.r[3]"]) > 0.02        # truly spatial
+    assert np.ptp(free["E"]) < 1e-8 * np.ptp(free["f.P"])
+    driven = run(spatial(base_joint=True, base_inertia=2e-6), [0.003, *U], X3D, t_end=1.0, n=101,
+                 outputs=["f.P"])
+    work = driven["work_in"]
+    assert np.ptp(work) > 10 * np.ptp(driven["E"] - work)
+    assert np.max(np.abs(driven["E"] - driven["E"][0] - work)) < 1e-8 * np.ptp(work)
+
+
+def _derivative(y, h):
+    """Fourth-order central differences of samples y (time along axis 0), interior points only."""
+    return (-y[4:] + 8 * y[3:-1] - 8 * y[1:-3] + y[:-4]) / (12 * h)
+
+
+def _frame_check(r, name, h):
+    """The frame `name`'s v, w, a, dw equal finite differences of r, R (w from dR/dt R^T) and v, w."""
+    col = lambda v, n: np.stack([r[f"{name}.{v}[{k + 1}]"] for k in range(n)], axis=1)
+    pos, R, v, w, a, dw = col("r", 3), col("R", 9), col("v", 3), col("w", 3), col("a", 3), col("dw", 3)
+    Rm = R.reshape(-1, 3, 3).transpose(0, 2, 1)             # columns X, Y, Z
+    S = np.einsum("kij,klj->kil", _derivative(Rm, h), Rm[2:-2])       # dR/dt R^T = skew(w)
+    w_fd = 0.5 * np.stack([S[:, 2, 1] - S[:, 1, 2], S[:, 0, 2] - S[:, 2, 0], S[:, 1, 0] - S[:, 0, 1]], axis=1)
+    assert np.max(np.abs(S + S.transpose(0, 2, 1))) < 1e-6 * np.max(np.abs(w))     # antisymmetric
+    for exact, fd in ((v, _derivative(pos, h)), (w, w_fd), (a, _derivative(v, h)), (dw, _derivative(w, h))):
+        assert np.max(np.abs(exact[2:-2] - fd)) < 1e-7 * np.max(np.abs(exact))   # measured <= 3e-9
+    assert np.max(np.abs(np.einsum("kij,kil->kjl", Rm, Rm) - np.eye(3))) < 1e-12     # R stays a rotation
+
+
+FRAME_VARS = [f"{v}[{k + 1}]" for v, n in (("r", 3), ("R", 9), ("v", 3), ("w", 3), ("a", 3), ("dw", 3))
+              for k in range(n)]
+
+
+def test_spatial_finger_tip_kinematics_are_the_derivatives_of_its_pose():
+    h = 2e-4
+    r = run(spatial(handedness=-1, base_joint=True, base_inertia=2e-6), [0.003, *U], X3D, t_end=0.1,
+            n=501, outputs=[f"f.tip.{v}" for v in FRAME_VARS])
+    _frame_check(r, "f.tip", h)
+
+
+def test_spatial_finger_refuses_bad_parameters_by_name():
+    with pytest.raises(ModelError, match=r"component 'f' \(SpatialFinger\): parameter 'inertias' needs one "
+                                         r"triple \[I_X, I_Y, I_Z\] per link \(3 links"):
+        spatial(inertias=I_Z)
+    with pytest.raises(ModelError, match=r"'f'.*parameter 'base_inertia' = 1e-06 needs base_joint: true"):
+        spatial(base_joint=False, base_inertia=1e-6)
+    with pytest.raises(ModelError, match=r"'f'.*parameter 'base_joint' must be true or false"):
+        spatial(base_joint="yes")
+    with pytest.raises(ModelError, match=r"component 'f': parameter 'inertias\[5\]' = -1.0 \[kg.m2\] is not physical"):
+        spatial(inertias=[[1e-6, 1e-6, 1e-6], [1e-6, -1.0, 1e-6], [1e-6, 1e-6, 1e-6]])
+
+
+# -- RigidObject3D ---------------------------------------------------------------------------------
+# The paper's 5 mm plate (Table III: 6.667 g, h = 50 mm) with a depth of 30 mm: thin-plate moments.
+M, L1, L2, H, DEPTH = 6.667e-3, 2.5e-3, 2.5e-3, 0.05, 0.03
+W = L1 + L2
+INERTIA = [M * (H ** 2 + DEPTH ** 2) / 12, M * (W ** 2 + DEPTH ** 2) / 12, M * (W ** 2 + H ** 2) / 12]
+OBJ_OUT = ["obj.K", "obj.P", *[f"obj.L[{k}]" for k in (1, 2, 3)], "obj.quat_norm",
+           *[f"obj.R[{k}]" for k in range(1, 10)]]
+
+
+class Wrench(Component):
+    """A constant force f and moment t (base frame) acting on a frame. Connector: frame."""
+
+    type_name = "Wrench"
+
+    def __init__(self, name, f, t, port=Frame3D):
+        super().__init__(name)
+        fr = self.port(port, "frame")
+        self.define(fr.f, ca.DM(f))
+        self.define(fr.t, ca.DM(t))
+
+
+def obj_run(obj, ends, x0, t_end, n, outputs=(), spec=None):
+    """The object with the components `ends` on surface1, surface2, from the state x0: Result."""
+    s = System()
+    s.add(obj)
+    for k, end in enumerate(ends):
+        s.add(end)
+        s.connect(f"{obj.name}.surface{k + 1}", f"{end.name}.frame")
+    flat = s.flatten()
+    outs = {name: flat.expr(name) for name in outputs}
+    outs["E"] = flat.energy
+    r = Simulator(flat, SolverOptions(), outs).run(np.asarray(x0, float), algebraic_state(flat, x0, flat.p_values),
+                                                   flat.p_values, t_end, n)
+    assert r.ok, r.message
+    return r
+
+
+def plate():
+    return RigidObject3D("obj", M, INERTIA, L1, L2, H, DEPTH)
+
+
+def unit(q):
+    return list(np.asarray(q, float) / np.linalg.norm(q))
+
+
+Q_TILT = unit([0.9, 0.2, -0.3, 0.25])           # a generic attitude
+W0 = [3.0, -2.0, 5.0]                            # tumbling: w not along a principal axis
+
+
+def test_rigid_object3d_free_flight():
+    """Torque-free flight: the mass centre falls at g, energy and the angular momentum about the
+    mass centre (base frame) are conserved while w itself tumbles, |quat| stays 1."""
+    x0 = [0.01, -0.02, 0.03, *Q_TILT, 0.3, -0.1, 0.2, *W0]
+    r = obj_run(plate(), [FreeFrame3D("a"), FreeFrame3D("b")], x0, 2.0, 201,
+                OBJ_OUT + ["obj.w[1]", "obj.w[2]", "obj.w[3]"])
+    t = r.time
+    assert np.max(np.abs(r["obj.x[2]"] - (-0.02 - 0.1 * t + 0.5 * 9.81 * t ** 2))) < 1e-9
+    assert np.max(np.abs(r["obj.x[1]"] - (0.01 + 0.3 * t))) < 1e-10
+    assert np.max(np.abs(r["obj.x[3]"] - (0.03 + 0.2 * t))) < 1e-10
+    L = np.stack([r[f"obj.L[{k}]"] for k in (1, 2, 3)])
+    w = np.stack([r[f"obj.w[{k}]"] for k in (1, 2, 3)])
+    assert np.min(np.ptp(w, axis=1)) > 1.0                          # w changes: a real Euler motion
+    assert np.max(np.abs(L - L[:, :1])) < 1e-8 * np.linalg.norm(L[:, 0])     # measured 2.4e-9
+    assert np.ptp(r["E"]) < 1e-9 * np.ptp(r["obj.P"])
+    assert np.max(np.abs(r["obj.quat_norm"] - 1)) < 1e-9
+
+
+def test_rigid_object3d_surface_frames_are_the_derivatives_of_their_pose():
+    """Under a constant force and moment on face 1 (the plate turns and accelerates) both surface
+    frames' v, w, a, dw equal finite differences of their r and R."""
+    x0 = [0.0, 0.0, 0.0, *Q_TILT, 0.1, 0.0, -0.1, *W0]
+    outs = [f"obj.surface{i}.{v}" for i in (1, 2) for v in FRAME_VARS]
+    r = obj_run(plate(), [Wrench("a", [0.02, -0.01, 0.03], [1e-5, -2e-5, 1e-5]), FreeFrame3D("b")],
+                x0, 0.1, 501, outs)
+    for i in (1, 2):
+        _frame_check(r, f"obj.surface{i}", 2e-4)
+
+
+def test_rigid_object3d_in_the_plane_is_rigid_object2d():
+    """Forces in the plane z = 0 and moments about z, embedded ((f, 0), (0, 0, -m)), at the
+    surfaces of an object turning about z: the trajectory is RigidObject2D's (theta0 = 0) with
+    quat = (cos theta/2, 0, 0, -sin theta/2), and the surface frames are its, embedded."""
+    f1, m1, f2, m2 = [0.03, -0.02], 2e-4, [-0.01, 0.05], -1e-4
+    th0, w0 = 0.2, 1.5
+    two = obj_run(RigidObject2D("obj", M, INERTIA[2], L1, L2, H),
+                  [Wrench("a", f1, m1, Frame2D), Wrench("b", f2, m2, Frame2D)],
+                  [0.01, 0.02, th0, 0.1, -0.2, w0], 0.5, 51,
+                  [f"obj.surface{i}.{v}" for i in (1, 2) for v in ("r[1]", "r[2]", "phi")])
+    three = obj_run(plate(), [Wrench("a", [*f1, 0], [0, 0, -m1]), Wrench("b", [*f2, 0], [0, 0, -m2])],
+                    [0.01, 0.02, 0.0, np.cos(th0 / 2), 0, 0, -np.sin(th0 / 2), 0.1, -0.2, 0.0, 0, 0, -w0],
+                    0.5, 51, [f"obj.surface{i}.{v}" for i in (1, 2) for v in ("r[1]", "r[2]", "r[3]", "R[1]", "R[2]")])
+    theta = two["obj.theta"]
+    assert np.ptp(theta) > 0.5                                        # it turns (and swings back)
+    # the attitude differs by the solvers' error only: 5e-9 rad at reltol 1e-10, 5e-11 at 1e-12
+    assert np.max(np.abs(-2 * np.arctan2(three["obj.quat[4]"], three["obj.quat[1]"]) - theta)) < 2e-8
+    assert np.max(np.abs(three["obj.w[3]"] + two["obj.w"])) < 1e-7
+    for k in (1, 2):
+        assert np.max(np.abs(three[f"obj.x[{k}]"] - two[f"obj.x[{k}]"])) < 1e-12
+        assert np.max(np.abs(three[f"obj.v[{k}]"] - two[f"obj.v[{k}]"])) < 1e-12
+    for name in ("obj.x[3]", "obj.quat[2]", "obj.quat[3]", "obj.w[1]", "obj.w[2]"):
+        assert np.max(np.abs(three[name])) < 1e-12, name
+    for i in (1, 2):
+        for k in (1, 2):
+            assert np.max(np.abs(three[f"obj.surface{i}.r[{k}]"] - two[f"obj.surface{i}.r[{k}]"])) < 1e-10
+        phi = two[f"obj.surface{i}.phi"]                                # X axis = r_X(phi), embedded
+        assert np.max(np.abs(three[f"obj.surface{i}.R[1]"] - np.cos(phi))) < 2e-8
+        assert np.max(np.abs(three[f"obj.surface{i}.R[2]"] + np.sin(phi))) < 2e-8
+    assert np.max(np.abs(three["E"] - two["E"])) < 1e-9 * np.ptp(two["E"])
+
+
+def _object_accelerations(obj, wrenches):
+    """(x, v, w-part of the state) -> (a, dw) of the object's Newton-Euler equations under the
+    given surface forces and moments [(f, t) per surface]."""
+    syms, vals = [], []
+    for i, (f, t) in enumerate(wrenches):
+        port = obj.ports[f"surface{i + 1}"]
+        syms += [port.f, port.t]
+        vals += [ca.DM(f), ca.DM(t)]
+    res = ca.vertcat(*[obj.numeric(e) for e, _ in obj.equations])
+    res = ca.substitute(res, ca.vertcat(*syms), ca.vertcat(*vals))
+    z = ca.vertcat(*[v.symbol for v in obj.algebraics])
+    x = ca.vertcat(*[v.symbol for v, _ in obj.states])
+    return ca.Function("acc", [x], [-ca.solve(ca.jacobian(res, z), ca.substitute(res, z, ca.DM.zeros(z.numel())))])
+
+
+def test_rigid_object3d_newton_euler_in_the_plane_is_exactly_2d():
+    """At random planar states and wrenches the 3-D accelerations are the 2-D ones, to round-off."""
+    rng = np.random.default_rng(5)
+    two, three = RigidObject2D("obj", M, INERTIA[2], L1, L2, H), plate()
+    for _ in range(5):
+        f1, f2, m = rng.normal(size=2) * 0.05, rng.normal(size=2) * 0.05, rng.normal(size=2) * 1e-4
+        pos, th, vel, w = rng.normal(size=2), rng.normal(), rng.normal(size=2), rng.normal() * 3
+        a2 = np.array(_object_accelerations(two, [(f1, m[0]), (f2, m[1])])(np.r_[pos, th, vel, w])).ravel()
+        x3 = np.r_[pos, 0, np.cos(th / 2), 0, 0, -np.sin(th / 2), vel, 0, 0, 0, -w]
+        a3 = np.array(_object_accelerations(three, [(np.r_[f1, 0], [0, 0, -m[0]]),
+                                                    (np.r_[f2, 0], [0, 0, -m[1]])])(x3)).ravel()
+        assert np.allclose(a3[[0, 1]], a2[:2], rtol=1e-13, atol=1e-13)
+        assert a3[5] == pytest.approx(-a2[2], rel=1e-12)
+        assert np.max(np.abs(a3[[2, 3, 4]])) < 1e-12 * abs(a2[2])
+
+
+def _object_problem(values):
+    def build():
+        s = System()
+        s.add(plate())
+        s.add(FreeFrame3D("a"))
+        s.add(FreeFrame3D("b"))
+        s.connect("obj.surface1", "a.frame")
+        s.connect("obj.surface2", "b.frame")
+        return s
+    return Problem("plate", build, InitialSpec(values), SolverOptions(), 0.2, 0.01)
+
+
+def test_rigid_object3d_initial_quaternion():
+    """A scenario's quaternion initialises the orientation (a yaw of 10 deg about the vertical is
+    (cos 5 deg, 0, sin 5 deg, 0)); a quaternion left unset (0) or not of unit length is refused by name."""
+    c, s = np.cos(np.radians(5)), np.sin(np.radians(5))
+    pr = prepare(_object_problem({"obj.quat[1]": c, "obj.quat[3]": s}))
+    r = pr.simulate()
+    yaw = np.radians(10)
+    X = np.array([r[f"obj.R[{k}]"][-1] for k in (1, 2, 3)])
+    assert np.allclose(X, [np.cos(yaw), 0, -np.sin(yaw)], atol=1e-12)   # rot_y: X turns from x towards -z
+    assert np.allclose(r["obj.surface2.r[1]"], L2 * np.cos(yaw), atol=1e-12)
+    for values in ({}, {"obj.quat[1]": 0.9962, "obj.quat[3]": 0.0872}):
+        with pytest.raises(InitializationError, match=r"obj.unit_quat = .*orientation quaternion quat = "
+                                                     r"\(w, x, y, z\) must have unit length"):
+            prepare(_object_problem(values)).simulate()
+
+
+def test_rigid_object3d_refuses_bad_parameters_by_name():
+    with pytest.raises(ModelError, match=r"component 'obj' \(RigidObject3D\): parameter 'inertia' needs the "
+                                         r"three principal moments"):
+        RigidObject3D("obj", M, 1e-6, L1, L2, H, DEPTH)
+    with pytest.raises(ModelError, match=r"component 'obj': parameter 'depth' = 0.0 \[m\] is not physical"):
+        RigidObject3D("obj", M, INERTIA, L1, L2, H, 0.0)
