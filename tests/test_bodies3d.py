@@ -29,7 +29,9 @@ def run(component, u, x0, t_end=0.5, n=51, outputs=None, frame=FreeFrame3D):
     s.connect("u.torque", f"{component.name}.torque")
     s.connect(f"{component.name}.tip", "end.frame")
     flat = s.flatten()
-    outs = {name: flat.expr(name) for name in (outputs or [])}
+    outs = {name: flat.expr(name) for name in (outputs or []) if name != "p0"}
+    if "p0" in (outputs or []):                     # generalised momentum of the base joint, dK/dq_0'
+        outs["p0"] = ca.jacobian(flat.expr(f"{component.name}.K"), flat.x)[flat.x_names.index("f.qd[1]")]
     outs["E"] = flat.energy
     sim = Simulator(flat, SolverOptions(), outs)
     x0 = np.asarray(x0, float)
@@ -55,7 +57,7 @@ def test_spatial_finger_in_the_plane_is_the_planar_finger(handedness, base_joint
     o = int(base_joint)
     x0 = [0.0] * o + Q0 + [0.0] * o + QD0
     sp = run(spatial(handedness, base_joint, base_inertia=2e-6 if base_joint else 0.0), [0.0] * o + U, x0,
-             outputs=[f"f.tip.{v}" for v in ("r[1]", "r[2]", "r[3]", "R[1]", "R[2]", "w[3]")])
+             outputs=[f"f.tip.{v}" for v in ("r[1]", "r[2]", "r[3]", "w[3]", *R_NAMES)])
     for k in range(3):
         assert np.ptp(planar_r[f"f.q[{k + 1}]"]) > 0.5                        # a real swing
         assert np.max(np.abs(sp[f"f.q[{k + 1 + o}]"] - planar_r[f"f.q[{k + 1}]"])) < 2e-9
@@ -65,12 +67,20 @@ def test_spatial_finger_in_the_plane_is_the_planar_finger(handedness, base_joint
     for k in (1, 2):
         assert np.max(np.abs(sp[f"f.tip.r[{k}]"] - planar_r[f"f.tip.r[{k}]"])) < 1e-10
     assert np.max(np.abs(sp["f.tip.r[3]"])) < 1e-12
-    # the tip frame is the 2-D frame embedded: R = [r_X(phi), ...], w = (0, 0, -phi')
-    phi = planar_r["f.tip.phi"]
-    assert np.max(np.abs(sp["f.tip.R[1]"] - np.cos(phi))) < 1e-8
-    assert np.max(np.abs(sp["f.tip.R[2]"] + np.sin(phi))) < 1e-8
+    # the tip frame is the 2-D frame embedded: R = [r_X(phi), r_Y(phi), e_z], w = (0, 0, -phi')
+    assert _embedding_error(sp, "f.tip", planar_r["f.tip.phi"]) < 1e-8
     assert np.max(np.abs(sp["f.tip.w[3]"] + planar_r["f.tip.w"])) < 1e-6
     assert np.max(np.abs(sp["E"] - planar_r["E"])) < 1e-9 * np.ptp(planar_r["E"]) + 1e-12
+
+
+R_NAMES = [f"R[{k}]" for k in range(1, 10)]
+
+
+def _embedding_error(r, frame, phi):
+    """max |R - R(phi)| of a Frame3D's sampled R against the 2-D frame at angle phi embedded."""
+    c, s = np.cos(phi), np.sin(phi)
+    planar_R = [c, -s, 0 * c, s, c, 0 * c, 0 * c, 0 * c, 1 + 0 * c]      # r_X, r_Y, e_z stacked
+    return max(np.max(np.abs(r[f"{frame}.R[{k + 1}]"] - planar_R[k])) for k in range(9))
 
 
 def _accelerations(component, u, f, t):
@@ -112,12 +122,17 @@ def test_spatial_finger_energy_in_3d_motion():
     free = run(spatial(base_joint=True, base_inertia=2e-6), [0.0] * 4, X3D, t_end=1.0, n=101,
                outputs=["f.P", "f.tip.r[3]"])
     assert np.ptp(free["f.q[1]"]) > 1.0 and np.ptp(free["f.tip.r[3]"]) > 0.02        # truly spatial
-    assert np.ptp(free["E"]) < 1e-8 * np.ptp(free["f.P"])
+    assert np.ptp(free["E"]) < 1e-8 * np.ptp(free["f.P"])                           # measured 1.9e-9
     driven = run(spatial(base_joint=True, base_inertia=2e-6), [0.003, *U], X3D, t_end=1.0, n=101,
-                 outputs=["f.P"])
+                 outputs=["f.P", "p0"])
     work = driven["work_in"]
     assert np.ptp(work) > 10 * np.ptp(driven["E"] - work)
-    assert np.max(np.abs(driven["E"] - driven["E"][0] - work)) < 1e-8 * np.ptp(work)
+    assert np.max(np.abs(driven["E"] - driven["E"][0] - work)) < 1e-8 * np.ptp(work)   # measured 8.4e-10
+    # gravity and the planar joints' torques have no moment about the vertical axis: the chain's
+    # angular momentum about it, p_0 = dK/dq_0', changes at the base torque's rate only
+    p0 = driven["p0"]
+    assert np.ptp(p0) > 0.9 * 0.003 * 1.0                 # the base torque over 1 s
+    assert np.max(np.abs(p0 - p0[0] - 0.003 * driven.time)) < 1e-9 * np.ptp(p0)
 
 
 def _derivative(y, h):
@@ -251,7 +266,7 @@ def test_rigid_object3d_in_the_plane_is_rigid_object2d():
                   [f"obj.surface{i}.{v}" for i in (1, 2) for v in ("r[1]", "r[2]", "phi")])
     three = obj_run(plate(), [Wrench("a", [*f1, 0], [0, 0, -m1]), Wrench("b", [*f2, 0], [0, 0, -m2])],
                     [0.01, 0.02, 0.0, np.cos(th0 / 2), 0, 0, -np.sin(th0 / 2), 0.1, -0.2, 0.0, 0, 0, -w0],
-                    0.5, 51, [f"obj.surface{i}.{v}" for i in (1, 2) for v in ("r[1]", "r[2]", "r[3]", "R[1]", "R[2]")])
+                    0.5, 51, [f"obj.surface{i}.{v}" for i in (1, 2) for v in ("r[1]", "r[2]", "r[3]", *R_NAMES)])
     theta = two["obj.theta"]
     assert np.ptp(theta) > 0.5                                        # it turns (and swings back)
     # the attitude differs by the solvers' error only: 5e-9 rad at reltol 1e-10, 5e-11 at 1e-12
@@ -265,9 +280,7 @@ def test_rigid_object3d_in_the_plane_is_rigid_object2d():
     for i in (1, 2):
         for k in (1, 2):
             assert np.max(np.abs(three[f"obj.surface{i}.r[{k}]"] - two[f"obj.surface{i}.r[{k}]"])) < 1e-10
-        phi = two[f"obj.surface{i}.phi"]                                # X axis = r_X(phi), embedded
-        assert np.max(np.abs(three[f"obj.surface{i}.R[1]"] - np.cos(phi))) < 2e-8
-        assert np.max(np.abs(three[f"obj.surface{i}.R[2]"] + np.sin(phi))) < 2e-8
+        assert _embedding_error(three, f"obj.surface{i}", two[f"obj.surface{i}.phi"]) < 2e-8
     assert np.max(np.abs(three["E"] - two["E"])) < 1e-9 * np.ptp(two["E"])
 
 
