@@ -45,6 +45,8 @@ class SpatialFinger(Component):
                 base_inertia [kg.m2] of the base-joint body about the vertical axis (must be 0 without
                 base_joint).
     Structural: handedness (+1, or -1 to mirror the planar joints' sense), base_joint (true: q_0 exists).
+    Attributes: geometry (kinematics3d.SpatialChainGeometry), masses, inertias (a triple per link), g,
+                n (joints, n_q = links + base_joint), links (planar links).
     """
 
     type_name = "SpatialFinger"
@@ -66,7 +68,7 @@ class SpatialFinger(Component):
                              "(it is the inertia of the body the base joint turns)")
         triples = _triples(where, inertias, n)
         nq = n + int(base_joint)
-        self.n = nq
+        self.n, self.links = nq, n                  # joints (the ports' size), planar links
         # parameters
         l = self.parameter("lengths", lengths, "m", "link lengths", positive, n)
         m = self.parameter("masses", masses, "kg", "link masses", positive, n)
