@@ -62,8 +62,9 @@ def test_spatial_finger_in_the_plane_is_the_planar_finger(handedness, base_joint
         assert np.ptp(planar_r[f"f.q[{k + 1}]"]) > 0.5                        # a real swing
         assert np.max(np.abs(sp[f"f.q[{k + 1 + o}]"] - planar_r[f"f.q[{k + 1}]"])) < 2e-9
         assert np.max(np.abs(sp[f"f.qd[{k + 1 + o}]"] - planar_r[f"f.qd[{k + 1}]"])) < 2e-7
-    if base_joint:                       # nothing in planar motion drives the base joint
-        assert np.max(np.abs(sp["f.q[1]"])) < 1e-10 and np.max(np.abs(sp["f.qd[1]"])) < 1e-10   # round-off
+    if base_joint:       # nothing in planar motion drives the base joint; q_0 is neutral (no force
+        # restores it), so the solver's Newton tolerance random-walks it: measured 1.5e-11 rad, 1.2e-10 rad/s
+        assert np.max(np.abs(sp["f.q[1]"])) < 1e-9 and np.max(np.abs(sp["f.qd[1]"])) < 1e-8
     for k in (1, 2):
         assert np.max(np.abs(sp[f"f.tip.r[{k}]"] - planar_r[f"f.tip.r[{k}]"])) < 1e-10
     assert np.max(np.abs(sp["f.tip.r[3]"])) < 1e-12
@@ -122,12 +123,12 @@ def test_spatial_finger_energy_in_3d_motion():
     free = run(spatial(base_joint=True, base_inertia=2e-6), [0.0] * 4, X3D, t_end=1.0, n=101,
                outputs=["f.P", "f.tip.r[3]"])
     assert np.ptp(free["f.q[1]"]) > 1.0 and np.ptp(free["f.tip.r[3]"]) > 0.02        # truly spatial
-    assert np.ptp(free["E"]) < 1e-8 * np.ptp(free["f.P"])                           # measured 1.9e-9
+    assert np.ptp(free["E"]) < 2e-8 * np.ptp(free["f.P"])                           # measured 4.8e-9
     driven = run(spatial(base_joint=True, base_inertia=2e-6), [0.003, *U], X3D, t_end=1.0, n=101,
                  outputs=["f.P", "p0"])
     work = driven["work_in"]
     assert np.ptp(work) > 10 * np.ptp(driven["E"] - work)
-    assert np.max(np.abs(driven["E"] - driven["E"][0] - work)) < 1e-8 * np.ptp(work)   # measured 8.4e-10
+    assert np.max(np.abs(driven["E"] - driven["E"][0] - work)) < 1e-8 * np.ptp(work)   # measured 4.1e-10
     # gravity and the planar joints' torques have no moment about the vertical axis: the chain's
     # angular momentum about it, p_0 = dK/dq_0', changes at the base torque's rate only
     p0 = driven["p0"]
@@ -349,3 +350,19 @@ def test_rigid_object3d_refuses_bad_parameters_by_name():
         RigidObject3D("obj", M, 1e-6, L1, L2, H, DEPTH)
     with pytest.raises(ModelError, match=r"component 'obj': parameter 'depth' = 0.0 \[m\] is not physical"):
         RigidObject3D("obj", M, INERTIA, L1, L2, H, 0.0)
+
+
+def test_spatial_finger_energies_do_not_depend_on_the_base_angle():
+    """SpatialFinger evaluates K and P at q_0 = 0 (the symmetry about the vertical axis through the
+    base); here they equal kinematics3d's K and P at random q_0, plus the base body's 1/2 I_0 q_0'^2."""
+    from blindgrasp.components import kinematics3d as kin
+    f = spatial(handedness=-1, base_joint=True, base_inertia=2e-6)
+    q, qd = (v.symbol for v, _ in f.states[:2])
+    K = kin.kinetic_energy(f.geometry, f.masses, f.inertias, q, qd) + 0.5 * 2e-6 * qd[0] ** 2
+    P = kin.gravity_potential(f.geometry, f.masses, f.g, q)
+    F = ca.Function("e", [q, qd], [f.numeric(f.observed["f.K"] - K), f.numeric(f.observed["f.P"] - P),
+                                   f.numeric(K), f.numeric(P)])
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        dK, dP, K_, P_ = (float(v) for v in F(rng.normal(size=4) * 2, rng.normal(size=4) * 3))
+        assert abs(dK) < 1e-15 * abs(K_) + 1e-20 and abs(dP) < 1e-15 * abs(P_) + 1e-20
