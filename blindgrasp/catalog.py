@@ -207,6 +207,11 @@ def _component_schema(type_name: str) -> dict:
             prop = {"type": "boolean", "description": "a switch that chooses the equations (structural)"}
         elif name in getattr(cls, "structural", ()) or isinstance(default, str):
             prop = {"type": "string", "description": "a word that chooses the equations (structural)"}
+        elif _nested(EXAMPLE_OF.get(type_name, {}).get(name)):        # one tuple per link: [[...], ...]
+            n = len(EXAMPLE_OF[type_name][name][0])
+            prop = {"type": "array", "items": {"type": "array", "items": _QUANTITY, "minItems": n, "maxItems": n}}
+            if ps:
+                prop["description"] = f"{ps[0].description} [{ps[0].unit}]"
         else:
             prop = {"anyOf": [_QUANTITY, {"type": "array", "items": _QUANTITY}]}
             if ps:
@@ -218,6 +223,10 @@ def _component_schema(type_name: str) -> dict:
         props[name] = prop
     return {"type": "object", "title": type_name, "description": doc[0] if doc else "",
             "properties": props, "required": required, "additionalProperties": False}
+
+
+def _nested(value) -> bool:
+    return isinstance(value, list) and bool(value) and all(isinstance(v, list) for v in value)
 
 
 def _nullable(prop: dict) -> dict:

@@ -366,3 +366,52 @@ def test_spatial_finger_energies_do_not_depend_on_the_base_angle():
     for _ in range(5):
         dK, dP, K_, P_ = (float(v) for v in F(rng.normal(size=4) * 2, rng.normal(size=4) * 3))
         assert abs(dK) < 1e-15 * abs(K_) + 1e-20 and abs(dP) < 1e-15 * abs(P_) + 1e-20
+
+
+# -- the bodies in a scenario file -----------------------------------------------------------------
+SCENARIO = """
+name: bodies3d
+components:
+  finger2: {type: SpatialFinger, lengths: [0.065, 0.065], masses: [0.045, 0.035],
+            inertias: [[1.613e-5, 5.625e-7, 1.613e-5], [1.254e-5, 4.375e-7, 1.254e-5]],
+            base: [0.063, 0.0, 0.0], handedness: -1, base_joint: true, base_inertia: 1.0e-6}
+  u: {type: ConstantTorque, u: [0.0, 0.0, 0.0]}
+  end: {type: FreeFrame3D}
+  object: {type: RigidObject3D, M: 6.667e-3, inertia: [1.89e-6, 5.14e-7, 1.40e-6], l1: 2.5e-3, l2: 2.5e-3,
+           h: 0.05, depth: 0.03}
+  a: {type: FreeFrame3D}
+  b: {type: FreeFrame3D}
+connections: [[u.torque, finger2.torque], [finger2.tip, end.frame], [object.surface1, a.frame],
+              [object.surface2, b.frame]]
+initial:
+  values:
+    finger2.q: [10 deg, 20 deg, 30 deg]
+    object.quat: [0.9961946980917455, 0.0, 0.08715574274765817, 0.0]    # yawed 10 deg
+simulation: {stop_time: 0.05, output_interval: 0.01}
+"""
+
+
+def test_bodies_from_a_scenario_file(tmp_path):
+    """A scenario gives a finger's inertias as one triple per link and base_joint as a switch; the
+    schema accepts it, the loader builds it, and it writes itself back out to the same DAE."""
+    import jsonschema
+    import yaml
+
+    from blindgrasp.catalog import schema_dict
+    from blindgrasp.scenario import Scenario, ScenarioError
+
+    path = tmp_path / "bodies3d.yaml"
+    path.write_text(SCENARIO)
+    jsonschema.Draft202012Validator(schema_dict()).validate(yaml.safe_load(SCENARIO))
+    scenario = Scenario.load(path)
+    flat = scenario.build().flatten()
+    assert flat.x_names[:3] == ["finger2.q[1]", "finger2.q[2]", "finger2.q[3]"]
+    assert flat.p_values[flat.p_names.index("finger2.inertias[5]")] == 4.375e-7
+    again = Scenario.from_dict(scenario.problem().to_dict()).build().flatten()
+    assert again.p_names == flat.p_names and again.p_values == flat.p_values and again.x_names == flat.x_names
+    r = prepare(scenario.problem()).simulate()
+    assert r.ok and abs(r["object.R[3]"][0] + np.sin(np.radians(10))) < 1e-15
+    path.write_text(SCENARIO.replace("[[1.613e-5, 5.625e-7, 1.613e-5], ", "["))
+    with pytest.raises(ScenarioError, match=r"bodies3d.yaml:5: components.finger2.inertias: component 'finger2' "
+                                            r"\(SpatialFinger\): parameter 'inertias' needs one triple"):
+        Scenario.load(path).build()
