@@ -20,7 +20,7 @@ def frame_motion3d(r, w, q, qd, qdd):
 
 
 class SpatialFinger(Component):
-    """Spatial finger (Sec. VI, Fig. 5); Lagrange's equations H(q) q'' + (H' - dK/dq) q' + dP/dq = u + J_v^T f + J_w^T t.
+    """Spatial finger (Sec. VI, Fig. 5); Lagrange: d/dt dK/dq' - dK/dq + dP/dq = u + J_v^T f + J_w^T t.
 
     Joints q = (q_0, q_1, ..., q_n): q_0 (the paper's q_20, e_02 = (1, 0, 0)) turns the whole chain
     plane about the vertical axis y through the base; q_1..q_n are the planar joints (the 2-D
