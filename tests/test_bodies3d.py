@@ -136,6 +136,27 @@ def test_spatial_finger_energy_in_3d_motion():
     assert np.max(np.abs(p0 - p0[0] - 0.003 * driven.time)) < 1e-9 * np.ptp(p0)
 
 
+def test_spatial_finger_tip_wrench_does_the_work_it_should():
+    """A constant spatial force and moment on the tip frame (out of the chain plane too) change the
+    finger's energy by int (f.v + t.w) dt of the tip frame's own v and w: the generalised force
+    J_v^T f + J_w^T t and the port's kinematics are one and the same Jacobian."""
+    s = System()
+    s.add(spatial(base_joint=True, base_inertia=2e-6))
+    s.add(ConstantTorque("u", [0.0] * 4))
+    s.add(Wrench("end", [0.02, -0.03, 0.04], [1e-4, -2e-4, 1.5e-4]))
+    s.connect("u.torque", "f.torque")
+    s.connect("f.tip", "end.frame")
+    flat = s.flatten()
+    tip = {v: ca.vertcat(*[flat.expr(f"f.tip.{v}[{k}]") for k in (1, 2, 3)]) for v in ("v", "w", "f", "t")}
+    power = {"force": ca.dot(tip["f"], tip["v"]), "moment": ca.dot(tip["t"], tip["w"])}
+    x0 = np.asarray(X3D, float)
+    r = Simulator(flat, SolverOptions(), {"E": flat.energy}, power).run(
+        x0, algebraic_state(flat, x0, flat.p_values), flat.p_values, 0.5, 51)
+    assert r.ok, r.message
+    assert min(np.ptp(r["force"]), np.ptp(r["moment"])) > 1e-4            # both do work
+    assert np.max(np.abs(r["E"] - r["E"][0] - r["force"] - r["moment"])) < 1e-8 * np.ptp(r["E"])   # 2.2e-9
+
+
 def _derivative(y, h):
     """Fourth-order central differences of samples y (time along axis 0), interior points only."""
     return (-y[4:] + 8 * y[3:-1] - 8 * y[1:-3] + y[:-4]) / (12 * h)
