@@ -8,17 +8,18 @@ from .errors import InitializationError, ModelError
 from .finger import PlanarFinger
 from .ports import Frame2D, Frame3D, JointSensorInput, JointSensorOutput, JointTorqueInput, JointTorqueOutput
 from .rigid_object import RigidObject2D
-from .rigid_object3d import RigidObject3D
 from .soft_tip import SoftTip
-from .sources import ConstantTorque, FreeFrame, FreeFrame3D
-from .spatial_finger import SpatialFinger
+from .sources import ConstantTorque, FreeFrame
 from .system import FlatSystem, System
+from .rigid_object3d import RigidObject3D
+from .sources import FreeFrame3D
+from .spatial_finger import SpatialFinger
 
 COMPONENT_TYPES = {cls.type_name: cls for cls in (PlanarFinger, SoftTip, RigidObject2D,
-                                                   BlindGraspController, ConstantTorque, FreeFrame,
-                                                   SpatialFinger, RigidObject3D, FreeFrame3D)}
+                                                   BlindGraspController, ConstantTorque, FreeFrame)}
+
+COMPONENT_TYPES.update({cls.type_name: cls for cls in (SpatialFinger, RigidObject3D, FreeFrame3D)})   # 3-D bodies
 
 __all__ = ["BlindGraspController", "ConstantTorque", "COMPONENT_TYPES", "FlatSystem", "FreeFrame",
            "Frame2D", "Frame3D", "InitializationError", "JointSensorInput", "JointSensorOutput", "JointTorqueInput",
-           "JointTorqueOutput", "ModelError", "PlanarFinger", "RigidObject2D", "SoftTip", "System",
-           "FreeFrame3D", "RigidObject3D", "SpatialFinger"]
+           "JointTorqueOutput", "ModelError", "PlanarFinger", "RigidObject2D", "SoftTip", "System"]
