@@ -9,12 +9,14 @@ from .finger import PlanarFinger
 from .ports import Frame2D, Frame3D, JointSensorInput, JointSensorOutput, JointTorqueInput, JointTorqueOutput
 from .rigid_object import RigidObject2D
 from .soft_tip import SoftTip
+from .soft_tip3d import SoftTip3D
 from .sources import ConstantTorque, FreeFrame
 from .system import FlatSystem, System
 
 COMPONENT_TYPES = {cls.type_name: cls for cls in (PlanarFinger, SoftTip, RigidObject2D,
-                                                   BlindGraspController, ConstantTorque, FreeFrame)}
+                                                   BlindGraspController, ConstantTorque, FreeFrame,
+                                                   SoftTip3D)}
 
 __all__ = ["BlindGraspController", "ConstantTorque", "COMPONENT_TYPES", "FlatSystem", "FreeFrame",
            "Frame2D", "Frame3D", "InitializationError", "JointSensorInput", "JointSensorOutput", "JointTorqueInput",
-           "JointTorqueOutput", "ModelError", "PlanarFinger", "RigidObject2D", "SoftTip", "System"]
+           "JointTorqueOutput", "ModelError", "PlanarFinger", "RigidObject2D", "SoftTip", "SoftTip3D", "System"]

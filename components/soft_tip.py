@@ -4,20 +4,16 @@ from __future__ import annotations
 import casadi as ca
 
 from .component import Component
+from .contact import _GRIP, CONTACTS, LAWS, MODE_CODES, ContactModes, check_law, normal_force, stored_energy
 from .errors import ModelError
 from .frames import moment, omega, r_X, r_Y
 from .parameters import non_negative, positive
 from .ports import Frame2D
 
-LAWS = {"paper": (2.0, "N/m2"), "hertz": (1.5, "N/m1.5"), "linear": (1.0, "N/m")}   # exponent, unit of k
-CONTACTS = ("rolling", "coulomb")
-MODE_CODES = {"rolling": 0, "stick": 1, "slip": 2, "separated": 3}   # the column tipK.mode
-_ZERO = 1e-12          # |dx| [m] below which a tip counts as just touching at t = 0
-_SLIDING = 1e-9        # |slip| [m/s] above which initial velocities slide (the rolling invariant's tolerance)
-_GRIP = 1e-12          # [N] the cone |lambda| <= mu_s f + _GRIP: at f = 0 a round-off lambda still sticks
+__all__ = ["CONTACTS", "LAWS", "MODE_CODES", "SoftTip"]
 
 
-class SoftTip(Component):
+class SoftTip(ContactModes, Component):
     """Soft hemisphere (centre frame_a) pressed on a flat surface (frame_b): a hybrid contact.
 
     frame_b's origin lies on the surface and its X axis r_X(phi_b) is the outward normal n.
@@ -60,8 +56,7 @@ class SoftTip(Component):
     def __init__(self, name, r, k, c, alpha=50.0, law="paper", contact="rolling", mu_s=None, mu_k=None):
         super().__init__(name)
         where = f"component '{name}' (SoftTip)"
-        if law not in LAWS:
-            raise ModelError(f"{where}: parameter 'law' = {law!r}: expected one of {', '.join(LAWS)}")
+        check_law(where, law)
         if contact not in CONTACTS:
             raise ModelError(f"{where}: parameter 'contact' = {contact!r}: expected one of {', '.join(CONTACTS)}")
         if contact == "rolling" and (mu_s is not None or mu_k is not None):
@@ -105,10 +100,7 @@ class SoftTip(Component):
         rho = ca.dot(a.r - b.r, n)
         dx = r - rho
         dxd = -rate(rho)
-        touching = dx > 0
-        dxp = ca.fmax(dx, 0)
-        elastic = k * dxp ** expo
-        f = ca.if_else(touching, ca.fmax(elastic + c * dxp * dxd, 0), 0)   # dx <= 0 whenever separated
+        touching, elastic, f = normal_force(k, c, expo, dx, dxd)
         cp = a.r - rho * n
         slip = ca.dot(a.v + a.w * omega(cp - a.r) - b.v - b.w * omega(cp - b.r), t)
         rolling = rate(slip) + alpha * slip
@@ -125,7 +117,7 @@ class SoftTip(Component):
         self.define(a.t, -moment(cp - a.r, F))
         self.define(b.f, F)
         self.define(b.t, moment(cp - b.r, F))
-        self.energy = ca.if_else(touching, k * dxp ** (expo + 1) / (expo + 1), 0)
+        self.energy = stored_energy(k, expo, dx)
         friction_power = -lam * slip
         self.dissipation = ca.if_else(touching, (f - elastic) * dxd, 0) + friction_power
         for key, expr, unit in (("dx", dx, "m"), ("dxd", dxd, "m/s"), ("f", f, "N"), ("slip", slip, "m/s"),
@@ -147,75 +139,3 @@ class SoftTip(Component):
             stick_margin = mu_s * f + _GRIP - ca.fabs(lam)
             self.zero_crossing("friction", (1 - sep) * (sticking * stick_margin + sdir ** 2 * sdir * slip) + sep,
                                "|lambda| reaches mu_s f (stick -> slip), or the slip velocity reaches 0")
-
-    # -- hybrid modes ----------------------------------------------------------------------------
-    def check_friction(self, mu_s, mu_k):
-        """ModelError naming this tip unless 0 <= mu_k <= mu_s (checked again at every run's start)."""
-        if not 0 <= mu_k <= mu_s:
-            raise ModelError(f"component '{self.name}' (SoftTip): parameter 'mu_k' = {mu_k!r} must lie in "
-                             f"[0, mu_s] (mu_s = {mu_s!r}): kinetic friction cannot exceed static friction")
-
-    def mode_name(self, ctx) -> str:
-        """rolling | stick | slip | separated, from the discrete states."""
-        if ctx.discrete("separated") > 0.5:
-            return "separated"
-        if self.contact == "rolling":
-            return "rolling"
-        return "stick" if ctx.discrete("slip_dir") == 0 else "slip"
-
-    def _free(self) -> dict:
-        """The discrete states of a separated tip."""
-        return {"separated": 1} if self.contact == "rolling" else {"separated": 1, "slip_dir": 0}
-
-    def _sliding(self, ctx):
-        """A coulomb tip's slip velocity in contact, if it slides (|s| > _SLIDING); else None."""
-        if self.contact != "coulomb":
-            return None
-        v = ctx.trial({"separated": 0, "slip_dir": 0}).value("slip")
-        return v if abs(v) > _SLIDING else None
-
-    def _tangential(self, ctx, why_stick):
-        """Stick if the constraint's force is inside the static cone, else slip against it."""
-        if self.contact == "rolling":
-            return {"separated": 0}, why_stick
-        stick = ctx.trial({"separated": 0, "slip_dir": 0})
-        lam, f, mu_s = stick.value("lambda"), stick.value("f"), ctx.param("mu_s")
-        if abs(lam) <= mu_s * f + _GRIP:
-            return {"separated": 0, "slip_dir": 0}, why_stick
-        return ({"separated": 0, "slip_dir": -1.0 if lam > 0 else 1.0},
-                f"sticking would need |lambda| = {abs(lam):.3g} N > mu_s f = {mu_s * f:.3g} N")
-
-    def initial_modes(self, ctx):
-        """Mode at t = 0: separated if dx < 0 (or 0 and opening); a coulomb tip slides if its initial
-        velocities slide, sticks if the rolling constraint's force is inside the cone, else slips."""
-        if self.contact == "coulomb":
-            self.check_friction(ctx.param("mu_s"), ctx.param("mu_k"))
-        dx, dxd = ctx.value("dx"), ctx.value("dxd")
-        if dx < -_ZERO or (dx <= _ZERO and dxd < 0):
-            return self._free(), "dx <= 0 and not approaching: the tip starts off the surface"
-        v = self._sliding(ctx)
-        if v is not None:
-            return {"separated": 0, "slip_dir": 1.0 if v > 0 else -1.0}, \
-                f"the initial velocities slide (slip velocity {v:.3g} m/s)"
-        return self._tangential(ctx, "in contact; the rolling constraint's force is inside the friction cone"
-                                if self.contact == "coulomb" else "in contact, rolling (the paper's model)")
-
-    def switch(self, event, ctx):
-        """The next mode at a located crossing of `contact` (dx = 0) or `friction` (cone / s = 0)."""
-        if event == "contact":
-            if ctx.discrete("separated") < 0.5:
-                return self._free(), "dx reached 0: the tip left the surface"
-            v = self._sliding(ctx)
-            if v is not None:
-                return ({"separated": 0, "slip_dir": 1.0 if v > 0 else -1.0},
-                        f"dx became > 0: the tip touched the surface again, sliding at {v:.3g} m/s")
-            mode, why = self._tangential(ctx, "dx became > 0: the tip touched the surface again")
-            return mode, why if why.startswith("dx") else f"dx became > 0: the tip touched again; {why}"
-        if event == "friction":
-            if ctx.discrete("slip_dir") == 0:
-                lam = ctx.value("lambda")
-                return ({"separated": 0, "slip_dir": -1.0 if lam > 0 else 1.0},
-                        f"|lambda| reached mu_s f = {abs(lam):.3g} N: the static friction limit")
-            mode, why = self._tangential(ctx, "the slip velocity reached 0 with |lambda| <= mu_s f")
-            return mode, why if why.startswith("the slip") else f"the slip velocity reached 0 but {why}"
-        raise ModelError(f"component '{self.name}': unknown event {event!r}")

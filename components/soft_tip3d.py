@@ -1,0 +1,158 @@
+"""SoftTip3D: the soft hemispherical finger tip on a flat surface in space (Sec. VI), SoftTip extended."""
+from __future__ import annotations
+
+import casadi as ca
+
+from .component import Component
+from .contact import LAWS, ContactModes, check_law, normal_force, stored_energy
+from .errors import ModelError
+from .frames3d import flat, skew, unflat
+from .parameters import non_negative, positive
+from .ports import Frame3D
+
+__all__ = ["SPINS", "SoftTip3D"]
+
+SPINS = ("viscous", "free", "locked")    # the first is the default
+
+
+class SoftTip3D(ContactModes, Component):
+    """Soft hemisphere (centre frame_a) pressed on a flat surface (frame_b) in space: a hybrid contact.
+
+    frame_b's origin lies on the surface; its axes are X = n (the outward normal) and Y, Z = t_Y, t_Z
+    (spanning the surface plane). As SoftTip (components/soft_tip.py), in space:
+      distance of the centre from the surface  rho = (r_a - r_b) . n
+      deformation (eq. 1)                      dx = r - rho
+      normal force (eqs. 9-10)                 f = max(0, k dx^n + c dx dx') for dx > 0, else 0
+                                               (law: paper n = 2, hertz 1.5, linear 1)
+      contact centre (eq. 2)                   c = r_a - rho n
+      slip velocity (2)                        s = [v_a + w_a x (c - r_a) - v_b - w_b x (c - r_b)] . (t_Y, t_Z)
+      rolling (eq. 51's two multipliers)       s' + alpha s = 0 (Baumgarte, CSM), lambda = (lambda_Y, lambda_Z)
+      spin about the normal                    omega_n = (w_a - w_b) . n, the moment on the finger
+                                               about n is m_n (below)
+    The force on the finger at c is F = f n + lambda_Y t_Y + lambda_Z t_Z, with the couple m_n n; the
+    surface gets -F and -m_n n. In planar motion (frames in z = 0, components/frames3d.py) every
+    quantity is SoftTip's embedded: lambda_Y = its lambda, lambda_Z = 0, omega_n = 0.
+
+    Spin (eq. 51 has no multiplier for it; docs/soft-tip-3d.md weighs the choices):
+      viscous (default)  m_n = -xi_n omega_n, xi_n = c_spin r dx^2: the torsional part of the same
+                         viscous bed that gives eq. 10 (contact disc a^2 = 2 r dx, shear traction
+                         c_spin/(2 pi r) per unit sliding speed, as the normal one is c/(2 pi r));
+      free               m_n = 0, eq. 51 literally (a plate held at two tips may swing about the
+                         line through them without loss);
+      locked             omega_n' + alpha omega_n = 0 with its multiplier m_n (the soft-finger
+                         contact without torsional slip).
+    The tip stores k dx^(n+1)/(n+1) and dissipates (f - k dx^n) dx' - lambda . s - m_n omega_n >= 0
+    (viscous normal + viscous spin; the constraints' Baumgarte residue).
+
+    Contact modes (docs/contact-modes.md): rolling while dx > 0; separated (f = 0, lambda = 0,
+    m_n = 0, no constraint) from dx = 0 until dx > 0 again; velocities continuous across both.
+
+    States:     separated [1] (discrete: 0 in contact, 1 free).
+    Algebraic:  lambda [N] (2) tangential force on the finger along t_Y, t_Z; spin: locked only,
+                lambda_spin [N.m] the moment on the finger about n.
+    Connectors: frame_a (Frame3D, to the finger tip frame: the hemisphere centre x_0),
+                frame_b (Frame3D, to an object surface: X axis = outward normal).
+    Parameters: r [m] radius, k [N/m^n] stiffness, c [N.s/m2] viscosity c_Delta, alpha [1/s] Baumgarte
+                gain of the rolling (and locked-spin) constraint; viscous spin: c_spin [N.s/m2]
+                (default c: the same material).
+    Structural: law (paper | hertz | linear), contact (rolling; coulomb is not built in 3-D),
+                spin (viscous | free | locked).
+    """
+
+    type_name = "SoftTip3D"
+    structural = ("law", "contact", "spin")     # words, not numbers: they change the equations
+
+    def __init__(self, name, r, k, c, alpha=50.0, law="paper", contact="rolling", spin="viscous", c_spin=None):
+        super().__init__(name)
+        where = f"component '{name}' (SoftTip3D)"
+        check_law(where, law)
+        if contact == "coulomb":
+            raise ModelError(f"{where}: parameter 'contact' = 'coulomb' is not built in 3-D (it needs a "
+                             "friction cone over (lambda_Y, lambda_Z) with stick/slip events); use "
+                             "contact: rolling (the paper's model)")
+        if contact != "rolling":
+            raise ModelError(f"{where}: parameter 'contact' = {contact!r}: expected rolling")
+        if spin not in SPINS:
+            raise ModelError(f"{where}: parameter 'spin' = {spin!r}: expected one of {', '.join(SPINS)} "
+                             "(the moment about the contact normal)")
+        if c_spin is not None and spin != "viscous":
+            raise ModelError(f"{where}: parameter 'c_spin' applies to spin: viscous only (spin: {spin})")
+        self.law, self.contact, self.spin = law, contact, spin
+        expo, k_unit = LAWS[law]
+        # parameters
+        r = self.parameter("r", r, "m", "hemisphere radius", positive)
+        k = self.parameter("k", k, k_unit, f"stiffness of the tip material, f = k dx^{expo:g} (eq. 9)", positive)
+        c = self.parameter("c", c, "N.s/m2", "viscosity c_Delta, xi = c dx (eq. 10)", non_negative)
+        alpha = self.parameter("alpha", alpha, "1/s", "Baumgarte gain of the rolling constraint", non_negative)
+        if spin == "viscous":
+            c_spin = self.value("c") if c_spin is None else c_spin
+            c_spin = self.parameter("c_spin", c_spin, "N.s/m2",
+                                    "torsional viscosity: spin moment c_spin r dx^2 omega_n", non_negative)
+        # ports
+        a = self.port(Frame3D, "frame_a", description="tip hemisphere centre (finger side)")
+        b = self.port(Frame3D, "frame_b", description="surface frame, X axis = outward normal")
+        # variables
+        lam = self.algebraic("lambda", 2, "N", "tangential force on the finger along t_Y, t_Z")
+        if spin == "locked":
+            lam_n = self.algebraic("lambda_spin", 1, "N.m", "moment on the finger about the normal")
+        sep = self.discrete("separated", "1", "1 while the tip is off the surface, else 0")
+
+        # equations
+        rate = _rate(a, b)
+        Rb = unflat(b.R)
+        n, t_Y, t_Z = Rb[:, 0], Rb[:, 1], Rb[:, 2]
+        T = ca.horzcat(t_Y, t_Z)
+        rho = ca.dot(a.r - b.r, n)
+        dx = r - rho
+        dxd = -rate(rho)
+        touching, elastic, f = normal_force(k, c, expo, dx, dxd)
+        cp = a.r - rho * n
+        slip = T.T @ (a.v + ca.cross(a.w, cp - a.r) - b.v - ca.cross(b.w, cp - b.r))
+        self.equation((1 - sep) * (rate(slip) + alpha * slip) + sep * lam,
+                      "rolling of the contact centre along t_Y, t_Z (eq. 51, CSM) / free")
+        spin_rate = ca.dot(a.w - b.w, n)
+        if spin == "viscous":
+            m_n = -ca.if_else(touching, c_spin * r * ca.fmax(dx, 0) ** 2, 0) * spin_rate
+        elif spin == "locked":
+            m_n = lam_n
+            self.equation((1 - sep) * (rate(spin_rate) + alpha * spin_rate) + sep * lam_n,
+                          "no spin about the contact normal (soft-finger contact, CSM) / free")
+        else:
+            m_n = ca.SX(0)
+
+        F = f * n + T @ lam
+        self.define(a.f, -F)
+        self.define(a.t, -(ca.cross(cp - a.r, F) + m_n * n))
+        self.define(b.f, F)
+        self.define(b.t, ca.cross(cp - b.r, F) + m_n * n)
+        self.energy = stored_energy(k, expo, dx)
+        self.dissipation = ca.if_else(touching, (f - elastic) * dxd, 0) - ca.dot(lam, slip) - m_n * spin_rate
+        ratio = ca.if_else(f > 0, ca.norm_2(lam) / f, float("nan"))      # friction coefficient needed
+        for key, expr, unit in (("dx", dx, "m"), ("dxd", dxd, "m/s"), ("f", f, "N"), ("slip", slip, "m/s"),
+                                ("slip_Y", slip[0], "m/s"), ("slip_Z", slip[1], "m/s"),
+                                ("contact", cp, "m"), ("normal", n, "1"), ("tangent_Y", t_Y, "1"),
+                                ("tangent_Z", t_Z, "1"), ("force", F, "N"),
+                                ("lambda_Y", lam[0], "N"), ("lambda_Z", lam[1], "N"),
+                                ("spin", spin_rate, "rad/s"), ("spin_moment", m_n, "N.m"),
+                                ("friction_ratio", ratio, "1"), ("mode", 3 * sep, "1")):
+            self.observe(key, expr, unit)
+        self.monitor("f", f, "contact lost")     # for callers that do not run the events (co-simulation)
+        for key in ("slip_Y", "slip_Z"):
+            self.invariant(key, self.observed[f"{name}.{key}"], "the initial velocities must roll without slip")
+        if spin == "locked":
+            self.invariant("spin", spin_rate, "the initial angular velocities must not spin about the normal")
+        # events
+        self.zero_crossing("contact", (1 - 2 * sep) * dx, "dx reaches 0: separation or re-contact")
+
+
+def _rate(a: Frame3D, b: Frame3D):
+    """d/dt of an expression of the two frames' poses and velocities, along their motion
+    (r' = v, R' = skew(w) R, v' = a, w' = dw)."""
+    pose = ca.vertcat(a.r, a.R, b.r, b.R)
+    pose_rate = ca.vertcat(a.v, flat(skew(a.w) @ unflat(a.R)), b.v, flat(skew(b.w) @ unflat(b.R)))
+    vel = ca.vertcat(a.v, a.w, b.v, b.w)
+    acc = ca.vertcat(a.a, a.dw, b.a, b.dw)
+
+    def rate(expr):
+        return ca.jtimes(expr, pose, pose_rate) + ca.jtimes(expr, vel, acc)
+    return rate
