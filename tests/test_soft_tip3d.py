@@ -445,3 +445,114 @@ def test_registered_and_structural():
     tip = SoftTip3D("t", r=R_TIP, k=K, c=123.0)
     assert tip.spin == "viscous" and tip.value("c_spin") == 123.0
     assert "c_spin" not in SoftTip3D("t", r=R_TIP, k=K, c=123.0, spin="locked").parameters
+
+
+# -- why the spin matters: a plate pinched between two fixed tips ------------------------------------
+class Plate(Component):
+    """A rigid plate (principal inertia diag(I) about body X = face normal, Y, Z) with faces at
+    -l and +l along body X: surface1 (axes R diag(-1, -1, 1), outward -X) and surface2 (axes R)."""
+
+    type_name = "Plate"
+
+    def __init__(self, name, m, I, l, g=G):
+        super().__init__(name)
+        m = self.parameter("m", m, "kg", "mass", positive)
+        I = ca.diag(self.parameter("I", list(I), "kg.m2", "principal inertia", positive, 3))
+        x, Rs = self.state("x", 3, "m", "mass centre"), self.state("R", 9, "1", "orientation")
+        v, w = self.state("v", 3, "m/s", "velocity"), self.state("w", 3, "rad/s", "angular velocity")
+        acc, dw = self.algebraic("acc", 3, "m/s2", ""), self.algebraic("dw", 3, "rad/s2", "")
+        R = unflat(Rs)
+        self.der(x, v)
+        self.der(Rs, flat(skew(w) @ R))
+        self.der(v, acc)
+        self.der(w, dw)
+        force, moment = m * G * E_Y, ca.SX.zeros(3)
+        for name_, offset, turn in (("surface1", -l, ca.diag(ca.DM([-1, -1, 1]))), ("surface2", l, ca.DM.eye(3))):
+            fr = self.port(Frame3D, name_)
+            arm = R @ ca.DM([offset, 0, 0])
+            for var, e in ((fr.r, x + arm), (fr.R, flat(R @ turn)), (fr.v, v + ca.cross(w, arm)), (fr.w, w),
+                           (fr.a, acc + ca.cross(dw, arm) + ca.cross(w, ca.cross(w, arm))), (fr.dw, dw)):
+                self.define(var, e)
+            force += fr.f
+            moment += fr.t + ca.cross(arm, fr.f)
+        J = R @ I @ R.T
+        self.equation(m * acc - force, "Newton")
+        self.equation(J @ dw + ca.cross(w, J @ w) - moment, "Euler")
+        self.energy = 0.5 * m * ca.dot(v, v) + 0.5 * ca.dot(w, J @ w) - m * G * x[1]
+
+
+class FixedFrame(Component):
+    """A fixed frame at r with axes R."""
+
+    type_name = "FixedFrame"
+
+    def __init__(self, name, r, R=np.eye(3)):
+        super().__init__(name)
+        fr = self.port(Frame3D, "frame")
+        zero = ca.DM.zeros(3)
+        for var, e in ((fr.r, ca.DM(r)), (fr.R, flat(ca.DM(R))), (fr.v, zero), (fr.w, zero), (fr.a, zero),
+                       (fr.dw, zero)):
+            self.define(var, e)
+
+
+M_PLATE, I_PLATE, L_PLATE, ABOVE, PRESS = 0.01, (2.67e-6, 1.3e-6, 1.4e-6), 0.0025, 0.005, 1e-3
+
+
+def pinched_plate(spins, theta_rate0=2.0, T=1.0, N=201):
+    """The plate between two fixed tip centres ABOVE the mass centre, pressed by PRESS each (tip i's
+    spin option spins[i - 1]), started swinging about the line through the contacts at
+    theta' = theta_rate0. -> (time, theta, result)."""
+    s = System("pinch")
+    s.add(Plate("plate", M_PLATE, I_PLATE, L_PLATE))
+    for i, side in ((1, -1), (2, 1)):
+        s.add(FixedFrame(f"centre{i}", [side * (L_PLATE + R_TIP - PRESS), -ABOVE, 0.0]))
+        s.add(SoftTip3D(f"tip{i}", r=R_TIP, k=K, c=C, alpha=ALPHA, spin=spins[i - 1]))
+        s.connect(f"centre{i}.frame", f"tip{i}.frame_a")
+        s.connect(f"tip{i}.frame_b", f"plate.surface{i}")
+    fl = s.flatten()
+    ix = {n: k for k, n in enumerate(fl.x_names)}
+    x0 = np.zeros(len(fl.x_names))
+    x0[[ix[f"plate.R[{j + 1}]"] for j in range(9)]] = np.eye(3).ravel()
+    x0[ix["plate.w[1]"]] = theta_rate0
+    x0[ix["plate.v[3]"]] = ABOVE * theta_rate0        # w x (centre - contact line): rolls, no slip
+    sim = Simulator(fl, SolverOptions(), {"E": fl.energy})
+    res = sim.run(x0, algebraic_state(fl, x0, fl.p_values), fl.p_values, T, N)
+    assert res.status == "ok", res.message
+    theta = np.arctan2(res["plate.R[6]"], res["plate.R[5]"])       # rotation about x: R[2,1], R[1,1]
+    return res.time, theta, res
+
+
+def pendulum(xi, theta_rate0, t):
+    """The plate as a pendulum about the contact line: J theta'' = -m g e sin theta - 2 xi theta'."""
+    from scipy.integrate import solve_ivp
+    J = I_PLATE[0] + M_PLATE * ABOVE ** 2
+    sol = solve_ivp(lambda _, y: [y[1], (-M_PLATE * G * ABOVE * math.sin(y[0]) - 2 * xi * y[1]) / J],
+                    (0, t[-1]), [0.0, theta_rate0], t_eval=t, rtol=1e-12, atol=1e-14)
+    return sol.y[0]
+
+
+@pytest.mark.parametrize("spin", ["free", "viscous"])
+def test_pinched_plate_swings_about_the_contact_line_as_a_pendulum(spin):
+    """Rolling forbids no turn about the line through both contacts (its material points there do not
+    move): with spin free the plate is an undamped pendulum about it (nothing dissipates), with spin
+    viscous a damped one, damping 2 c r dx^2 (both tips). The 3-D model equals the pendulum ODE."""
+    t, theta, res = pinched_plate((spin, spin))
+    xi = C * R_TIP * PRESS ** 2 if spin == "viscous" else 0.0
+    np.testing.assert_allclose(theta, pendulum(xi, 2.0, t), atol=2e-8)
+    swing = 0.5 * (I_PLATE[0] + M_PLATE * ABOVE ** 2) * 2.0 ** 2          # its kinetic energy at t = 0
+    if spin == "free":          # only the Baumgarte residue of the rolling constraints
+        assert np.max(np.abs(res["dissipated"])) < 1e-7 * swing
+        assert np.max(np.abs(theta[t > 0.8])) > 0.9 * np.max(np.abs(theta))
+    else:
+        assert np.max(np.abs(theta[t > 0.8])) < 0.15 * np.max(np.abs(theta))
+        assert res["dissipated"][-1] > 0.9 * swing
+    W = res["E"] - res["E"][0] + res["dissipated"]
+    assert np.max(np.abs(W)) < 1e-6 * swing                            # IDAS tolerance
+
+
+def test_pinched_plate_cannot_swing_with_locked_spin():
+    """spin: locked at one tip (at both the two spin constraints would be one: only the sum of the
+    two moments about the contact line is determined): the swing rate decays at alpha
+    (theta' = theta'_0 e^(-alpha t)), the plate stops at theta'_0 / alpha."""
+    t, theta, res = pinched_plate(("locked", "free"), T=0.2, N=101)
+    np.testing.assert_allclose(theta, 2.0 / ALPHA * (1 - np.exp(-ALPHA * t)), atol=1e-8)
