@@ -556,3 +556,11 @@ def test_pinched_plate_cannot_swing_with_locked_spin():
     (theta' = theta'_0 e^(-alpha t)), the plate stops at theta'_0 / alpha."""
     t, theta, res = pinched_plate(("locked", "free"), T=0.2, N=101)
     np.testing.assert_allclose(theta, 2.0 / ALPHA * (1 - np.exp(-ALPHA * t)), atol=1e-8)
+
+
+def test_locked_spin_at_both_tips_of_one_contact_line_is_redundant():
+    """Two locked tips holding one plate between fixed centres state the same constraint twice
+    (omega_x = 0): the multipliers are not determined, and the consistent initialisation says so."""
+    from blindgrasp.components import InitializationError
+    with pytest.raises(InitializationError, match="singular"):
+        pinched_plate(("locked", "locked"), T=0.01, N=2)
