@@ -45,8 +45,8 @@ class ContactModes:
     def check_friction(self, mu_s, mu_k):
         """ModelError naming this tip unless 0 <= mu_k <= mu_s (checked again at every run's start)."""
         if not 0 <= mu_k <= mu_s:
-            raise ModelError(f"component '{self.name}' ({self.type_name}): parameter 'mu_k' = {mu_k!r} must lie in "
-                             f"[0, mu_s] (mu_s = {mu_s!r}): kinetic friction cannot exceed static friction")
+            raise ModelError(f"component '{self.name}' ({self.type_name}): parameter 'mu_k' = {mu_k!r} must lie "
+                             f"in [0, mu_s] (mu_s = {mu_s!r}): kinetic friction cannot exceed static friction")
 
     def mode_name(self, ctx) -> str:
         """rolling | stick | slip | separated, from the discrete states."""

@@ -353,7 +353,8 @@ def test_initial_slip_decays_at_alpha_and_the_ball_rolls_on(viscous):
     rho2 = (R_TIP - DX0) ** 2
     v_end = vec(res, "ball.v")[-1]
     np.testing.assert_allclose(v_end, v0 * rho2 / (rho2 + I_BALL / M_BALL), rtol=1e-7, atol=1e-12)
-    np.testing.assert_allclose(v_end, np.cross(vec(res, "ball.w")[-1], (R_TIP - DX0) * FLOOR[:, 0]), rtol=1e-7, atol=1e-12)
+    rolls = np.cross(vec(res, "ball.w")[-1], (R_TIP - DX0) * FLOOR[:, 0])        # w x (x_0 - c)
+    np.testing.assert_allclose(v_end, rolls, rtol=1e-7, atol=1e-12)
     assert res["tip.friction_ratio"][0] > 0          # the constraint force did the work
     assert res["dissipated"][-1] > 0
 
