@@ -15,8 +15,7 @@ from .sources import ConstantTorque, FreeFrame
 from .system import FlatSystem, System
 
 COMPONENT_TYPES = {cls.type_name: cls for cls in (PlanarFinger, SoftTip, RigidObject2D,
-                                                   BlindGraspController, ConstantTorque, FreeFrame,
-                                                   BlindGraspController3D)}
+                                                   BlindGraspController, ConstantTorque, FreeFrame)}
 
 __all__ = ["BlindGraspController", "ConstantTorque", "COMPONENT_TYPES", "FlatSystem", "FreeFrame",
            "Frame2D", "Frame3D", "InitializationError", "JointSensorInput", "JointSensorOutput", "JointTorqueInput",

@@ -6,14 +6,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from blindgrasp.components import BlindGraspController, ConstantTorque, ModelError, System
+from blindgrasp.components import ConstantTorque, GraspController, ModelError, System
 from blindgrasp.components.ports import JointTorqueInput
 
 from .problem import Problem
 
 
 def plant_system(problem: Problem, exclude: Sequence[str] | None = None) -> tuple[System, dict[str, str]]:
-    """The problem's system without the components `exclude` (default: its BlindGraspControllers).
+    """The problem's system without the components `exclude` (default: its blind-grasp controllers).
 
     Every joint-torque input those components drove gets a ConstantTorque source named
     `<component>_<port>`; sensor outputs they read stay open. Returns the system and the map
@@ -21,7 +21,7 @@ def plant_system(problem: Problem, exclude: Sequence[str] | None = None) -> tupl
     component or a connection across the cut that is not a joint torque."""
     full = problem.build()
     if exclude is None:
-        exclude = [n for n, c in full.components.items() if isinstance(c, BlindGraspController)]
+        exclude = [n for n, c in full.components.items() if isinstance(c, GraspController)]
     unknown = [n for n in exclude if n not in full.components]
     if unknown:
         raise ModelError(f"{problem.source}: cannot exclude unknown component(s) {', '.join(unknown)}")
