@@ -41,12 +41,14 @@ def controller_spec(ctrl: GraspController, experiment=(0.0, 5.0, 1e-3)) -> FmuSp
     for i, port in enumerate(ctrl.ports[f"sensor{k}"] for k in (1, 2)):
         n = port.size
         start = len(inputs)
-        inputs += [FmuVariable(f"finger{i + 1}.q[{k + 1}]", f"joint angle {k + 1} of finger {i + 1}", "rad")
+        base = getattr(ctrl.geometries[i], "base_joint", False)      # a 3-D finger's q_20 comes first
+        joint = [f"{k + 1} of finger {i + 1}" + (" (base joint, about the vertical)" if base and k == 0 else "")
+                 for k in range(n)]
+        inputs += [FmuVariable(f"finger{i + 1}.q[{k + 1}]", f"joint angle {joint[k]}", "rad") for k in range(n)]
+        inputs += [FmuVariable(f"finger{i + 1}.qd[{k + 1}]", f"joint velocity {joint[k]}", "rad/s")
                    for k in range(n)]
-        inputs += [FmuVariable(f"finger{i + 1}.qd[{k + 1}]", f"joint velocity {k + 1} of finger {i + 1}",
-                               "rad/s") for k in range(n)]
-        outputs += [FmuVariable(f"finger{i + 1}.u[{k + 1}]", f"joint torque {k + 1} of finger {i + 1} (eq. {eqs[1]})",
-                                "N.m") for k in range(n)]
+        outputs += [FmuVariable(f"finger{i + 1}.u[{k + 1}]", f"joint torque {joint[k]} (eq. {eqs[1]})", "N.m")
+                    for k in range(n)]
         captured += [(FmuVariable(f"finger{i + 1}.q0[{k + 1}]",
                                   f"q_{i + 1}(0)[{k + 1}]: joint angle captured at the end of initialisation "
                                   f"(eqs. {eqs[2]})", "rad"), start + k) for k in range(n)]

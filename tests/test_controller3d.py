@@ -307,6 +307,10 @@ def test_fmu_variables_are_named_as_in_2d(fmu3, ctrl3):
     inputs = [mv.name for mv in md.modelVariables if mv.causality == "input"]
     assert inputs == (["finger1.q[1]", "finger1.q[2]", "finger1.qd[1]", "finger1.qd[2]"]
                       + [f"finger2.q[{k}]" for k in (1, 2, 3)] + [f"finger2.qd[{k}]" for k in (1, 2, 3)])
+    described = {mv.name: mv.description for mv in md.modelVariables}
+    assert "base joint" in described["finger2.q[1]"] and "base joint" in described["finger2.u[1]"]
+    assert "base joint" not in described["finger1.q[1]"] + described["finger2.q[2]"]
+    assert "eq. 52" in described["finger1.u[1]"] and "53-56" in described["finger1.q0[1]"]
     params = [mv.name for mv in md.modelVariables if mv.causality == "parameter"]
     assert params[:14] == ["f_d", "c[1]", "c[2]", "c_q20", "gamma_M", "gamma_N[1]", "gamma_N[2]", "gamma_N0",
                            "M_hat0", "N_hat0[1]", "N_hat0[2]", "N_hat0[3]", "g", "radii[1]"]
