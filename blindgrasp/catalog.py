@@ -17,11 +17,11 @@ from .errors import suggest
 from .scenario import ScenarioModel, constructor_parameters
 
 # Values for a type's required constructor arguments, to build the instance that shows its
-# parameters' units: a 2-link finger, the paper's tip and object (Table I), unit gains; per type
-# what differs (3-D: Table III's inertia triples, a 5 mm plate, Table IV's base-joint gains).
+# parameters' units: a 2-link finger, the paper's tip and object (Table I), unit gains.
 EXAMPLE = {"lengths": [0.065, 0.065], "masses": [0.045, 0.040], "inertias": [1.584e-5, 1.408e-5],
            "r": 0.01, "k": 3.0e5, "c": 1.0, "M": 0.04, "I": 1.248e-5, "l1": 0.013, "l2": 0.023,
            "h": 0.05, "radii": 0.01, "f_d": 1.0, "gamma_M": 0.01, "gamma_N": 0.001, "u": 0.0}
+# Where a type's argument has another shape than EXAMPLE's: per type, over EXAMPLE (Table III).
 EXAMPLE_OF = {
     "SpatialFinger": {"inertias": [[5.625e-7, 1.613e-5, 1.613e-5], [4.375e-7, 1.254e-5, 1.254e-5]]},
     "RigidObject3D": {"M": 6.667e-3, "inertia": [1.89e-6, 5.14e-7, 1.40e-6], "l1": 2.5e-3, "l2": 2.5e-3,
@@ -216,9 +216,6 @@ def components(args) -> int:
 
 # -- schema ------------------------------------------------------------------------------------
 _QUANTITY = {"anyOf": [{"type": "number"}, {"type": "string", "pattern": r"^\s*[-+0-9.eE]+\s*(deg)?\s*$"}]}
-# a parameter's value: a quantity, a list of them, or a list of lists (SpatialFinger's inertia triples)
-_VALUE = {"anyOf": [_QUANTITY, {"type": "array", "items": {"anyOf": [_QUANTITY, {"type": "array",
-                                                                                 "items": _QUANTITY}]}}]}
 
 
 def _component_schema(type_name: str) -> dict:
@@ -233,7 +230,7 @@ def _component_schema(type_name: str) -> dict:
         if name in getattr(cls, "references", ()):
             prop = {"type": "array", "items": {"type": "string"}, "description": "component names"}
         elif subkeys and not ps:
-            item = _VALUE
+            item = {"anyOf": [_QUANTITY, {"type": "array", "items": _QUANTITY}]}
             prop = {"type": "object", "properties": {k: item for k in subkeys}, "additionalProperties": False}
         elif name == "handedness":
             prop = {"enum": [1, -1], "description": "joint sense: +1, or -1 mirrored"}
@@ -241,17 +238,26 @@ def _component_schema(type_name: str) -> dict:
             prop = {"type": "boolean", "description": OPTIONS.get(name, "a switch (structural)")}
         elif name in getattr(cls, "structural", ()) or isinstance(default, str):
             prop = {"type": "string", "description": "a word that chooses the equations (structural)"}
+        elif _nested(EXAMPLE_OF.get(type_name, {}).get(name)):        # one tuple per link: [[...], ...]
+            n = len(EXAMPLE_OF[type_name][name][0])
+            prop = {"type": "array", "items": {"type": "array", "items": _QUANTITY, "minItems": n, "maxItems": n}}
+            if ps:
+                prop["description"] = f"{ps[0].description} [{ps[0].unit}]"
         else:
-            prop = dict(_VALUE)
+            prop = {"anyOf": [_QUANTITY, {"type": "array", "items": _QUANTITY}]}
             if ps:
                 prop["description"] = f"{ps[0].description} [{ps[0].unit}]"
         if default is inspect.Parameter.empty:
             required.append(name)
-        elif isinstance(default, (int, float, list, tuple)):
+        elif isinstance(default, (int, float, list, tuple)) and not isinstance(default, bool):
             prop["default"] = list(default) if isinstance(default, tuple) else default
         props[name] = prop
     return {"type": "object", "title": type_name, "description": doc[0] if doc else "",
             "properties": props, "required": required, "additionalProperties": False}
+
+
+def _nested(value) -> bool:
+    return isinstance(value, list) and bool(value) and all(isinstance(v, list) for v in value)
 
 
 def _nullable(prop: dict) -> dict:
