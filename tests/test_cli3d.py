@@ -1,7 +1,7 @@
 """What a user sees of a 3-D run (Sec. VI): the Fig. 6/7 panels, the joints figure, the pinch on 3-D
 axes, results.csv with a unit for every column, the judged summary, and validate/show/components/
-schema on a 3-D scenario. One short run (tests/scenarios3d/pinch3d.yaml, 0.2 s, the right finger's
-plane turned 4 deg about the vertical) is shared by the figure and animation tests."""
+schema on a 3-D scenario. One short run of scenarios/paper_3d.yaml (0.2 s, the right finger's plane
+turned 4 deg about the vertical at the start) is shared by the figure and animation tests."""
 import json
 import re
 import subprocess
@@ -25,9 +25,10 @@ from blindgrasp.scenario import Scenario
 from blindgrasp.solver.diagnostics3d import PANELS_3D
 from blindgrasp.solver.figures import fig6_figure, joints_figure
 
-HERE = Path(__file__).resolve().parent
-PINCH = HERE / "scenarios3d" / "pinch3d.yaml"
-SETS = ["components.tip2.c=250"]          # an override, so that the titles must show it
+ROOT = Path(__file__).resolve().parent.parent
+PAPER_3D = ROOT / "scenarios" / "paper_3d.yaml"
+SHORT = ["simulation.stop_time=0.2", "simulation.output_interval=0.002", "solver.jit=false"]
+SETS = [*SHORT, "initial.values.finger2.q[1]=4 deg"]     # q_20(0): finger 2 out of the plane z = 0
 TYPES_3D = ("SpatialFinger", "SoftTip3D", "RigidObject3D", "BlindGraspController3D")
 
 
@@ -37,7 +38,7 @@ def cli(*args):
 
 @pytest.fixture(scope="module")
 def run3d():
-    scenario = Scenario.load(PINCH, SETS)
+    scenario = Scenario.load(PAPER_3D, SETS)
     prepared = prepare(scenario)
     result = prepared.simulate()
     assert result.ok, result.message
@@ -109,7 +110,7 @@ def _base(line):
 
 def test_first_frame_draws_the_fingers_where_the_kinematics_puts_them(run3d):
     _, prepared, result = run3d
-    scene = Pinch3D(prepared, result, "pinch3d")
+    scene = Pinch3D(prepared, result, "paper_3d")
     scene.draw(0)
     assert set(scene.links) == {"finger1", "finger2"}
     for finger, line in scene.links.items():
@@ -154,33 +155,36 @@ def test_the_animation_moves_with_the_run(run3d, tmp_path):
 # -- the command line ---------------------------------------------------------------------------
 def test_run_writes_the_3d_outputs_with_a_unit_for_every_column(tmp_path):
     out = tmp_path / "out"
-    p = cli("run", PINCH, "-o", out, "--plots", "--animate", "--no-progress")
-    assert p.returncode in (0, 1), p.stdout + p.stderr           # judged: converged or not settled in 0.2 s
+    p = cli("run", PAPER_3D, "-o", out, "--plots", "--animate", "--no-progress", *[a for s in SHORT for a in ("--set", s)])
+    assert p.returncode == 1, p.stdout + p.stderr                # judged: 0.2 s of 400 s does not settle
     assert {f.name for f in out.iterdir()} == {"results.csv", "results.units.json", "summary.json",
                                                "scenario.yaml", "fig6.png", "joints.png", "pinch.gif"}
     cols = read_csv(out / "results.csv")
     units = json.loads((out / "results.units.json").read_text())["units"]
     assert list(units) == list(cols)
     assert not [n for n, u in units.items() if not u]
+    names, plotted = list(cols), list(dict.fromkeys(c for _, columns, _ in PANELS_3D for c in columns))
+    states = names.index("object.w[3]") + 1               # time, the states, then the panels' columns
+    assert names[0] == "time" and names[states:states + len(plotted)] == plotted
     expected = {"time": "s", "finger2.q[1]": "rad", "object.quat[1]": "1", "object.R[5]": "1",
                 "object.w[2]": "rad/s", "tip1.lambda[2]": "N", "tip1.lambda_Z": "N", "tip2.f": "N",
                 "delta_lambdaZ1": "N", "delta_N0": "N", "delta_M": "kg", "S_Y": "N.m", "W": "J",
                 "controller.N_hat0": "N", "finger2.torque.u[1]": "N.m", "tip1.friction_ratio": "1"}
     assert {n: units[n] for n in expected} == expected
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["outcome"] in ("converged", "not_settled") and summary["contact_kept"]
+    assert summary["outcome"] == "not_settled" and summary["contact_kept"]
     assert summary["min_normal_force"] == pytest.approx(min(cols["tip1.f"][1:].min(), cols["tip2.f"][1:].min()))
     assert {"delta_lambdaY1", "delta_N0", "S_Z"} <= set(summary["settling_time"])
     assert "fig6.png" in summary["files"] and "figures_error" not in summary
-    assert "pinch3d: " in p.stdout and "contact   min f" in p.stdout
+    assert p.stdout.startswith("paper_3d: NOT SETTLED") and "contact   min f" in p.stdout
     again = cli("validate", out / "scenario.yaml")                       # what was run, runnable again
     assert again.returncode == 0, again.stderr
 
 
 def test_validate_and_show_a_3d_scenario():
-    p = cli("validate", PINCH)
+    p = cli("validate", PAPER_3D)
     assert p.returncode == 0 and re.search(r"25 states, 15 algebraic variables", p.stdout), p.stdout + p.stderr
-    p = cli("show", PINCH, "--set", "components.controller.radii=[0.012, 0.01]")
+    p = cli("show", PAPER_3D, "--set", "components.controller.radii=[0.012, 0.01]")
     assert p.returncode == 0, p.stderr
     text = p.stdout
     assert re.search(r"^  finger2: SpatialFinger$", text, re.M)
@@ -211,7 +215,7 @@ def test_components_documents_the_3d_types():
 def test_schema_takes_the_3d_scenario_and_refuses_a_wrong_switch():
     validator = jsonschema.Draft202012Validator(schema_dict())
     import yaml
-    data = yaml.safe_load(PINCH.read_text())
+    data = yaml.safe_load(PAPER_3D.read_text())
     assert not list(validator.iter_errors(data))
     bad = json.loads(json.dumps(data))
     bad["components"]["finger2"]["base_joint"] = "yes"

@@ -249,8 +249,8 @@ EXPECTED = {
     "empty_name.yaml": ["empty_name.yaml:3: name: String should have at least 1 character, got ''"],
     "infinite_parameter.yaml": ["infinite_parameter.yaml:4: components.tip1.c", "'c' = inf [N.s/m2] is not "
                                 "physical"],
-    # 3-D (they extend tests/scenarios3d/pinch3d.yaml)
-    "frame3d_to_frame2d.yaml": ["frame3d_to_frame2d.yaml: connections[1] (from ", "pinch3d.yaml:",
+    # 3-D (they extend scenarios/paper_3d.yaml)
+    "frame3d_to_frame2d.yaml": ["frame3d_to_frame2d.yaml: connections[1] (from ", "paper_3d.yaml:",
                                 "connect(finger1.tip, tip1.frame_a)",
                                 "a Frame3D port cannot be connected to a Frame2D port"],
     "spatial_inertia_shape.yaml": ["spatial_inertia_shape.yaml:4: components.finger1.inertias", "(SpatialFinger)",

@@ -1,4 +1,4 @@
 # A 2-D SoftTip between a SpatialFinger (Frame3D tip) and a RigidObject3D: the port types differ.
-extends: ../scenarios3d/pinch3d.yaml
+extends: ../../scenarios/paper_3d.yaml
 components:
-  tip1: {type: SoftTip}
+  tip1: {type: SoftTip, spin: null}

@@ -1,4 +1,4 @@
 # A plate of 1e300 kg: physical, but absurd for a hand.
-extends: ../scenarios3d/pinch3d.yaml
+extends: ../../scenarios/paper_3d.yaml
 components:
   object: {M: 1.0e300}

@@ -1,4 +1,4 @@
 # A negative principal inertia of the plate is not physical.
-extends: ../scenarios3d/pinch3d.yaml
+extends: ../../scenarios/paper_3d.yaml
 components:
   object: {inertia: [-1.889e-6, 5.139e-7, 1.403e-6]}

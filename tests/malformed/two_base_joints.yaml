@@ -1,4 +1,4 @@
 # Both fingers with a base joint: the 3-D law has one base-joint estimator N_0.
-extends: ../scenarios3d/pinch3d.yaml
+extends: ../../scenarios/paper_3d.yaml
 components:
   finger1: {base_joint: true}

@@ -1,4 +1,4 @@
 # An unknown choice of the moment about the contact normal.
-extends: ../scenarios3d/pinch3d.yaml
+extends: ../../scenarios/paper_3d.yaml
 components:
   tip2: {spin: stiff}
