@@ -25,6 +25,7 @@ EXAMPLE = {"lengths": [0.065, 0.065], "masses": [0.045, 0.040], "inertias": [1.5
 EXAMPLE_OF = {"SpatialFinger": {"inertias": [[5.625e-7, 1.613e-5, 1.613e-5], [4.375e-7, 1.254e-5, 1.254e-5]]},
               "RigidObject3D": {"M": 6.667e-3, "inertia": [1.89e-6, 5.14e-7, 1.40e-6], "l1": 2.5e-3,
                                 "l2": 2.5e-3, "depth": 0.03}}
+EXAMPLE_OF["BlindGraspController3D"] = {"c_q20": 0.006, "gamma_N0": 0.001}      # Table IV
 
 
 def example(cls):
@@ -32,9 +33,9 @@ def example(cls):
     kwargs, values = {}, {**EXAMPLE, **EXAMPLE_OF.get(cls.type_name, {})}
     for name, default in constructor_parameters(cls).items():
         if name in getattr(cls, "references", ()):
-            finger = COMPONENT_TYPES["PlanarFinger"]
-            kwargs[name] = [finger(f"finger{i}", EXAMPLE["lengths"], EXAMPLE["masses"], EXAMPLE["inertias"])
-                            for i in (1, 2)]
+            kind = getattr(cls, "finger_type", "PlanarFinger")      # what the controller knows
+            finger, fv = COMPONENT_TYPES[kind], {**EXAMPLE, **EXAMPLE_OF.get(kind, {})}
+            kwargs[name] = [finger(f"finger{i}", fv["lengths"], fv["masses"], fv["inertias"]) for i in (1, 2)]
         elif default is inspect.Parameter.empty:
             if name not in values:
                 return None
