@@ -6,27 +6,37 @@
 * the law is damping plus the negative gradient of one potential V(q) (what makes the closed-loop
   energy non-increasing, eq. 30 in 3-D): symmetric stiffness, and -dV/dq of the potential written out;
 * the estimators start at their initial values and integrate joint motion (eqs. 53, 54, 56);
-* the exported FMU (FMI 2 and 3) equals the symbolic law to 1e-12 over 1000 random states;
+* in closed loop with two SpatialFingers (tips free), W = K + P + V falls exactly by the damping
+  losses (eq. 30 without the object), with the base joint turning;
+* the exported FMU (FMI 2 and 3) equals the symbolic law to 1e-12 over 1000 random states, its
+  directional derivatives du/dy too; `blindgrasp export-controller` exports a 3-D scenario's law;
 * bad input is refused with a ModelError that says what was expected.
 """
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 import pytest
+import yaml
 from fmpy import extract
+from fmpy.model_description import read_model_description
 from fmpy.validation import validate_fmu
+from scipy.integrate import cumulative_simpson
 
-from blindgrasp.components import (BlindGraspController, BlindGraspController3D, Frame3D,
-                                   JointSensorOutput, JointTorqueInput, ModelError, PlanarFinger, System)
+from blindgrasp.components import (BlindGraspController, BlindGraspController3D, FreeFrame3D, ModelError,
+                                   PlanarFinger, SoftTip3D, SpatialFinger, System)
 from blindgrasp.components import kinematics as kin2
-from blindgrasp.components.component import Component
 from blindgrasp.components import kinematics3d as kin3
-from blindgrasp.components.parameters import finite, positive
 from blindgrasp.fmu.controller import controller_of, controller_spec
+from blindgrasp.errors import ScenarioError
 from blindgrasp.fmu.export import export_function
+from blindgrasp.scenario import Scenario
+from blindgrasp.solver import InitialSpec, Problem, prepare
+from blindgrasp.solver.simulate import SolverOptions
 from fmi_instance import FmiInstance
 from test_controller_fmu import assert_matches_law
 
@@ -39,38 +49,16 @@ GAINS = dict(f_d=0.7, c=[0.006, 0.004], gamma_M=0.01, gamma_N=[0.001, 0.002], M_
 GAINS3 = dict(GAINS, c_q20=0.005, gamma_N0=0.003)
 
 
-class StandInFinger(Component):
-    """The SpatialFinger interface the law reads (parameters, geometry, n, ports), no dynamics."""
-
-    type_name = "SpatialFinger"
-
-    def __init__(self, name, lengths, masses, com, base, handedness=1, base_joint=False):
-        super().__init__(name)
-        n = len(lengths)
-        l = self.parameter("lengths", lengths, "m", "link lengths", positive, n)
-        self.parameter("masses", masses, "kg", "link masses", positive, n)
-        c = self.parameter("com", com, "1", "mass-centre fractions", finite, n)
-        b = self.parameter("base", base, "m", "base", finite, 3)
-        self.geometry = kin3.SpatialChainGeometry(l, c, b, handedness, base_joint)
-        self.n = n + base_joint
-        self.port(Frame3D, "tip")
-        self.port(JointSensorOutput, "sensor", size=self.n)
-        self.port(JointTorqueInput, "torque", size=self.n)
+I_XYZ = [[5.625e-7, 1.613e-5, 1.613e-5], [4.375e-7, 1.254e-5, 1.254e-5]]     # (I_X, I_Y, I_Z), Table III
 
 
-class StandInTip(Component):
-    """Something with a radius r on a Frame3D: what the law's radii bind to."""
-
-    type_name = "SoftTip3D"
-
-    def __init__(self, name, r):
-        super().__init__(name)
-        self.parameter("r", r, "m", "tip radius", positive)
-        self.port(Frame3D, "frame_a")
+def spatial_finger(name, f, base_joint=False):
+    return SpatialFinger(name, f["lengths"], f["masses"], I_XYZ, base=f["base"], com=f["com"],
+                         handedness=f["handedness"], base_joint=base_joint, base_inertia=2e-6 if base_joint else 0.0)
 
 
 def spatial_fingers(base_joint2=True):
-    return (StandInFinger("finger1", **F1), StandInFinger("finger2", **F2, base_joint=base_joint2))
+    return spatial_finger("finger1", F1), spatial_finger("finger2", F2, base_joint2)
 
 
 def planar_fingers():
@@ -237,7 +225,7 @@ def test_estimators_start_at_their_initial_values_and_follow_the_joints():
 def test_knowledge_is_bound_to_the_fingers_and_the_tips():
     s = System("s")
     f1, f2 = (s.add(f) for f in spatial_fingers())
-    t1, t2 = s.add(StandInTip("tip1", 0.011)), s.add(StandInTip("tip2", 0.019))
+    t1, t2 = s.add(SoftTip3D("tip1", 0.011, 3e5, 1000.0)), s.add(SoftTip3D("tip2", 0.019, 3e5, 1000.0))
     s.connect(f1["tip"], t1["frame_a"])
     s.connect(f2["tip"], t2["frame_a"])
     gains = {k: v for k, v in GAINS3.items() if k != "radii"}
@@ -300,7 +288,6 @@ def test_fmu_equals_the_law_over_1000_random_states(fmu3, ctrl3):
 
 
 def test_fmu_variables_are_named_as_in_2d(fmu3, ctrl3):
-    from fmpy.model_description import read_model_description
     v, path, _ = fmu3
     md = read_model_description(str(path))
     assert md.coSimulation.modelIdentifier == "BlindGraspController3D"
@@ -365,7 +352,7 @@ def test_wrong_fingers_are_refused():
              fingers=[p1, f2], **GAINS3)
     with pytest.raises(ModelError, match=r"must be two PlanarFinger components .*'finger2' \(SpatialFinger\)"):
         BlindGraspController("ctrl", [p1, f2], **GAINS)
-    both = StandInFinger("finger1b", **F1, base_joint=True)
+    both = spatial_finger("finger1b", F1, base_joint=True)
     _refused(r"fingers finger1b and finger2 both have a base joint.*at most one", fingers=[both, f2], **GAINS3)
 
 
@@ -381,3 +368,112 @@ def test_bad_gains_are_refused(key, value, expected):
 def test_gravity_compensation_must_be_a_switch():
     _refused(r"'gravity_compensation' must be true or false, got 'yes'", fingers=list(spatial_fingers()),
              **GAINS3, gravity_compensation="yes")
+
+
+# ---------------------------------------------------------------- closed loop
+
+def _free_fingers(gravity_compensation):
+    """The law on two SpatialFingers whose tips touch nothing (no object): the closed loop is the
+    fingers' Lagrangian dynamics with u of eq. (52), in 3-D (q_20(0) = 0.3 rad)."""
+    def build():
+        s = System("free3d")
+        f1 = s.add(SpatialFinger("finger1", F1["lengths"], F1["masses"], I_XYZ, base=F1["base"], com=F1["com"]))
+        f2 = s.add(SpatialFinger("finger2", F2["lengths"], F2["masses"], I_XYZ, base=F2["base"], com=F2["com"],
+                                 handedness=-1, base_joint=True, base_inertia=2e-6))
+        for k in (1, 2):
+            s.add(FreeFrame3D(f"end{k}"))
+            s.connect(f"finger{k}.tip", f"end{k}.frame")
+        s.add(BlindGraspController3D("controller", [f1, f2], **{**GAINS3, "f_d": 0.1}, N_hat0=[0.01, -0.02, 0.03],
+                                     gravity_compensation=gravity_compensation))
+        for k in (1, 2):
+            s.connect(f"finger{k}.sensor", f"controller.sensor{k}")
+            s.connect(f"controller.torque{k}", f"finger{k}.torque")
+        return s
+    q0 = {"finger1.q[1]": -0.3, "finger1.q[2]": 0.9, "finger2.q[1]": 0.3, "finger2.q[2]": 0.4, "finger2.q[3]": 0.8}
+    return prepare(Problem("free3d", build, InitialSpec(q0), SolverOptions(), 1.0, 5e-4)).simulate()
+
+
+@pytest.mark.parametrize("gravity_compensation", [False, True])
+def test_closed_loop_energy_is_non_increasing(gravity_compensation):
+    """W = K + P + V (eq. 31 without the object; V the law's potential, P cancelled by the
+    compensation when on) obeys dW/dt = -q'^T C q' (eq. 30): W(t) - W(0) = -integral of the
+    controller's damping_power, to 1e-5 of what was dissipated (IDAS tolerances, quadrature of
+    samples 0.5 ms apart), and W never rises."""
+    r = _free_fingers(gravity_compensation)
+    assert r.ok, r.message
+    x = [np.c_[[r[f"finger{i}.tip.r[{k}]"] for k in (1, 2, 3)]].T for i in (1, 2)]
+    fd, rr, gN, gN0 = 0.1, GAINS["radii"], GAINS["gamma_N"], GAINS3["gamma_N0"]
+    V = (fd / (2 * (rr[0] + rr[1])) * np.sum((x[0] - x[1]) ** 2, axis=1)
+         + GAINS["gamma_M"] / 2 * r["controller.M_hat"] ** 2 + gN[0] / 2 * r["controller.N_hat1"] ** 2
+         + gN[1] / 2 * r["controller.N_hat2"] ** 2 + gN0 / 2 * r["controller.N_hat0"] ** 2)
+    W = r["E"] + V - (r["finger1.P"] + r["finger2.P"] if gravity_compensation else 0.0)
+    lost = cumulative_simpson(r["controller.damping_power"], x=r.time, initial=0.0)
+    assert lost[-1] > 1e-4                                        # the loop really moved and damped
+    assert np.abs(W - W[0] + lost).max() <= 1e-5 * lost[-1]
+    assert np.diff(W).max() <= 1e-8 * lost[-1]
+    assert np.ptp(r["finger2.q[1]"]) > 0.01                        # the base joint turned: 3-D motion
+
+
+# ---------------------------------------------------------------- scenario files and the CLI
+
+def _scenario(tmp_path, **controller):
+    """A 3-D scenario file: the two fingers above, tips free, the law with Table IV-like gains."""
+    def finger(f, base_joint):
+        return {"type": "SpatialFinger", "lengths": f["lengths"], "masses": f["masses"], "inertias": I_XYZ,
+                "com": f["com"], "base": f["base"], "handedness": f["handedness"], "base_joint": base_joint}
+    doc = {"name": "law3d_free",
+           "components": {"finger1": finger(F1, False), "finger2": finger(F2, True),
+                          "end1": {"type": "FreeFrame3D"}, "end2": {"type": "FreeFrame3D"},
+                          "controller": {"type": "BlindGraspController3D", "fingers": ["finger1", "finger2"],
+                                         "f_d": 0.1, "c": [0.006, 0.006], "c_q20": 0.006, "gamma_M": 0.001,
+                                         "gamma_N": [0.001, 0.001], "gamma_N0": 0.001, "radii": [0.01, 0.01],
+                                         "gravity_compensation": True, **controller}},
+           "connections": [["finger1.tip", "end1.frame"], ["finger2.tip", "end2.frame"],
+                           ["finger1.sensor", "controller.sensor1"], ["finger2.sensor", "controller.sensor2"],
+                           ["controller.torque1", "finger1.torque"], ["controller.torque2", "finger2.torque"]],
+           "simulation": {"stop_time": 2.0, "output_interval": 0.01}}
+    path = tmp_path / "law3d_free.yaml"
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return path
+
+
+def test_export_controller_cli_on_a_3d_scenario(tmp_path):
+    """`blindgrasp export-controller` on a 3-D scenario: a valid FMU of the scenario's law (its
+    parameters start at the file's values), equal to the law at random states (FMI 3 here; both
+    versions of the same export are checked in-process above)."""
+    version = 3
+    path = _scenario(tmp_path, M_hat0=0.004, N_hat0=[0.0, 0.001, 0.002])
+    out = tmp_path / "controller3d.fmu"
+    p = subprocess.run([sys.executable, "-m", "blindgrasp.cli", "export-controller", str(path), "-o", str(out),
+                        "--fmi", str(version)], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert validate_fmu(str(out)) == []
+    md = read_model_description(str(out))
+    start = {mv.name: float(mv.start) for mv in md.modelVariables if mv.causality == "parameter"}
+    assert (start["N_hat0[3]"], start["M_hat0"], start["c_q20"], start["finger2.base[1]"]) == (0.002, 0.004, 0.006, 0.063)
+    assert float(md.defaultExperiment.stopTime) == 2.0
+    ctrl = controller_of(Scenario.load(path).build())
+    s = FmiInstance(version, out, Path(extract(str(out), str(tmp_path / "x"))), "cli")
+    try:
+        rng = np.random.default_rng(version)
+        Y = np.zeros((21, NY))
+        Y[:, Q_IDX], Y[:, QD_IDX] = rng.uniform(-2, 2, (21, 5)), rng.uniform(-3, 3, (21, 5))
+        s.init()
+        s.set(Y_VRS, Y[0])
+        s.exit_init()
+        got = []
+        for k, y in enumerate(Y[1:]):
+            s.set(Y_VRS, y)
+            s.step(k * 0.01, 0.01)
+            got.append(s.get(U_VRS))
+        assert_matches_law(got, np.array(ctrl.law.map(20)(Y[1:].T, ctrl.parameter_vector(), Y[0, Q_IDX])).T)
+    finally:
+        s.close()
+
+
+def test_scenario_errors_name_the_file_and_the_controller(tmp_path):
+    with pytest.raises(ScenarioError, match=r"law3d_free.yaml:\d+: components.controller.*'gravity_compensation' "
+                                            r"must be true or false, got 'yes'"):
+        Scenario.load(_scenario(tmp_path, gravity_compensation="yes")).build()
+    with pytest.raises(ScenarioError, match=r"law3d_free.yaml:\d+: components.controller.gamma_N0.*expected > 0"):
+        Scenario.load(_scenario(tmp_path, gamma_N0=-0.001)).build()
