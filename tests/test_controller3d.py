@@ -7,7 +7,8 @@
   energy non-increasing, eq. 30 in 3-D): symmetric stiffness, and -dV/dq of the potential written out;
 * the estimators start at their initial values and integrate joint motion (eqs. 53, 54, 56);
 * in closed loop with two SpatialFingers (tips free), W = K + P + V falls exactly by the damping
-  losses (eq. 30 without the object), with the base joint turning;
+  losses (eq. 30 without the object), with the base joint turning; started in the plane, the loop
+  stays in it and its joint trajectories are the 2-D loop's;
 * the exported FMU (FMI 2 and 3) equals the symbolic law to 1e-12 over 1000 random states, its
   directional derivatives du/dy too; `blindgrasp export-controller` exports a 3-D scenario's law;
 * bad input is refused with a ModelError that says what was expected.
@@ -27,7 +28,7 @@ from fmpy.model_description import read_model_description
 from fmpy.validation import validate_fmu
 from scipy.integrate import cumulative_simpson
 
-from blindgrasp.components import (BlindGraspController, BlindGraspController3D, FreeFrame3D, ModelError,
+from blindgrasp.components import (BlindGraspController, BlindGraspController3D, FreeFrame, FreeFrame3D, ModelError,
                                    PlanarFinger, SoftTip3D, SpatialFinger, System)
 from blindgrasp.components import kinematics as kin2
 from blindgrasp.components import kinematics3d as kin3
@@ -35,8 +36,8 @@ from blindgrasp.fmu.controller import controller_of, controller_spec
 from blindgrasp.errors import ScenarioError
 from blindgrasp.fmu.export import export_function
 from blindgrasp.scenario import Scenario
-from blindgrasp.solver import InitialSpec, Problem, prepare
-from blindgrasp.solver.simulate import SolverOptions
+from blindgrasp.solver.initialize import algebraic_state
+from blindgrasp.solver.simulate import SolverOptions, Simulator
 from fmi_instance import FmiInstance
 from test_controller_fmu import assert_matches_law
 
@@ -63,7 +64,7 @@ def spatial_fingers(base_joint2=True):
 
 def planar_fingers():
     strip = lambda f: dict(lengths=f["lengths"], masses=f["masses"], com=f["com"], base=f["base"][:2],
-                           handedness=f["handedness"], inertias=[1e-5] * len(f["lengths"]))
+                           handedness=f["handedness"], inertias=[I[2] for I in I_XYZ])     # I = I_Z
     return PlanarFinger("finger1", **strip(F1)), PlanarFinger("finger2", **strip(F2))
 
 
@@ -372,25 +373,60 @@ def test_gravity_compensation_must_be_a_switch():
 
 # ---------------------------------------------------------------- closed loop
 
-def _free_fingers(gravity_compensation):
-    """The law on two SpatialFingers whose tips touch nothing (no object): the closed loop is the
-    fingers' Lagrangian dynamics with u of eq. (52), in 3-D (q_20(0) = 0.3 rad)."""
+def _free_fingers(gravity_compensation, q20=0.3, planar=False):
+    """The law on two fingers whose tips touch nothing (no object): the closed loop is the fingers'
+    Lagrangian dynamics with u of eq. (52), in 3-D (q_20(0) = q20), or with planar=True the 2-D
+    fingers and law of eq. (18) (N^_i(0) = 0 there)."""
     def build():
-        s = System("free3d")
-        f1 = s.add(SpatialFinger("finger1", F1["lengths"], F1["masses"], I_XYZ, base=F1["base"], com=F1["com"]))
-        f2 = s.add(SpatialFinger("finger2", F2["lengths"], F2["masses"], I_XYZ, base=F2["base"], com=F2["com"],
-                                 handedness=-1, base_joint=True, base_inertia=2e-6))
-        for k in (1, 2):
-            s.add(FreeFrame3D(f"end{k}"))
-            s.connect(f"finger{k}.tip", f"end{k}.frame")
-        s.add(BlindGraspController3D("controller", [f1, f2], **{**GAINS3, "f_d": 0.1}, N_hat0=[0.01, -0.02, 0.03],
-                                     gravity_compensation=gravity_compensation))
-        for k in (1, 2):
+        s = System("free")
+        if planar:
+            fingers = [s.add(f) for f in planar_fingers()]
+            ends = [s.add(FreeFrame(f"end{k}")) for k in (1, 2)]
+            s.add(BlindGraspController("controller", fingers, **{**GAINS, "f_d": 0.1}))
+        else:
+            fingers = [s.add(spatial_finger("finger1", F1)), s.add(spatial_finger("finger2", F2, True))]
+            ends = [s.add(FreeFrame3D(f"end{k}")) for k in (1, 2)]
+            s.add(BlindGraspController3D("controller", fingers, **{**GAINS3, "f_d": 0.1},
+                                         N_hat0=[0.0, 0.0, 0.03] if q20 else 0.0,
+                                         gravity_compensation=gravity_compensation))
+        for k, end in zip((1, 2), ends):
+            s.connect(f"finger{k}.tip", f"{end.name}.frame")
             s.connect(f"finger{k}.sensor", f"controller.sensor{k}")
             s.connect(f"controller.torque{k}", f"finger{k}.torque")
         return s
-    q0 = {"finger1.q[1]": -0.3, "finger1.q[2]": 0.9, "finger2.q[1]": 0.3, "finger2.q[2]": 0.4, "finger2.q[3]": 0.8}
-    return prepare(Problem("free3d", build, InitialSpec(q0), SolverOptions(), 1.0, 5e-4)).simulate()
+    q = {"finger1.q[1]": -0.3, "finger1.q[2]": 0.9}
+    q.update({"finger2.q[1]": 0.4, "finger2.q[2]": 0.8} if planar else
+             {"finger2.q[1]": q20, "finger2.q[2]": 0.4, "finger2.q[3]": 0.8})
+    return _simulate(build(), q, [f"finger{i}.tip.r[{k}]" for i in (1, 2) for k in (1, 2, 3)[:2 + (not planar)]]
+                     + [f"controller.{n}" for n in ("M_hat", "N_hat1", "N_hat2", "N_hat0", "damping_power",
+                                                    "torque2.u[1]") if planar is False or n != "N_hat0"]
+                     + ["finger1.P", "finger2.P"])
+
+
+def _simulate(system, q0, names, t_end=1.0, n=2001):
+    """IDAS from rest at the joint angles q0, q_i(0) captured there (no grasp: no diagnostics)."""
+    flat = system.flatten()
+    x0 = np.array([q0.get(name, 0.0) for name in flat.x_names])
+    p = np.array(flat.p_values, float)
+    for idx, expr in flat.captures:                  # the law's q_i(0)
+        p[idx] = np.array(ca.Function("c", [flat.x, flat.p], [expr])(x0, p)).ravel()
+    outputs = {**{name: flat.expr(name) for name in names}, "E": flat.energy}
+    r = Simulator(flat, SolverOptions(), outputs).run(x0, algebraic_state(flat, x0, p), p, t_end, n)
+    assert r.ok, r.message
+    return r
+
+
+def test_closed_loop_in_the_plane_is_the_2d_closed_loop():
+    """q_20(0) = 0, gravity compensated: the 3-D loop never leaves the plane (u_20 = 0, q_20 stays 0)
+    and its joint trajectories are the 2-D loop's (eq. 18 on PlanarFingers with I = I_Z)."""
+    r3, r2 = _free_fingers(True, q20=0.0), _free_fingers(True, planar=True)
+    assert np.abs(r3["finger2.q[1]"]).max() < 1e-15 and np.abs(r3["controller.torque2.u[1]"]).max() < 1e-15
+    assert np.abs(r3["finger1.tip.r[3]"]).max() < 1e-15 and np.abs(r3["finger2.tip.r[3]"]).max() < 1e-15
+    for a, b in (("finger1.q[1]", "finger1.q[1]"), ("finger1.q[2]", "finger1.q[2]"),
+                 ("finger2.q[2]", "finger2.q[1]"), ("finger2.q[3]", "finger2.q[2]")):
+        assert np.ptp(r2[b]) > 0.05, b                                   # the fingers really moved
+        np.testing.assert_allclose(r3[a], r2[b], rtol=0, atol=1e-9, err_msg=a)
+    np.testing.assert_allclose(r3["controller.M_hat"], r2["controller.M_hat"], rtol=0, atol=1e-9)
 
 
 @pytest.mark.parametrize("gravity_compensation", [False, True])
@@ -400,7 +436,6 @@ def test_closed_loop_energy_is_non_increasing(gravity_compensation):
     controller's damping_power, to 1e-5 of what was dissipated (IDAS tolerances, quadrature of
     samples 0.5 ms apart), and W never rises."""
     r = _free_fingers(gravity_compensation)
-    assert r.ok, r.message
     x = [np.c_[[r[f"finger{i}.tip.r[{k}]"] for k in (1, 2, 3)]].T for i in (1, 2)]
     fd, rr, gN, gN0 = 0.1, GAINS["radii"], GAINS["gamma_N"], GAINS3["gamma_N0"]
     V = (fd / (2 * (rr[0] + rr[1])) * np.sum((x[0] - x[1]) ** 2, axis=1)
