@@ -8,7 +8,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from blindgrasp.components import COMPONENT_TYPES, ModelError, SoftTip, SoftTip3D, System
+from blindgrasp.components import COMPONENT_TYPES, ModelError, RigidObject3D, SoftTip, SoftTip3D, System
 from blindgrasp.components.component import Component
 from blindgrasp.components.frames3d import E_Y, flat, planar, skew, unflat
 from blindgrasp.components.parameters import finite, positive
@@ -276,16 +276,16 @@ class Ball(Component):
         self.power_in = ca.dot(tau, w)
 
 
-class Floor(Component):
-    """A fixed surface frame through the origin with axes R (X = outward normal)."""
+class FixedFrame(Component):
+    """A fixed frame at r with axes R."""
 
-    type_name = "Floor"
+    type_name = "FixedFrame"
 
-    def __init__(self, name, R):
+    def __init__(self, name, r, R=np.eye(3)):
         super().__init__(name)
         fr = self.port(Frame3D, "frame")
         zero = ca.DM.zeros(3)
-        for var, e in ((fr.r, zero), (fr.R, flat(ca.DM(R))), (fr.v, zero), (fr.w, zero), (fr.a, zero),
+        for var, e in ((fr.r, ca.DM(r)), (fr.R, flat(ca.DM(R))), (fr.v, zero), (fr.w, zero), (fr.a, zero),
                        (fr.dw, zero)):
             self.define(var, e)
 
@@ -293,7 +293,7 @@ class Floor(Component):
 M_BALL = 0.1
 I_BALL = 0.4 * M_BALL * R_TIP ** 2
 DX0 = (M_BALL * G / K) ** 0.5                          # the ball's weight on the paper law
-FLOOR = planar(np.pi / 2).full() @ rot([0.7, 0, 0])    # normal up (-y), tangents turned about it
+FLOOR = planar(np.pi / 2).full() @ rot([0.7, 0, 0])    # the floor's axes: normal up (-y), tangents turned about it
 
 
 class BallOnFloor:
@@ -303,7 +303,7 @@ class BallOnFloor:
         s = System("ball")
         s.add(Ball("ball", M_BALL, I_BALL))
         s.add(SoftTip3D("tip", r=R_TIP, k=K, c=c, alpha=ALPHA, spin=spin, **tip))
-        s.add(Floor("floor", FLOOR))
+        s.add(FixedFrame("floor", [0.0, 0.0, 0.0], FLOOR))
         s.connect("ball.frame", "tip.frame_a")
         s.connect("tip.frame_b", "floor.frame")
         self.flat = s.flatten()
@@ -448,55 +448,9 @@ def test_registered_and_structural():
     assert "c_spin" not in SoftTip3D("t", r=R_TIP, k=K, c=123.0, spin="locked").parameters
 
 
-# -- why the spin matters: a plate pinched between two fixed tips ------------------------------------
-class Plate(Component):
-    """A rigid plate (principal inertia diag(I) about body X = face normal, Y, Z) with faces at
-    -l and +l along body X: surface1 (axes R diag(-1, -1, 1), outward -X) and surface2 (axes R)."""
-
-    type_name = "Plate"
-
-    def __init__(self, name, m, I, l, g=G):
-        super().__init__(name)
-        m = self.parameter("m", m, "kg", "mass", positive)
-        I = ca.diag(self.parameter("I", list(I), "kg.m2", "principal inertia", positive, 3))
-        x, Rs = self.state("x", 3, "m", "mass centre"), self.state("R", 9, "1", "orientation")
-        v, w = self.state("v", 3, "m/s", "velocity"), self.state("w", 3, "rad/s", "angular velocity")
-        acc, dw = self.algebraic("acc", 3, "m/s2", ""), self.algebraic("dw", 3, "rad/s2", "")
-        R = unflat(Rs)
-        self.der(x, v)
-        self.der(Rs, flat(skew(w) @ R))
-        self.der(v, acc)
-        self.der(w, dw)
-        force, moment = m * G * E_Y, ca.SX.zeros(3)
-        for name_, offset, turn in (("surface1", -l, ca.diag(ca.DM([-1, -1, 1]))), ("surface2", l, ca.DM.eye(3))):
-            fr = self.port(Frame3D, name_)
-            arm = R @ ca.DM([offset, 0, 0])
-            for var, e in ((fr.r, x + arm), (fr.R, flat(R @ turn)), (fr.v, v + ca.cross(w, arm)), (fr.w, w),
-                           (fr.a, acc + ca.cross(dw, arm) + ca.cross(w, ca.cross(w, arm))), (fr.dw, dw)):
-                self.define(var, e)
-            force += fr.f
-            moment += fr.t + ca.cross(arm, fr.f)
-        J = R @ I @ R.T
-        self.equation(m * acc - force, "Newton")
-        self.equation(J @ dw + ca.cross(w, J @ w) - moment, "Euler")
-        self.energy = 0.5 * m * ca.dot(v, v) + 0.5 * ca.dot(w, J @ w) - m * G * x[1]
-
-
-class FixedFrame(Component):
-    """A fixed frame at r with axes R."""
-
-    type_name = "FixedFrame"
-
-    def __init__(self, name, r, R=np.eye(3)):
-        super().__init__(name)
-        fr = self.port(Frame3D, "frame")
-        zero = ca.DM.zeros(3)
-        for var, e in ((fr.r, ca.DM(r)), (fr.R, flat(ca.DM(R))), (fr.v, zero), (fr.w, zero), (fr.a, zero),
-                       (fr.dw, zero)):
-            self.define(var, e)
-
-
-M_PLATE, I_PLATE, L_PLATE, ABOVE, PRESS = 0.01, (2.67e-6, 1.3e-6, 1.4e-6), 0.0025, 0.005, 1e-3
+# -- why the spin matters: a plate (RigidObject3D) pinched between two fixed tips --------------------
+# a 5 x 40 x 40 mm plate of 10 g; contacts ABOVE its mass centre, each tip pressed by PRESS
+M_PLATE, I_PLATE, L_PLATE, ABOVE, PRESS = 0.01, (2.667e-6, 1.354e-6, 1.354e-6), 0.0025, 0.005, 1e-3
 
 
 def pinched_plate(spins, theta_rate0=2.0, T=1.0, N=201):
@@ -504,7 +458,7 @@ def pinched_plate(spins, theta_rate0=2.0, T=1.0, N=201):
     spin option spins[i - 1]), started swinging about the line through the contacts at
     theta' = theta_rate0. -> (time, theta, result)."""
     s = System("pinch")
-    s.add(Plate("plate", M_PLATE, I_PLATE, L_PLATE))
+    s.add(RigidObject3D("plate", M_PLATE, list(I_PLATE), L_PLATE, L_PLATE, h=0.04, depth=0.04))
     for i, side in ((1, -1), (2, 1)):
         s.add(FixedFrame(f"centre{i}", [side * (L_PLATE + R_TIP - PRESS), -ABOVE, 0.0]))
         s.add(SoftTip3D(f"tip{i}", r=R_TIP, k=K, c=C, alpha=ALPHA, spin=spins[i - 1]))
@@ -513,13 +467,13 @@ def pinched_plate(spins, theta_rate0=2.0, T=1.0, N=201):
     fl = s.flatten()
     ix = {n: k for k, n in enumerate(fl.x_names)}
     x0 = np.zeros(len(fl.x_names))
-    x0[[ix[f"plate.R[{j + 1}]"] for j in range(9)]] = np.eye(3).ravel()
+    x0[ix["plate.quat[1]"]] = 1.0
     x0[ix["plate.w[1]"]] = theta_rate0
     x0[ix["plate.v[3]"]] = ABOVE * theta_rate0        # w x (centre - contact line): rolls, no slip
-    sim = Simulator(fl, SolverOptions(), {"E": fl.energy})
+    sim = Simulator(fl, SolverOptions(), {"E": fl.energy, **{f"R{j}": fl.expr(f"plate.R[{j}]") for j in (5, 6)}})
     res = sim.run(x0, algebraic_state(fl, x0, fl.p_values), fl.p_values, T, N)
     assert res.status == "ok", res.message
-    theta = np.arctan2(res["plate.R[6]"], res["plate.R[5]"])       # rotation about x: R[2,1], R[1,1]
+    theta = np.arctan2(res["R6"], res["R5"])                       # rotation about x: R[2,1], R[1,1]
     return res.time, theta, res
 
 
