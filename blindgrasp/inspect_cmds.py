@@ -149,8 +149,8 @@ def _initial(checked: Checked) -> list[str]:
 def _structural(sc: Scenario, comp) -> list[str]:
     """'key = value (origin)' of each structural choice of a component (handedness, base_joint,
     law, spin, gravity_compensation, ...): the words and switches that change its equations."""
-    keys = [k for k in ("handedness", *getattr(type(comp), "structural", ())) if k in constructor_parameters(type(comp))]
     defaults = constructor_parameters(type(comp))
+    keys = [k for k in ("handedness", *getattr(type(comp), "structural", ())) if k in defaults]
     out = []
     for key in dict.fromkeys(keys):
         given = getattr(comp, "arguments", {}).get(key)
