@@ -389,6 +389,36 @@ def test_spatial_finger_energies_do_not_depend_on_the_base_angle():
         assert abs(dK) < 1e-15 * abs(K_) + 1e-20 and abs(dP) < 1e-15 * abs(P_) + 1e-20
 
 
+@pytest.mark.parametrize("handedness", [1, -1])
+def test_spatial_finger_base_joint_turns_about_the_vertical_with_the_links_moments(handedness):
+    """Turning only q_0 (at rate w_0) moves each link about the vertical through the base. Written
+    here without kinematics3d: link j (along r_Y(phi_j) = (sin phi_j, cos phi_j) in its plane) has
+    the angular velocity w_0 e_y = w_0 (-sin phi_j X_j + cos phi_j Y_j) in its own axes and its mass
+    centre circles at the horizontal distance rho_j, so
+        K = 1/2 w_0^2 (I_0 + sum_j I_X,j sin^2 phi_j + I_Y,j cos^2 phi_j + m_j rho_j^2);
+    and q_0 > 0 turns the chain plane about +y as rot_y does (x towards -z, the object's yaw)."""
+    I0 = 2e-6
+    f = spatial(handedness=handedness, base_joint=True, base_inertia=I0)
+    q, qd = (v.symbol for v, _ in f.states[:2])
+    tip_r = next(e for v, e in f.definitions if v is f.ports["tip"].r)
+    F = ca.Function("k", [q, qd], [f.numeric(f.observed["f.K"]), f.numeric(tip_r)])
+    rng = np.random.default_rng(3)
+    for _ in range(4):
+        q0, w0, qp = rng.uniform(-2, 2), rng.uniform(-3, 3), rng.uniform(-1.5, 1.5, 3)
+        phi = handedness * np.cumsum(qp)
+        d = np.stack([np.sin(phi), np.cos(phi)], 1)                    # link directions in the plane
+        joints = np.vstack([[0.0, 0.0], np.cumsum(np.array(LENGTHS)[:, None] * d, 0)])
+        rho = joints[:-1, 0] + 0.5 * np.array(LENGTHS) * d[:, 0]      # mass centres' distance from the axis
+        IX, IY = (np.array([t[k] for t in I_XYZ]) for k in (0, 1))
+        K = 0.5 * w0 ** 2 * (I0 + np.sum(IX * np.sin(phi) ** 2 + IY * np.cos(phi) ** 2 + np.array(MASSES) * rho ** 2))
+        K_, tip = F([q0, *qp], [w0, 0, 0, 0])
+        assert abs(float(K_) - K) < 1e-12 * K
+        c, s = np.cos(q0), np.sin(q0)
+        Ry = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+        expected = np.array([*BASE, 0.0]) + Ry @ np.array([*joints[-1], 0.0])
+        assert np.allclose(np.asarray(tip).ravel(), expected, atol=1e-14)
+
+
 # -- the bodies in a scenario file -----------------------------------------------------------------
 SCENARIO = """
 name: bodies3d
