@@ -52,16 +52,9 @@ class BlindGraspController(GraspController):
         M0 = self.parameter("M_hat0", M_hat0, "kg", "initial mass estimate M^(0)", finite)
         g = self.parameter("g", g, "m/s2", "gravity acceleration", non_negative)
         r = self._radii(radii)
-        geoms, masses, sensors, torques, q0s = [], [], [], [], []
-        for i, (f, own) in enumerate(zip(fingers, (finger1, finger2)), start=1):
-            syms = self._knowledge(i, f, own)
-            geoms.append(kin.ChainGeometry(syms["lengths"], syms["com"], syms["base"], f.geometry.handedness))
-            masses.append(syms["masses"])
-            sensor, torque, q0 = self._joint_ports(i, f.n)      # q_i(0): eqs. 19-20
-            sensors.append(sensor)
-            torques.append(torque)
-            q0s.append(q0)
-        self.geometries, self.link_masses = geoms, masses
+        sensors, torques, q0s = self._fingers(      # q0s: q_i(0) of eqs. 19-20
+            fingers, (finger1, finger2),
+            lambda s, f: kin.ChainGeometry(s["lengths"], s["com"], s["base"], f.geometry.handedness))
         u, est = self._law(sensors, q0s, fd, cs, gM, gN, M0, g, r)
         self._install_law("blind_grasp_law", sensors, torques, q0s, u)
         self.observe("M_hat", est[0], "kg")

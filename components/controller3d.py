@@ -85,17 +85,10 @@ class BlindGraspController3D(GraspController):
                             "initial estimates N^_1(0), N^_2(0), N^_0(0)", finite, 3)
         g = self.parameter("g", g, "m/s2", "gravity acceleration", non_negative)
         r = self._radii(radii)
-        geoms, masses, sensors, torques, q0s = [], [], [], [], []
-        for i, (f, own) in enumerate(zip(fingers, (finger1, finger2)), start=1):
-            syms = self._knowledge(i, f, own)
-            geoms.append(kin.SpatialChainGeometry(syms["lengths"], syms["com"], syms["base"],
-                                                  f.geometry.handedness, f.geometry.base_joint))
-            masses.append(syms["masses"])
-            sensor, torque, q0 = self._joint_ports(i, f.n)      # q_i(0): eqs. 53-56
-            sensors.append(sensor)
-            torques.append(torque)
-            q0s.append(q0)
-        self.geometries, self.link_masses = geoms, masses
+        sensors, torques, q0s = self._fingers(      # q0s: q_i(0) of eqs. 53-56
+            fingers, (finger1, finger2),
+            lambda s, f: kin.SpatialChainGeometry(s["lengths"], s["com"], s["base"], f.geometry.handedness,
+                                                  f.geometry.base_joint))
         u, est, damping = self._law(sensors, q0s, fd, cs, cb, gM, gN, gN0, M0, N0, g, r)
         self._install_law("blind_grasp_law_3d", sensors, torques, q0s, u)
         for k, name_ in enumerate(("M_hat", "N_hat1", "N_hat2", "N_hat0")):

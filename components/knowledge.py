@@ -81,6 +81,20 @@ class GraspController(Component):
                              f"{', '.join(keys)}; got {own!r}")
         return own
 
+    def _fingers(self, fingers, owns, geometry):
+        """Each finger's knowledge (finger<i>.*), its sensor<i>/torque<i> ports and q_i(0), in that
+        order (the order of the law's p); geometry(syms, finger) -> the controller's chain model."""
+        self.geometries, self.link_masses, sensors, torques, q0s = [], [], [], [], []
+        for i, (f, own) in enumerate(zip(fingers, owns), start=1):
+            syms = self._knowledge(i, f, own)
+            self.geometries.append(geometry(syms, f))
+            self.link_masses.append(syms["masses"])
+            sensor, torque, q0 = self._joint_ports(i, f.n)
+            sensors.append(sensor)
+            torques.append(torque)
+            q0s.append(q0)
+        return sensors, torques, q0s
+
     def _joint_ports(self, i, n):
         """sensor<i> (input), torque<i> (output) of n joints, and q_i(0) captured at t = 0."""
         sensor = self.port(JointSensorInput, f"sensor{i}", size=n)
