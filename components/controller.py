@@ -24,18 +24,10 @@ class BlindGraspController(GraspController):
     Parameters: f_d [N], c [N.m.s/rad] per finger, gamma_M [-], gamma_N [-] per finger,
                 M_hat0 [kg], g [m/s2]; q_i(0) are captured from the sensors at t = 0.
     Knowledge of the plant (eq. 18 needs the finger kinematics and the tip radii), bound by default:
-                finger<i>.lengths [m], .masses [kg], .com [-], .base [m]  describe the parameters of
-                    the i-th of `fingers`;
-                radii[i] [m]  describes `r` of the tip on finger i: the component connected to
-                    finger i's tip frame that has a radius parameter r (a SoftTip). The tips are
-                    found through the connections, so the scenario names only the fingers.
-                A knowledge parameter not given here is *bound* to the plant parameter it describes
-                (Parameter.binding, like Modelica's `r = tip1.r`): same value, and one symbol in the
-                flattened DAE, so an override or a sweep of tip1.r changes the controller's r_1 too.
-                Given here (`radii=[...]`, `finger1={"lengths": [...]}`), it is the controller's own
-                value: a deliberate model mismatch, listed by System.mismatches() when it differs.
-    The law is one CasADi Function law(y, p, c) of the controller's own symbols (p = every parameter
-    above, bound ones included, in parameter_list() order), used in the DAE and exported to the FMU.
+                finger<i>.lengths [m], .masses [kg], .com [-], .base [m] (x, y) of the i-th of
+                `fingers` (PlanarFinger); radii[i] [m] = r of the tip on finger i (GraspController).
+    Observed:   M_hat [kg], N_hat1, N_hat2 [N], damping_power [W] = sum_i c_i |q_i'|^2.
+    The law is one CasADi Function law(y, p, c), used in the DAE and exported to the FMU.
     """
 
     type_name = "BlindGraspController"

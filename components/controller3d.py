@@ -45,7 +45,7 @@ class BlindGraspController3D(GraspController):
                 gamma_M [-], gamma_N [-] per finger, gamma_N0 [-], M_hat0 [kg] = M^(0),
                 N_hat0 [N] = (N^_1(0), N^_2(0), N^_0(0)), g [m/s2]; gravity_compensation (bool,
                 structural); q_i(0) are captured from the sensors at t = 0.
-    Knowledge of the plant, bound by default (as BlindGraspController): finger<i>.lengths [m],
+    Knowledge of the plant, bound by default (GraspController): finger<i>.lengths [m],
                 .masses [kg], .com [-] per planar link and .base [m] (x, y, z) of the i-th of
                 `fingers` (SpatialFinger); radii[i] [m] = r of the tip on finger i's tip frame.
                 Each finger's handedness and base_joint are structural: taken from the finger.

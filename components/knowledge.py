@@ -21,7 +21,23 @@ from .ports import JointSensorInput, JointTorqueOutput
 
 
 class GraspController(Component):
-    """Base of the blind-grasp controllers: finger knowledge, tip radii, the exported law."""
+    """Base of the blind-grasp controllers (eqs. 18-20 in 2-D, 52-56 in 3-D): what they may know.
+
+    Knowledge of the plant, one set per finger i of `fingers` (two finger components):
+      finger<i>.lengths [m], .masses [kg], .com [-] per link and .base [m]: the controller's model
+          of the finger's parameters of those names (the finger's handedness, and a 3-D finger's
+          base_joint, are structural: taken from the finger);
+      radii[i] [m]: r of the tip on finger i, the component connected to its tip frame that has a
+          radius parameter r (a SoftTip or SoftTip3D): found through the connections (bind), so a
+          scenario names only the fingers.
+    A knowledge parameter not given is *bound* to the plant parameter it describes (Parameter.binding,
+    like Modelica's `r = tip1.r`): same value, one symbol in the flattened DAE, so an override or a
+    sweep of tip1.r changes the controller's r_1 too. Given (`radii=[...]`, `finger1={"lengths":
+    [...]}`), it is the controller's own value: a deliberate model mismatch, listed by
+    System.mismatches() when it differs. The law is one CasADi Function law(y, p, c) of the
+    controller's own symbols (y = (q_1, q_1', q_2, q_2'), p = every parameter, bound ones included,
+    in parameter_list() order, c = q_i(0) captured at t = 0), used in the DAE and exported to the FMU.
+    """
 
     references = ("fingers",)      # scenario names resolved to components
     KNOWLEDGE = (("lengths", "m", "link lengths", positive), ("masses", "kg", "link masses", positive),
