@@ -77,3 +77,15 @@ def _as_list(component, name, value, size):
         return [float(v) for v in values]
     except (TypeError, ValueError):
         raise ModelError(f"{where} must be numeric, got {value!r}") from None
+
+
+def check_principal_moments(where: str, label: str, moments, of: str = ""):
+    """ModelError unless the principal moments (I_X, I_Y, I_Z) of one rigid body satisfy the triangle
+    inequalities I_X <= I_Y + I_Z (and cyclically): I_X = int (y^2 + z^2) dm and so on, so no moment
+    exceeds the sum of the other two (equality for a lamina; 0.1 % slack for rounded values)."""
+    for k in range(3):
+        others = moments[(k + 1) % 3] + moments[(k + 2) % 3]
+        if moments[k] > 1.001 * others:
+            raise ModelError(f"{where}: parameter '{label}'{of} = {list(moments)!r} [kg.m2] is not a rigid body's: "
+                             f"its {'XYZ'[k]} moment exceeds the sum of the other two ({others:.4g}); principal "
+                             "moments satisfy I_X <= I_Y + I_Z, I_Y <= I_Z + I_X, I_Z <= I_X + I_Y")

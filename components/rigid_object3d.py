@@ -6,7 +6,7 @@ import casadi as ca
 from .component import Component
 from .errors import ModelError
 from .frames3d import E_Y, flat, skew
-from .parameters import non_negative, positive
+from .parameters import check_principal_moments, non_negative, positive
 from .ports import Frame3D
 
 _TINY = 1e-300          # |q|^2 floor: an unset quaternion (0) reads as the identity, not NaN, until
@@ -63,6 +63,7 @@ class RigidObject3D(Component):
         I = self.parameter("inertia", inertia, "kg.m2",
                            "principal inertias (I_X, I_Y, I_Z) about the mass centre: X the faces' normal, "
                            "Y along the height, Z along the depth", positive, 3)
+        check_principal_moments(f"component '{name}' (RigidObject3D)", "inertia", self.value("inertia"))
         l1 = self.parameter("l1", l1, "m", "distance from mass centre to face 1", positive)
         l2 = self.parameter("l2", l2, "m", "distance from mass centre to face 2", positive)
         self.parameter("h", h, "m", "height of the faces (extent along the body Y axis)", positive)

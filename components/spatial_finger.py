@@ -7,7 +7,7 @@ from . import kinematics3d as kin
 from .component import Component
 from .errors import ModelError
 from .frames3d import angular_velocity, flat
-from .parameters import finite, non_negative, positive
+from .parameters import check_principal_moments, finite, non_negative, positive
 from .ports import Frame3D, JointSensorOutput, JointTorqueInput
 
 
@@ -87,6 +87,8 @@ class SpatialFinger(Component):
         self.geometry = kin.SpatialChainGeometry(l, c, b, handedness, base_joint)
         self.masses, self.g = m, gr
         self.inertias = [I[3 * j:3 * j + 3] for j in range(n)]
+        for j in range(n):           # link j's triple
+            check_principal_moments(where, "inertias", self.value("inertias")[3 * j:3 * j + 3], f" of link {j + 1}")
         # ports
         tip = self.port(Frame3D, "tip", description="tip hemisphere centre x_0, axes of the last link")
         sensor = self.port(JointSensorOutput, "sensor", size=nq)

@@ -14,7 +14,7 @@ from blindgrasp.solver.simulate import SolverOptions, Simulator
 
 LENGTHS, MASSES = [0.065, 0.039, 0.026], [0.045, 0.025, 0.015]
 I_Z = [1.584e-5, 3.169e-6, 8.45e-7]                         # the 2-D inertias (Table I)
-I_XYZ = [[1.5e-5, 6.0e-7, 1.584e-5], [3.0e-6, 3.0e-7, 3.169e-6], [8.0e-7, 1.5e-7, 8.45e-7]]
+I_XYZ = [[1.53e-5, 6.0e-7, 1.584e-5], [3.0e-6, 3.0e-7, 3.169e-6], [8.0e-7, 1.5e-7, 8.45e-7]]   # I_Z <= I_X + I_Y
 BASE = (0.01, -0.02)
 U = [0.004, 0.001, 0.0002]        # [N.m] a swing of ~1 rad per joint in 0.5 s (larger ones spin link 3)
 Q0, QD0 = [0.3, 0.4, 0.2], [0.0, 0.0, 0.0]
@@ -196,6 +196,9 @@ def test_spatial_finger_refuses_bad_parameters_by_name():
         spatial(base_joint="yes")
     with pytest.raises(ModelError, match=r"component 'f': parameter 'inertias\[5\]' = -1.0 \[kg.m2\] is not physical"):
         spatial(inertias=[[1e-6, 1e-6, 1e-6], [1e-6, -1.0, 1e-6], [1e-6, 1e-6, 1e-6]])
+    with pytest.raises(ModelError, match=r"'f' \(SpatialFinger\): parameter 'inertias' of link 2 = .* is not a rigid "
+                                         r"body's: its Z moment exceeds the sum of the other two"):
+        spatial(inertias=[I_XYZ[0], [1e-6, 1e-7, 2e-6], I_XYZ[2]])
 
 
 # -- RigidObject3D ---------------------------------------------------------------------------------
@@ -371,6 +374,11 @@ def test_rigid_object3d_refuses_bad_parameters_by_name():
         RigidObject3D("obj", M, 1e-6, L1, L2, H, DEPTH)
     with pytest.raises(ModelError, match=r"component 'obj': parameter 'depth' = 0.0 \[m\] is not physical"):
         RigidObject3D("obj", M, INERTIA, L1, L2, H, 0.0)
+    with pytest.raises(ModelError, match=r"component 'obj' \(RigidObject3D\): parameter 'inertia' = .* is not a "
+                                         r"rigid body's: its X moment exceeds the sum of the other two"):
+        RigidObject3D("obj", M, [3e-6, 1e-6, 1e-6], L1, L2, H, DEPTH)
+    lamina = [INERTIA[1] + INERTIA[2], INERTIA[1], INERTIA[2]]          # the thin limit, I_X = I_Y + I_Z
+    assert RigidObject3D("obj", M, [1.0005 * lamina[0], *lamina[1:]], L1, L2, H, DEPTH).value("inertia")[0] > 0
 
 
 def test_spatial_finger_energies_do_not_depend_on_the_base_angle():
