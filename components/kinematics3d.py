@@ -20,7 +20,7 @@ import casadi as ca
 
 from .frames3d import angular_velocity, planar, rot_y
 
-UP = 1       # index of y (down) in a position: potential = -g m y
+Y_DOWN = 1   # index of y (pointing down, along gravity) in a position: potential = -g m y
 
 
 @dataclass
@@ -65,7 +65,7 @@ def tip_rotation(geom, q):
 def gravity_potential(geom, masses, g, q):
     """P(q) of the planar links under gravity along +y (y points down)."""
     frames, _ = link_frames(geom, q)
-    return -g * sum(masses[j] * frames[j][2][UP] for j in range(len(frames)))
+    return -g * sum(masses[j] * frames[j][2][Y_DOWN] for j in range(len(frames)))
 
 
 def kinetic_energy(geom, masses, inertias, q, qd):
