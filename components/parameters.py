@@ -48,7 +48,7 @@ class Parameter:
 def declare(component: str, name: str, value, unit: str, description: str,
             check=finite, size: int | None = None) -> list[Parameter]:
     """Check a user value and create its symbol(s). `size` given: a vector parameter of that length."""
-    values = _as_list(component, name, value, size)
+    values = _as_list(component, name, value, size, description)
     ok, expected = check
     params = []
     for k, v in enumerate(values):
@@ -61,7 +61,7 @@ def declare(component: str, name: str, value, unit: str, description: str,
     return params
 
 
-def _as_list(component, name, value, size):
+def _as_list(component, name, value, size, description=""):
     where = f"component '{component}': parameter '{name}'"
     if size is None:
         if isinstance(value, (list, tuple)):
@@ -71,7 +71,8 @@ def _as_list(component, name, value, size):
         if not isinstance(value, (list, tuple)):
             value = [value] * size
         if len(value) != size:
-            raise ModelError(f"{where} needs {size} values (one per link), got {len(value)}: {value!r}")
+            what = "one per link" if "link" in description else description     # base: (x, y, z), ...
+            raise ModelError(f"{where} needs {size} values ({what}), got {len(value)}: {value!r}")
         values = list(value)
     try:
         return [float(v) for v in values]

@@ -192,6 +192,8 @@ def test_spatial_finger_refuses_bad_parameters_by_name():
         spatial(inertias=I_Z)
     with pytest.raises(ModelError, match=r"'f'.*parameter 'base_inertia' = 1e-06 needs base_joint: true"):
         spatial(base_joint=False, base_inertia=1e-6)
+    with pytest.raises(ModelError, match=r"'f': parameter 'base' needs 3 values \(first joint centre \(x, y, z\)\)"):
+        SpatialFinger("f", LENGTHS, MASSES, I_XYZ, base=BASE)          # a 2-D base
     with pytest.raises(ModelError, match=r"'f'.*parameter 'base_joint' must be true or false"):
         spatial(base_joint="yes")
     with pytest.raises(ModelError, match=r"component 'f': parameter 'inertias\[5\]' = -1.0 \[kg.m2\] is not physical"):
