@@ -1,12 +1,9 @@
 """What a blind-grasp controller may know of the plant: the finger kinematics and the tip radii.
 
-Shared by BlindGraspController (2-D, eqs. 18-20) and BlindGraspController3D (eqs. 52-56): both
-read only the joint sensors, know the fingers' link lengths, masses, mass centres and bases and the
-tips' radii, and nothing of the object. Each knowledge parameter is *bound* to the plant parameter
-it describes (Parameter.binding, like Modelica's `r = tip1.r`) unless the scenario gives the
-controller a value of its own (a deliberate model mismatch). The law is one CasADi Function
-law(y, p, c): y = (q_1, q_1', q_2, q_2'), p = every parameter in parameter_list() order (bound ones
-included), c = the values captured at t = 0; the DAE and the FMU use that same Function.
+Shared by BlindGraspController (2-D, eqs. 18-20) and BlindGraspController3D (eqs. 52-56): both read
+only the joint sensors and know nothing of the object (the point of blind grasping), so what they
+know, how it is bound to the plant, and the one exported law(y, p, c) live here once
+(GraspController).
 """
 from __future__ import annotations
 
