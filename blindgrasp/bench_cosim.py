@@ -39,9 +39,10 @@ DEFAULT = Path(__file__).resolve().parent.parent / "scenarios" / "paper_2d.yaml"
 class Idle(Slave):
     """A slave with the given variables that costs nothing: the master's overhead alone."""
 
-    def __init__(self, name, inputs, outputs):
+    def __init__(self, name, inputs, outputs, feedthrough):
         super().__init__(name)
         self._inputs, self._outputs = list(inputs), list(outputs)
+        self._feedthrough = feedthrough
         self._values = np.zeros(len(outputs))
         self._index = {n: k for k, n in enumerate(outputs)}
 
@@ -57,11 +58,14 @@ class Idle(Slave):
     def do_step(self, t, h):
         pass
 
+    def feedthrough(self):
+        return self._feedthrough
+
 
 def master_overhead(connections, plant, controller, steps=20000) -> float:
     """us per step of GaussSeidel over Idle slaves with the closed loop's variables."""
-    a = Idle(plant.name, plant.inputs, plant.outputs)
-    b = Idle(controller.name, controller.inputs, controller.outputs)
+    a = Idle(plant.name, plant.inputs, plant.outputs, plant.feedthrough())
+    b = Idle(controller.name, controller.inputs, controller.outputs, controller.feedthrough())
     m = GaussSeidel([a, b], connections, 1e-3)
     m.run(100 * 1e-3)
     m = GaussSeidel([a, b], connections, 1e-3)

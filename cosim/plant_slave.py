@@ -35,6 +35,8 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
+import warnings
+
 import casadi as ca
 import numpy as np
 
@@ -48,6 +50,7 @@ from blindgrasp.solver.simulate import SolverOptions, first_line
 
 from .fastcall import FastCall
 from .limex import LimexStep, NotAffineInZ, basic_steps, ode_form
+from .limex_c import CompiledLimex
 from .slave import ContactLost, CosimError, Slave, SlaveError
 
 
@@ -256,7 +259,7 @@ class PlantSlave(Slave):
         F = self.step_function(h)
         try:
             x, z, mon = (a.copy() for a in F(self.x, self.z, self._full_p(), h))
-        except RuntimeError as err:
+        except RuntimeError as err:         # (StepFailed is one)
             raise SlaveError(f"{self.name}: {'IDAS' if self.method == 'idas' else 'the plant step'} failed "
                              f"between t = {t:.6g} s and t = {t + h:.6g} s: {first_line(err)}") from None
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(z))):
@@ -271,7 +274,11 @@ class PlantSlave(Slave):
         key = basic_steps(h, self.limex_step) if self.method == "limex" else 0
         F = self._step_fn.get(key)
         if F is None:
-            F = self._step_fn[key] = FastCall(self._idas_step() if self.method == "idas" else self._limex_step(key))
+            c = self._compiled_limex() if self.method == "limex" and self.options.jit else None
+            if c is not None:               # one ctypes call (cosim/limex_c.py)
+                F = self._step_fn[key] = lambda x, zg, P, h, n=key: c(x, P, h, n)
+            else:
+                F = self._step_fn[key] = FastCall(self._idas_step() if self.method == "idas" else self._limex_step(key))
         return F
 
     def _idas_step(self) -> ca.Function:
@@ -295,13 +302,34 @@ class PlantSlave(Slave):
         mon = self._compiled("monitors", [flat.x, flat.z, self._P], [self._mon])(xf, sol["zf"], P)
         return ca.Function(f"{self.name}_step", [x, zg, P, hm], [xf, sol["zf"], mon])
 
+    def _ode_form(self) -> tuple[ca.SX, ca.SX]:
+        """(x', z) of (x, P, tau): z eliminated (cosim/limex.py ode_form), built once."""
+        if not hasattr(self, "_ode_z"):
+            flat = self.flat
+            try:
+                self._ode_z = ode_form(flat.x, flat.z, self._P, self._ode, self._alg)
+            except NotAffineInZ as err:
+                raise CosimError(f"slave '{self.name}': method 'limex': {err}") from None
+        return self._ode_z
+
+    def _compiled_limex(self) -> CompiledLimex | None:
+        """The LIMEX step in C (cosim/limex_c.py), or None (with a warning) if it does not compile."""
+        if not hasattr(self, "_c_limex"):
+            xdot, z = self._ode_form()
+            flat = self.flat
+            try:
+                self._c_limex = CompiledLimex(flat.x, self._P, xdot, z, flat.z, self._tau, self._mon,
+                                              order=self.limex_order)
+            except RuntimeError as err:
+                warnings.warn(f"slave '{self.name}': the C plant step does not compile ({first_line(err)}); "
+                              "using CasADi's", RuntimeWarning, stacklevel=3)
+                self._c_limex = None
+        return self._c_limex
+
     def _limex_step(self, n_basic: int) -> ca.Function:
         flat = self.flat
         if not hasattr(self, "_limex"):
-            try:
-                xdot, z = ode_form(flat.x, flat.z, self._P, self._ode, self._alg)
-            except NotAffineInZ as err:
-                raise CosimError(f"slave '{self.name}': method 'limex': {err}") from None
+            xdot, z = self._ode_form()
             self._limex = LimexStep(flat.x, self._P, xdot, z, flat.z, self._tau, self._mon, order=self.limex_order,
                                     jit=self.options.jit, name=f"{self.name}_limex")
         step = self._limex.function(n_basic)

@@ -247,6 +247,33 @@ def produce(directory: Path, F: ca.Function, alias: str | None) -> dict[str, ca.
     return functions
 
 
+def library(source: str) -> Path:
+    """The shared library of the C `source` (a complete translation unit) from the cache, compiled
+    now on a miss (FLAGS, keyed like the DAE entries: code, compiler, flags, CasADi version), for
+    callers that load it themselves (ctypes). RuntimeError if there is no compiler or it fails."""
+    cc = compiler()
+    if cc is None:
+        raise RuntimeError(f"no C compiler found (CC={os.environ.get('CC', 'cc')!r})")
+    directory = cache_dir()
+    key = entry_key(source, cc)
+    for attempt in (0, 1):
+        try:
+            meta = json.loads((directory / f"{key}.json").read_text())
+            path = directory / meta["library"]
+            if sha256_file(path) == meta["sha256"]:
+                return path
+        except (OSError, ValueError, KeyError, TypeError):
+            pass
+        if attempt == 0:
+            stats["compiles"] += 1
+            directory.mkdir(parents=True, exist_ok=True)
+            error = compile_entry(directory, key, source, cc[0], FLAGS, [])
+            if error:
+                stats["failures"] += 1
+                raise RuntimeError(error)
+    raise RuntimeError(f"the library compiled for entry {key} does not load")
+
+
 def _write_quietly(path: Path, text: str):
     try:
         write_atomic(path, text.encode())

@@ -1,0 +1,84 @@
+"""The LIMEX communication step of cosim/limex.py as one C function, called through ctypes.
+
+CasADi generates C for the plant's right-hand side (the ODE form with the affine input inside),
+its dense Jacobian and the end-of-step outputs; templates/limex_step.c is the extrapolation table
+around them, the same operations as LimexStep's CasADi graph (equal to roundoff, tested). The
+library is compiled once into the compile cache (solver/cache.py `library`), so a later process
+loads it. A communication step is then one ctypes call on preallocated arrays: about 1 us of
+Python, against ~15 us for the CasADi graph's call (its MX virtual machine around the compiled
+basic steps, and the conversion of its arguments), and the C step itself is faster since each
+linear system is one LU and triangular solves instead of CasADi's dense inverse and products.
+"""
+from __future__ import annotations
+
+import ctypes
+from importlib import resources
+
+import casadi as ca
+import numpy as np
+
+from blindgrasp.solver import cache
+
+TEMPLATE = "limex_step.c"
+
+
+class StepFailed(RuntimeError):
+    """The C step returned an error code."""
+
+
+_REASONS = {1: "an evaluation of the plant equations failed", 2: "a Newton matrix I - h J is singular",
+            3: "bad arguments", 4: "the state is not finite"}
+
+
+class CompiledLimex:
+    """(x, P, h, n_basic) -> (x(t + h), z(t + h), extra(t + h)) in C; arguments as LimexStep's.
+
+    x, p, xdot, z, zsym, tau, extra, order: as for cosim.limex.LimexStep (xdot, z expressions of
+    (x, p, tau); extra of (x, zsym, p)). `order` is the largest extrapolation order the step may be
+    called with. Buffers: `P` (the parameter vector, written in place by the caller), and the
+    outputs `xf`, `zf`, `extra`, overwritten by every call. RuntimeError if nothing compiles.
+    """
+
+    def __init__(self, x: ca.SX, p: ca.SX, xdot: ca.SX, z: ca.SX, zsym: ca.SX, tau: ca.SX,
+                 extra: ca.SX | None = None, order: int = 6):
+        self.nx, self.np, self.order = x.numel(), p.numel(), int(order)
+        h = ca.SX.sym("h")
+        f = h * xdot                               # normalised time: d x / d tau
+        extra = ca.SX.zeros(0) if extra is None else ca.substitute(extra, zsym, z)
+        z1, extra1 = ca.substitute([z, extra], [tau], [ca.SX(1)])
+        fns = [ca.Function("bg_rhs", [x, p, tau, h], [ca.densify(f)]),
+               ca.Function("bg_jac", [x, p, tau, h], [ca.densify(ca.horzcat(ca.jacobian(f, x), ca.jacobian(f, tau)))]),
+               ca.Function("bg_out", [x, p], [ca.densify(z1), ca.densify(extra1)])]
+        gen = ca.CodeGenerator("bg_limex.c", {"with_header": False})
+        for fn in fns:
+            gen.add(fn)
+        self.nz, self.nm = z1.numel(), extra1.numel()
+        sizes = {k: max(getattr(fn, f"sz_{k}")() for fn in fns) for k in ("arg", "res", "iw", "w")}
+        defines = {"BG_NX": self.nx, "BG_NZ": self.nz, "BG_NM": self.nm, "BG_ORDER_MAX": self.order,
+                   "BG_SZ_ARG": max(sizes["arg"], 4), "BG_SZ_RES": max(sizes["res"], 2),
+                   "BG_SZ_IW": max(sizes["iw"], 1), "BG_SZ_W": max(sizes["w"], 1),
+                   "BG_RHS": "bg_rhs", "BG_JAC": "bg_jac", "BG_OUT": "bg_out"}
+        source = (gen.dump() + "\n" + "".join(f"#define {k} {v}\n" for k, v in defines.items())
+                  + (resources.files(__package__) / "templates" / TEMPLATE).read_text())
+        self.library = cache.library(source)
+        lib = ctypes.CDLL(str(self.library))
+        self._step = lib.bg_limex_step
+        self._step.restype = ctypes.c_int
+        vp = ctypes.c_void_p
+        self._step.argtypes = [vp, vp, ctypes.c_double, ctypes.c_int, ctypes.c_int, vp, vp, vp, vp, vp]
+        self.x0, self.P = np.zeros(self.nx), np.zeros(self.np)
+        self.xf, self.zf, self.extra = np.zeros(self.nx), np.zeros(self.nz), np.zeros(max(self.nm, 1))
+        self._work = np.zeros(lib.bg_work_doubles())
+        self._iw = np.zeros(defines["BG_SZ_IW"], dtype=np.int64)     # casadi_int: long long
+        self._ptr = [a.ctypes.data for a in (self.x0, self.P, self.xf, self.zf, self.extra, self._work, self._iw)]
+
+    def __call__(self, x, P, h: float, n_basic: int = 1, order: int | None = None):
+        """One step from x with the parameter vector P (None: the buffer `P` as it is)."""
+        self.x0[:] = x
+        if P is not None:
+            self.P[:] = P
+        x0, Pp, xf, zf, ex, w, iw = self._ptr
+        rc = self._step(x0, Pp, float(h), int(n_basic), int(order or self.order), xf, zf, ex, w, iw)
+        if rc:
+            raise StepFailed(f"the plant step (C) failed: {_REASONS.get(rc, f'code {rc}')}")
+        return self.xf, self.zf, self.extra[: self.nm]

@@ -1,0 +1,115 @@
+/* One communication step of the plant: extrapolated linearly implicit Euler (LIMEX), in C.
+ *
+ * The same method, in the same order of operations, as the CasADi graph of cosim/limex.py
+ * (LimexStep._basic); see that module for the method. Per basic step of normalised length ds:
+ * J = [dF/dx, dF/dtau] once at its start, then for column j (n_j = j + 1 substeps of hj = ds/n_j)
+ *     (I - hj dF/dx) dx = hj (F(x_i, tau_i) + hj dF/dtau),   x_i+1 = x_i + dx,  tau_i+1 = tau_i + hj
+ * (the tau row of the autonomous form w = [x; tau], w' = [F; 1], solved by hand), one LU with
+ * partial pivoting per column, and the Aitken-Neville table T_j,k+1 = T_j,k + (T_j,k - T_j-1,k) /
+ * (n_j / n_j-k - 1). The generated functions (CasADi's C, prepended to this file) are
+ *     BG_RHS(x, P, tau, h) -> h x'           BG_JAC(x, P, tau, h) -> [d(h x')/dx, d(h x')/dtau]
+ *     BG_OUT(x, P) -> (z, monitors) at tau = 1.
+ * Preamble #defines: BG_NX, BG_NZ, BG_NM, BG_ORDER_MAX, BG_SZ_ARG, BG_SZ_RES, BG_SZ_IW, BG_SZ_W.
+ * No allocation, no state between calls: every buffer is the caller's (bg_work_doubles). */
+
+#define BG_EXPORT __attribute__((visibility("default")))
+
+/* doubles of the work array bg_limex_step needs */
+BG_EXPORT int bg_work_doubles(void) {
+    return BG_SZ_W + BG_NX * (BG_NX + 1) + BG_NX * BG_NX + 4 * BG_NX + 2 * BG_ORDER_MAX * BG_NX;
+}
+
+BG_EXPORT int bg_nx(void) { return BG_NX; }
+
+static int bg_lu(double *A, int *piv, int n) {
+    int i, j, k;
+    for (k = 0; k < n; k++) {
+        int p = k;
+        double big = fabs(A[k * n + k]);
+        for (i = k + 1; i < n; i++)
+            if (fabs(A[i * n + k]) > big) big = fabs(A[i * n + k]), p = i;
+        if (!(big > 0.0)) return 0;
+        piv[k] = p;
+        if (p != k)
+            for (j = 0; j < n; j++) {
+                double t = A[k * n + j];
+                A[k * n + j] = A[p * n + j];
+                A[p * n + j] = t;
+            }
+        for (i = k + 1; i < n; i++) {
+            double l = A[i * n + k] /= A[k * n + k];
+            for (j = k + 1; j < n; j++) A[i * n + j] -= l * A[k * n + j];
+        }
+    }
+    return 1;
+}
+
+static void bg_lu_solve(const double *LU, const int *piv, int n, double *b) {
+    int i, j;
+    for (i = 0; i < n; i++) {
+        double t = b[piv[i]];
+        b[piv[i]] = b[i];
+        b[i] = t;
+    }
+    for (i = 1; i < n; i++)
+        for (j = 0; j < i; j++) b[i] -= LU[i * n + j] * b[j];
+    for (i = n - 1; i >= 0; i--) {
+        for (j = i + 1; j < n; j++) b[i] -= LU[i * n + j] * b[j];
+        b[i] /= LU[i * n + i];
+    }
+}
+
+/* x0 -> xf over one communication step of length h made of n_basic basic steps, extrapolation
+ * order `order` (1..BG_ORDER_MAX); zf, mon at its end. 0: done; 1: an evaluation failed;
+ * 2: a Newton matrix is singular; 3: bad arguments; 4: the state is not finite. */
+BG_EXPORT int bg_limex_step(const double *x0, const double *P, double h, int n_basic, int order,
+                            double *xf, double *zf, double *mon, double *work, casadi_int *iw) {
+    const casadi_real *arg[BG_SZ_ARG];
+    casadi_real *res[BG_SZ_RES];
+    double *w = work, *J = w + BG_SZ_W, *M = J + BG_NX * (BG_NX + 1), *xi = M + BG_NX * BG_NX;
+    double *f = xi + BG_NX, *b = f + BG_NX, *x = b + BG_NX, *Tp = x + BG_NX, *Tc = Tp + BG_ORDER_MAX * BG_NX;
+    int piv[BG_NX];
+    double tau0 = 0.0, ds, ti, hj;
+    int s, j, k, i, r, c;
+    (void)iw;
+    if (n_basic < 1 || order < 1 || order > BG_ORDER_MAX || !(h > 0.0)) return 3;
+    ds = 1.0 / n_basic;
+    for (i = 0; i < BG_NX; i++) x[i] = x0[i];
+    for (s = 0; s < n_basic; s++) {
+        arg[0] = x, arg[1] = P, arg[2] = &tau0, arg[3] = &h, res[0] = J;
+        if (BG_JAC(arg, res, iw, w, 0)) return 1;
+        for (j = 0; j < order; j++) {
+            int nj = j + 1;
+            double *t;
+            hj = ds / nj;
+            for (r = 0; r < BG_NX; r++)
+                for (c = 0; c < BG_NX; c++) M[r * BG_NX + c] = (r == c) - hj * J[r + c * BG_NX];
+            if (!bg_lu(M, piv, BG_NX)) return 2;
+            for (i = 0; i < BG_NX; i++) xi[i] = x[i];
+            ti = tau0;
+            for (k = 0; k < nj; k++) {
+                arg[0] = xi, arg[1] = P, arg[2] = &ti, arg[3] = &h, res[0] = f;
+                if (BG_RHS(arg, res, iw, w, 0)) return 1;
+                for (i = 0; i < BG_NX; i++) b[i] = hj * (f[i] + hj * J[i + BG_NX * BG_NX]);
+                bg_lu_solve(M, piv, BG_NX, b);
+                for (i = 0; i < BG_NX; i++) xi[i] += b[i];
+                ti += hj;
+            }
+            for (i = 0; i < BG_NX; i++) Tc[i] = xi[i];
+            for (k = 1; k <= j; k++) {       /* Aitken-Neville: n_j / n_j-k = (j + 1) / (j + 1 - k) */
+                double q = (double)nj / (double)(nj - k) - 1.0;
+                for (i = 0; i < BG_NX; i++)
+                    Tc[k * BG_NX + i] = Tc[(k - 1) * BG_NX + i] + (Tc[(k - 1) * BG_NX + i] - Tp[(k - 1) * BG_NX + i]) / q;
+            }
+            t = Tp, Tp = Tc, Tc = t;
+        }
+        for (i = 0; i < BG_NX; i++) {
+            x[i] = Tp[(order - 1) * BG_NX + i];
+            if (!isfinite(x[i])) return 4;
+        }
+        tau0 += ds;
+    }
+    for (i = 0; i < BG_NX; i++) xf[i] = x[i];
+    arg[0] = xf, arg[1] = P, res[0] = zf, res[1] = mon;
+    return BG_OUT(arg, res, iw, w, 0) ? 1 : 0;
+}
