@@ -23,7 +23,10 @@ from collections.abc import Sequence
 import casadi as ca
 import numpy as np
 
+from fmpy.fmi1 import FMICallException
+
 from .fastcall import FastCall
+from .fmi_direct import Jacobian
 from .fmu_slave import FmuSlave
 from .function_slave import FunctionSlave
 from .slave import CosimError, Slave, SlaveError
@@ -48,7 +51,8 @@ def _provides_derivatives(slave: FmuSlave, flag: str) -> bool:
 
 
 class _FmuJacobian:
-    """du/dy of an FmuSlave at its current inputs: one directional derivative per input (seed e_j)."""
+    """du/dy of an FmuSlave at its current inputs: one directional derivative per input (seed e_j),
+    through direct calls on preallocated arrays (cosim/fmi_direct.py)."""
 
     def __init__(self, slave: FmuSlave, outputs: Sequence[str], inputs: Sequence[str]):
         md = slave.model_description
@@ -58,36 +62,21 @@ class _FmuJacobian:
                              f"({flag}=\"false\" in its modelDescription.xml): the Jacobian coupling needs them; "
                              "use the zero-order hold (--coupling zoh)")
         vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.slave, self.nu, self.ny = slave, len(outputs), len(inputs)
-        if slave.fmi_version == 2:
-            from fmpy.fmi2 import fmi2Real, fmi2ValueReference as VR
-            real = fmi2Real
-        else:
-            from fmpy.fmi3 import fmi3Float64, fmi3ValueReference as VR
-            real = fmi3Float64
-        self._unknowns = (VR * self.nu)(*[vr[n] for n in outputs])
-        self._knowns = [(VR * 1)(vr[n]) for n in inputs]
-        self._seed = (real * 1)(1.0)
-        self._sens = (real * self.nu)()
-        self._J = np.zeros((self.nu, self.ny))
+        self.slave = slave
+        self._unknowns, self._knowns = [vr[n] for n in outputs], [vr[n] for n in inputs]
+        self._call, self._instance = None, None
 
     def __call__(self) -> np.ndarray:
         fmu = self.slave._fmu
         if fmu is None:
             raise SlaveError(f"{self.slave.name}: not set up (no FMU instance for its directional derivatives)")
+        if self._instance is not fmu:          # a new instance (the slave's setup): new entry points
+            self._call, self._instance = Jacobian(fmu, self.slave.fmi_version, self._unknowns, self._knowns), fmu
         try:
-            for j, known in enumerate(self._knowns):
-                if self.slave.fmi_version == 2:
-                    fmu.fmi2GetDirectionalDerivative(fmu.component, self._unknowns, self.nu, known, 1,
-                                                     self._seed, self._sens)
-                else:
-                    fmu.fmi3GetDirectionalDerivative(fmu.component, self._unknowns, self.nu, known, 1,
-                                                     self._seed, 1, self._sens, self.nu)
-                self._J[:, j] = np.ctypeslib.as_array(self._sens)
-        except Exception as err:        # fmpy raises its FMICallException with the status
+            return self._call()
+        except FMICallException as err:
             raise SlaveError(f"{self.slave.name}: fmi{self.slave.fmi_version}GetDirectionalDerivative failed: "
                              f"{err}", slave=self.slave.name) from None
-        return self._J
 
 
 class _LawJacobian:
@@ -160,6 +149,9 @@ class JacobianCoupling:
         self.S = np.zeros((len(plant.inputs), len(drives)))
         for i, (_, inp) in enumerate(drives):
             self.S[plant.inputs.index(inp), i] = 1.0
+        # D = S J C is a scatter of J when every controller input reads its own state: D[ix] = J
+        rows, cols = [plant.inputs.index(i) for _, i in drives], [x_index[s] for s, _ in reads]
+        self._scatter = np.ix_(rows, cols) if len(set(cols)) == len(cols) else None
         self.curvature = curvature and algorithm == "gauss-seidel"
         self.reset()
         plant.coupling = self
@@ -170,8 +162,13 @@ class JacobianCoupling:
 
     def before_step(self, plant):
         """du/dx for the step starting now, and the state u was evaluated at."""
-        D = self.S @ self._jac() @ self.C
-        x, u = plant.x.copy(), plant.p[plant.input_positions].copy()
+        J = self._jac()
+        if self._scatter is not None:
+            D = np.zeros((self.S.shape[0], self.C.shape[1]))
+            D[self._scatter] = J
+        else:
+            D = self.S @ J @ self.C
+        x, u = plant.x, plant.p[plant.input_positions]      # (the plant replaces x, never changes it)
         if self.algorithm == "gauss-seidel" or self._x_prev is None:
             x_ref = x
         else:
@@ -184,7 +181,7 @@ class JacobianCoupling:
             r = u - u0 - D0 @ (x - x0)
         self._x_prev = x
         self._last = (x, u, D)
-        plant.set_input_jacobian(D, x_ref, r)
+        plant._affine(D, x_ref, np.zeros(len(u)) if r is None else r)
 
     def detach(self):
         """Back to the zero-order hold."""

@@ -52,6 +52,7 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 
+from .fmi_direct import DoStep, Values
 from .slave import CosimError, Slave, SlaveError
 
 _STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
@@ -132,6 +133,7 @@ class FmuSlave(Slave):
         self._fmu = None
         self._plans: dict[tuple, list] = {}
         self._set_plans: dict[tuple, list] = {}
+        self._direct_step: DoStep | None = None
 
     # -- variables -----------------------------------------------------------------------------
     def _scan_variables(self, md):
@@ -310,7 +312,9 @@ class FmuSlave(Slave):
         key = tuple(names)
         plan = self._plans.get(key)
         if plan is None:
-            plan = self._plans[key] = self._read_plan(names)
+            plan = self._plans[key] = self._direct_plan(names, False) or self._read_plan(names)
+        if type(plan) is Values:             # Float64 scalars only: one direct call (cosim/fmi_direct.py)
+            return self._call(plan.name, plan).copy()
         out = np.empty(len(names))
         for fn, vrs, n_values, pos, picks, what in plan:
             args = (vrs,) if self.fmi_version == 2 else (vrs, n_values)
@@ -327,6 +331,17 @@ class FmuSlave(Slave):
         for k, n in enumerate(names):
             groups.setdefault(key(self._elements[n]), []).append(k)
         return groups
+
+    def _direct_plan(self, names, setter: bool) -> Values | None:
+        """One direct Get/Set call for names that are all Float64 (Real) scalars, else None."""
+        if any(n not in self._elements for n in names):
+            return None
+        elements = [self._elements[n] for n in names]
+        if any(e.index is not None or e.type not in ("Real", "Float64") for e in elements):
+            return None
+        if setter and len({e.vr for e in elements}) != len(elements):
+            return None
+        return Values(self._fmu, self.fmi_version, [e.vr for e in elements], setter)
 
     def _read_plan(self, names):
         """One getter call per FMI type: (function, vrs, nValues, positions, picks, description)."""
@@ -348,12 +363,14 @@ class FmuSlave(Slave):
     def do_step(self, t: float, h: float):
         self._require()
         v, n_before = self.fmi_version, len(self.messages)
-        call = f"fmi{v}DoStep(t = {t:.9g} s, h = {h:.9g} s)"
+        if self._direct_step is None:
+            self._direct_step = DoStep(self._fmu, v)
         try:
-            out = self._fmu.doStep(t, h)
+            out = self._direct_step(t, h)
         except FMICallException as err:
             status = f"fmi{v}{_STATUS[err.status]}" if 0 <= err.status < len(_STATUS) else f"status {err.status}"
             what = " (the FMU rejected the step)" if err.status == 2 else ""
+            call = f"fmi{v}DoStep(t = {t:.9g} s, h = {h:.9g} s)"
             raise SlaveError(f"{self.name}: {call} returned {status}{what}" + self._last_message(n_before),
                              slave=self.name, time=t, fmi_status=status) from None
         self._set_since_step = False
@@ -361,6 +378,7 @@ class FmuSlave(Slave):
         if v == 3:
             _event, terminate, early, last = out
             if terminate or early:
+                call = f"fmi{v}DoStep(t = {t:.9g} s, h = {h:.9g} s)"
                 flag = "terminateSimulation" if terminate else "earlyReturn"
                 said = "asked to terminate" if terminate else "returned early"
                 raise SlaveError(f"{self.name}: {call} {said} at t = {last:.9g} s (fmi3OK, {flag} = true); "
@@ -370,7 +388,7 @@ class FmuSlave(Slave):
 
     def terminate(self):
         fmu, self._fmu = self._fmu, None
-        self._plans, self._set_plans = {}, {}
+        self._plans, self._set_plans, self._direct_step = {}, {}, None
         if fmu is not None:
             try:
                 fmu.terminate()
@@ -417,8 +435,15 @@ class FmuSlave(Slave):
         key = tuple(values)
         plan = self._set_plans.get(key)
         if plan is None:
-            plan = self._set_plans[key] = self._write_plan(key)
+            plan = self._set_plans[key] = self._direct_plan(key, True) or self._write_plan(key)
         given = list(values.values())
+        if type(plan) is Values:
+            if not math.isfinite(sum(given)):     # cheap: a sum is finite unless a term is not
+                for n, v in values.items():
+                    self._converted(self._elements[n], v)
+            plan.values[:] = given
+            self._call(lambda: f"{what} " + ", ".join(f"{n} = {values[n]}" for n in values), plan)
+            return
         for fn, vrs, picks, elements, is_float, arrays in plan:
             if arrays:
                 for e, k in zip(elements, picks):

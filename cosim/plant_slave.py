@@ -35,6 +35,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
+import math
 import warnings
 
 import casadi as ca
@@ -192,11 +193,16 @@ class PlantSlave(Slave):
         r      what the affine input missed over the last step (the law's curvature), extrapolated
                as r tau^2, tau = (t - t_k) / h (zero by default)"""
         nu, nx = len(self._inputs), self.flat.x.numel()
-        self.D = np.zeros((nu, nx)) if D is None else np.asarray(D, dtype=float).reshape(nu, nx)
-        if not np.all(np.isfinite(self.D)):
+        D = np.zeros((nu, nx)) if D is None else np.asarray(D, dtype=float).reshape(nu, nx)
+        self._affine(D, None if x_ref is None else np.array(x_ref, dtype=float).ravel(),
+                     np.zeros(nu) if r is None else np.array(r, dtype=float).ravel())
+
+    def _affine(self, D: np.ndarray, x_ref: np.ndarray | None, r: np.ndarray):
+        """set_input_jacobian for arrays of the right shape that the caller no longer changes."""
+        # a sum is finite unless a term is not (or it overflows: then the exact test decides)
+        if not math.isfinite(D.sum()) and not np.isfinite(D).all():
             raise SlaveError(f"{self.name}: input Jacobian is not finite")
-        self.x_ref = None if x_ref is None else np.asarray(x_ref, dtype=float).copy()
-        self.r = np.zeros(nu) if r is None else np.asarray(r, dtype=float).ravel()
+        self.D, self.x_ref, self.r = D, x_ref, r
         self._z_current = False
 
     # -- life cycle ----------------------------------------------------------------------------
@@ -262,7 +268,7 @@ class PlantSlave(Slave):
         except RuntimeError as err:         # (StepFailed is one)
             raise SlaveError(f"{self.name}: {'IDAS' if self.method == 'idas' else 'the plant step'} failed "
                              f"between t = {t:.6g} s and t = {t + h:.6g} s: {first_line(err)}") from None
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(z))):
+        if not math.isfinite(x.sum() + z.sum()) and not (np.isfinite(x).all() and np.isfinite(z).all()):
             raise SlaveError(f"{self.name}: the state is not finite at t = {t + h:.6g} s")
         self.x, self.z, self.t = x, z, t_next
         self._z_current = True          # up to the integrator's tolerance; steps start from a fresh solve
@@ -349,7 +355,7 @@ class PlantSlave(Slave):
 
     def _check_monitors(self, v: np.ndarray):
         """The components' monitors (a tip's contact force f) must stay > 0 after t0."""
-        if not len(v) or np.all(v > 0):
+        if not len(v) or min(v.tolist()) > 0:
             return
         k = int(np.flatnonzero(~(v > 0))[0])
         name, _, event = self.monitors[k]

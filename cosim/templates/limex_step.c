@@ -5,18 +5,19 @@
  * J = [dF/dx, dF/dtau] once at its start, then for column j (n_j = j + 1 substeps of hj = ds/n_j)
  *     (I - hj dF/dx) dx = hj (F(x_i, tau_i) + hj dF/dtau),   x_i+1 = x_i + dx,  tau_i+1 = tau_i + hj
  * (the tau row of the autonomous form w = [x; tau], w' = [F; 1], solved by hand), one LU with
- * partial pivoting per column, and the Aitken-Neville table T_j,k+1 = T_j,k + (T_j,k - T_j-1,k) /
+ * partial pivoting per column (of the reduced system, see bg_reduced), and the Aitken-Neville table T_j,k+1 = T_j,k + (T_j,k - T_j-1,k) /
  * (n_j / n_j-k - 1). The generated functions (CasADi's C, prepended to this file) are
- *     BG_RHS(x, P, tau, h) -> h x'           BG_JAC(x, P, tau, h) -> [d(h x')/dx, d(h x')/dtau]
+ *     BG_RHS(x, P, tau, h) -> h x'       BG_JAC(x, P, tau, h) -> [the dynamic rows of [d(h x')/dx, d(h x')/dtau]; h x']
  *     BG_OUT(x, P) -> (z, monitors) at tau = 1.
- * Preamble #defines: BG_NX, BG_NZ, BG_NM, BG_ORDER_MAX, BG_SZ_ARG, BG_SZ_RES, BG_SZ_IW, BG_SZ_W.
+ * Preamble #defines: BG_NX, BG_ND, BG_NK, BG_NZERO, BG_NZ, BG_NM, BG_ORDER_MAX, BG_SZ_ARG, BG_SZ_RES,
+ * BG_SZ_IW, BG_SZ_W, and the index arrays of bg_reduced.
  * No allocation, no state between calls: every buffer is the caller's (bg_work_doubles). */
 
 #define BG_EXPORT __attribute__((visibility("default")))
 
 /* doubles of the work array bg_limex_step needs */
 BG_EXPORT int bg_work_doubles(void) {
-    return BG_SZ_W + BG_NX * (BG_NX + 1) + BG_NX * BG_NX + 4 * BG_NX + 2 * BG_ORDER_MAX * BG_NX;
+    return BG_SZ_W + BG_ND * (BG_NX + 1) + BG_NX + BG_ND * BG_ND + 5 * BG_NX + 2 * BG_ORDER_MAX * BG_NX;
 }
 
 BG_EXPORT int bg_nx(void) { return BG_NX; }
@@ -59,6 +60,37 @@ static void bg_lu_solve(const double *LU, const int *piv, int n, double *b) {
     }
 }
 
+/* The linear systems (I - hj J) dx = b use the ODE's structure: a kinematic row x_i' = x_j (a
+ * joint angle and its rate: J row = h e_j, no tau) gives dx_i = b_i + hj h dx_j, a zero row (a
+ * discrete state) dx_i = b_i; both are substituted into the other (dynamic) rows, leaving an
+ * nd x nd system (8 x 8 instead of 18 x 18 for paper_2d). Index arrays from the preamble:
+ * bg_dyn[BG_ND], bg_kin_row / bg_kin_col[BG_NK] (col: a position in bg_dyn), bg_zero[BG_NZERO].
+ * BG_JAC gives the dynamic rows only, Jd = [d(h x'_dyn)/dx, d(h x'_dyn)/dtau] column-major, and
+ * then h x' itself (CasADi shares their subexpressions: F at the start of the basic step is free). */
+static int bg_reduced(const double *Jd, double hj, double h, double *R, int *piv) {
+    int a, b, k;
+    for (a = 0; a < BG_ND; a++) {
+        for (b = 0; b < BG_ND; b++) R[a * BG_ND + b] = (a == b) - hj * Jd[a + bg_dyn[b] * BG_ND];
+        for (k = 0; k < BG_NK; k++) R[a * BG_ND + bg_kin_col[k]] += -hj * Jd[a + bg_kin_row[k] * BG_ND] * hj * h;
+    }
+    return bg_lu(R, piv, BG_ND);
+}
+
+/* dx from b (length BG_NX, overwritten with dx) */
+static void bg_reduced_solve(const double *Jd, const double *R, const int *piv, double hj, double h, double *b,
+                             double *r) {
+    int a, k;
+    for (a = 0; a < BG_ND; a++) {
+        double v = b[bg_dyn[a]];
+        for (k = 0; k < BG_NK; k++) v += hj * Jd[a + bg_kin_row[k] * BG_ND] * b[bg_kin_row[k]];
+        for (k = 0; k < BG_NZERO; k++) v += hj * Jd[a + bg_zero[k] * BG_ND] * b[bg_zero[k]];
+        r[a] = v;
+    }
+    bg_lu_solve(R, piv, BG_ND, r);
+    for (a = 0; a < BG_ND; a++) b[bg_dyn[a]] = r[a];
+    for (k = 0; k < BG_NK; k++) b[bg_kin_row[k]] += hj * h * r[bg_kin_col[k]];
+}
+
 /* x0 -> xf over one communication step of length h made of n_basic basic steps, extrapolation
  * order `order` (1..BG_ORDER_MAX); zf, mon at its end. 0: done; 1: an evaluation failed;
  * 2: a Newton matrix is singular; 3: bad arguments; 4: the state is not finite. */
@@ -66,12 +98,13 @@ BG_EXPORT int bg_limex_step(const double *x0, const double *P, double h, int n_b
                             double *xf, double *zf, double *mon, double *work, casadi_int *iw) {
     const casadi_real *arg[BG_SZ_ARG];
     casadi_real *res[BG_SZ_RES];
-    double *w = work, *J = w + BG_SZ_W, *M = J + BG_NX * (BG_NX + 1), *xi = M + BG_NX * BG_NX;
-    double *f = xi + BG_NX, *b = f + BG_NX, *x = b + BG_NX, *Tp = x + BG_NX, *Tc = Tp + BG_ORDER_MAX * BG_NX;
-    int piv[BG_NX];
+    double *w = work, *J = w + BG_SZ_W, *M = J + BG_ND * (BG_NX + 1) + BG_NX, *xi = M + BG_ND * BG_ND;
+    double *f = xi + BG_NX, *b = f + BG_NX, *x = b + BG_NX, *r = x + BG_NX, *Tp = r + BG_NX;
+    double *Tc = Tp + BG_ORDER_MAX * BG_NX;
+    const double *Jt = J + BG_ND * BG_NX, *f0 = Jt + BG_ND;
+    int piv[BG_ND + 1];
     double tau0 = 0.0, ds, ti, hj;
-    int s, j, k, i, r, c;
-    (void)iw;
+    int s, j, k, i, a;
     if (n_basic < 1 || order < 1 || order > BG_ORDER_MAX || !(h > 0.0)) return 3;
     ds = 1.0 / n_basic;
     for (i = 0; i < BG_NX; i++) x[i] = x0[i];
@@ -82,16 +115,19 @@ BG_EXPORT int bg_limex_step(const double *x0, const double *P, double h, int n_b
             int nj = j + 1;
             double *t;
             hj = ds / nj;
-            for (r = 0; r < BG_NX; r++)
-                for (c = 0; c < BG_NX; c++) M[r * BG_NX + c] = (r == c) - hj * J[r + c * BG_NX];
-            if (!bg_lu(M, piv, BG_NX)) return 2;
+            if (!bg_reduced(J, hj, h, M, piv)) return 2;
             for (i = 0; i < BG_NX; i++) xi[i] = x[i];
             ti = tau0;
             for (k = 0; k < nj; k++) {
-                arg[0] = xi, arg[1] = P, arg[2] = &ti, arg[3] = &h, res[0] = f;
-                if (BG_RHS(arg, res, iw, w, 0)) return 1;
-                for (i = 0; i < BG_NX; i++) b[i] = hj * (f[i] + hj * J[i + BG_NX * BG_NX]);
-                bg_lu_solve(M, piv, BG_NX, b);
+                const double *fk = f0;           /* every column starts at (x, tau0): F once, with J */
+                if (k > 0) {
+                    arg[0] = xi, arg[1] = P, arg[2] = &ti, arg[3] = &h, res[0] = f;
+                    if (BG_RHS(arg, res, iw, w, 0)) return 1;
+                    fk = f;
+                }
+                for (i = 0; i < BG_NX; i++) b[i] = hj * fk[i];
+                for (a = 0; a < BG_ND; a++) b[bg_dyn[a]] += hj * hj * Jt[a];
+                bg_reduced_solve(J, M, piv, hj, h, b, r);
                 for (i = 0; i < BG_NX; i++) xi[i] += b[i];
                 ti += hj;
             }
