@@ -73,34 +73,45 @@ def master_overhead(connections, plant, controller, steps=20000) -> float:
     return r.stats["wall_time"] / steps * 1e6
 
 
+def best_of(repeat, run):
+    """The Result with the least wall time of `repeat` runs (a shared machine's load only adds)."""
+    return min((run() for _ in range(repeat)), key=lambda r: r.stats["wall_time"])
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("scenario", nargs="?", default=str(DEFAULT))
-    ap.add_argument("--step", type=float, action="append", help="communication step [s] (default 4e-3, 2e-3)")
+    ap.add_argument("--step", type=float, action="append", help="communication step [s] (default 4e-3, 2e-3, 1e-3)")
     ap.add_argument("--stop", type=float, help="horizon [s] (default: the scenario's)")
-    ap.add_argument("--method", action="append", choices=PlantSlave.METHODS, help="plant integrator (default both)")
+    ap.add_argument("--method", action="append", choices=PlantSlave.METHODS, help="plant integrator (default limex)")
+    ap.add_argument("--jacobian-every", type=int, action="append",
+                    help="limex: the plant's Jacobian every so many steps (default 1 and 2)")
+    ap.add_argument("--repeat", type=int, default=3, help="runs of each, the fastest counts (default 3)")
     args = ap.parse_args(argv)
-    steps = args.step or [4e-3, 2e-3]
-    methods = args.method or list(PlantSlave.METHODS)
+    steps = args.step or [4e-3, 2e-3, 1e-3]
+    methods = args.method or ["limex"]
     over = [f"simulation.output_interval={max(steps)}"] + ([f"simulation.stop_time={args.stop}"] if args.stop else [])
     sc = Scenario.load(args.scenario, over)
     problem = sc.problem()
     prepared = prepare(sc)
     prepared.simulate()                                      # build and compile once
-    mono = prepared.simulate()
+    mono = best_of(args.repeat, prepared.simulate)
     t_mono = mono.stats["wall_time"]
     print(f"{sc.model.name}: {problem.stop_time:g} s; monolithic integration {t_mono * 1e3:.1f} ms "
-          f"({len(mono.time)} samples)")
+          f"({len(mono.time)} samples; fastest of {args.repeat})")
     connections = controller_connections(problem.build())
     with tempfile.TemporaryDirectory() as tmp:
         fmu = export_controller(problem, Path(tmp) / "controller.fmu", 2)
-        for method in methods:
-            plant = PlantSlave(problem, method=method)
+        variants = [(m, e) for m in methods for e in ((args.jacobian_every or [1, 2]) if m == "limex" else [1])]
+        for method, every in variants:
+            plant = PlantSlave(problem, method=method, limex_jacobian_every=every)
+            label = f"{method}" + (f" (J every {every})" if method == "limex" else "")
             for h in steps:
                 ctrl = FmuSlave(fmu, "controller")
                 coupling = JacobianCoupling(plant, ctrl, connections)
                 GaussSeidel([plant, ctrl], connections, h).run(10 * h)       # warm: build, compile
-                r = GaussSeidel([plant, ctrl], connections, h).run(problem.stop_time)
+                r = best_of(args.repeat, lambda: GaussSeidel([plant, ctrl], connections, h).run(problem.stop_time))
+                t_coupling = coupling.time              # (of the last run; the best one is close)
                 coupling.detach()
                 n = max(r.stats["steps"], 1)
                 wall = r.stats["wall_time"]
@@ -109,10 +120,12 @@ def main(argv=None):
                 th = r["object.theta"][::stride]
                 err = np.max(np.abs(th - mono["object.theta"][: len(th)]))
                 rest = wall - st["plant"] - st["controller"]
-                print(f"  jacobian coupling, plant {method:5s}, h = {h * 1e3:g} ms: {r.status}, {wall:.3f} s = "
-                      f"{wall / t_mono:.1f} x monolithic, max |theta error| {err:.2e} rad; per step "
-                      f"{wall / n * 1e6:.0f} us (plant {st['plant'] / n * 1e6:.0f}, controller "
-                      f"{st['controller'] / n * 1e6:.0f}, master + get/set + derivatives {rest / n * 1e6:.0f})")
+                us = lambda t: t / n * 1e6          # noqa: E731
+                print(f"  jacobian coupling, plant {label}, h = {h * 1e3:g} ms: {r.status}, {wall * 1e3:.0f} ms = "
+                      f"{wall / t_mono:.2f} x monolithic, max |theta error| {err:.2e} rad; per step {us(wall):.0f} us "
+                      f"(plant step {us(st['plant'] - t_coupling):.0f}, coupling derivatives "
+                      f"{us(t_coupling):.0f}, controller doStep {us(st['controller']):.0f}, "
+                      f"master + get/set + recording {us(rest):.0f})")
         plant = PlantSlave(problem)
         print(f"  master alone (idle slaves, same {len(connections)} connections): "
               f"{master_overhead(connections, plant, FmuSlave(fmu, 'controller')):.1f} us per step")

@@ -18,6 +18,7 @@ attaches itself to the plant slave, which asks it for du/dx at the start of ever
 """
 from __future__ import annotations
 
+import time as _time
 from collections.abc import Sequence
 
 import casadi as ca
@@ -26,7 +27,7 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 
 from .fastcall import FastCall
-from .fmi_direct import Jacobian
+from .fmi_direct import Jacobian, allowed
 from .fmu_slave import FmuSlave
 from .function_slave import FunctionSlave
 from .slave import CosimError, Slave, SlaveError
@@ -64,6 +65,9 @@ class _FmuJacobian:
         vr = {v.name: v.valueReference for v in md.modelVariables}
         self.slave = slave
         self._unknowns, self._knowns = [vr[n] for n in outputs], [vr[n] for n in inputs]
+        # which outputs may depend on each input: the ModelStructure (FMI 2.0 2.2.8, FMI 3.0 2.4.8)
+        deps = slave.feedthrough()
+        self._rows = [[i for i, o in enumerate(outputs) if n in deps.get(o, inputs)] for n in inputs]
         self._call, self._instance = None, None
 
     def __call__(self) -> np.ndarray:
@@ -71,12 +75,41 @@ class _FmuJacobian:
         if fmu is None:
             raise SlaveError(f"{self.slave.name}: not set up (no FMU instance for its directional derivatives)")
         if self._instance is not fmu:          # a new instance (the slave's setup): new entry points
-            self._call, self._instance = Jacobian(fmu, self.slave.fmi_version, self._unknowns, self._knowns), fmu
+            self._call = (Jacobian(fmu, self.slave.fmi_version, self._unknowns, self._knowns, self._rows)
+                          if allowed(fmu) else _ViaFmpy(self.slave, self._unknowns, self._knowns))
+            self._instance = fmu
         try:
             return self._call()
         except FMICallException as err:
             raise SlaveError(f"{self.slave.name}: fmi{self.slave.fmi_version}GetDirectionalDerivative failed: "
                              f"{err}", slave=self.slave.name) from None
+
+
+class _ViaFmpy:
+    """du/dy through fmpy's wrapper, one seed e_j per input (when direct calls are not allowed)."""
+
+    def __init__(self, slave: FmuSlave, unknowns, knowns):
+        if slave.fmi_version == 2:
+            from fmpy.fmi2 import fmi2Real as real, fmi2ValueReference as VR
+        else:
+            from fmpy.fmi3 import fmi3Float64 as real, fmi3ValueReference as VR
+        self.slave, self.nu = slave, len(unknowns)
+        self._unknowns = (VR * self.nu)(*unknowns)
+        self._knowns = [(VR * 1)(k) for k in knowns]
+        self._seed, self._sens = (real * 1)(1.0), (real * self.nu)()
+        self._J = np.zeros((self.nu, len(knowns)))
+
+    def __call__(self) -> np.ndarray:
+        fmu = self.slave._fmu
+        for j, known in enumerate(self._knowns):
+            if self.slave.fmi_version == 2:
+                fmu.fmi2GetDirectionalDerivative(fmu.component, self._unknowns, self.nu, known, 1, self._seed,
+                                                 self._sens)
+            else:
+                fmu.fmi3GetDirectionalDerivative(fmu.component, self._unknowns, self.nu, known, 1, self._seed, 1,
+                                                 self._sens, self.nu)
+            self._J[:, j] = np.ctypeslib.as_array(self._sens)
+        return self._J
 
 
 class _LawJacobian:
@@ -151,7 +184,9 @@ class JacobianCoupling:
             self.S[plant.inputs.index(inp), i] = 1.0
         # D = S J C is a scatter of J when every controller input reads its own state: D[ix] = J
         rows, cols = [plant.inputs.index(i) for _, i in drives], [x_index[s] for s, _ in reads]
-        self._scatter = np.ix_(rows, cols) if len(set(cols)) == len(cols) else None
+        nx = len(x_index)
+        self._scatter = (np.array([r * nx + c for r in rows for c in cols], dtype=np.intp)
+                         if len(set(cols)) == len(cols) else None)
         self.curvature = curvature and algorithm == "gauss-seidel"
         self.reset()
         plant.coupling = self
@@ -159,13 +194,15 @@ class JacobianCoupling:
     def reset(self):
         """A new run (the plant's setup)."""
         self._x_prev = self._last = None
+        self.time = 0.0                 # wall time of before_step in this run [s] (benchmarks)
 
     def before_step(self, plant):
         """du/dx for the step starting now, and the state u was evaluated at."""
+        w = _time.perf_counter()
         J = self._jac()
         if self._scatter is not None:
             D = np.zeros((self.S.shape[0], self.C.shape[1]))
-            D[self._scatter] = J
+            D.ravel()[self._scatter] = J.ravel()
         else:
             D = self.S @ J @ self.C
         x, u = plant.x, plant.p[plant.input_positions]      # (the plant replaces x, never changes it)
@@ -182,6 +219,7 @@ class JacobianCoupling:
         self._x_prev = x
         self._last = (x, u, D)
         plant._affine(D, x_ref, np.zeros(len(u)) if r is None else r)
+        self.time += _time.perf_counter() - w
 
     def detach(self):
         """Back to the zero-order hold."""

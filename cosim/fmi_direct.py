@@ -19,6 +19,27 @@ from fmpy.fmi1 import FMICallException
 _vp, _size = ctypes.c_void_p, ctypes.c_size_t
 
 
+def _methods():
+    from fmpy.fmi2 import FMU2Model, FMU2Slave
+    from fmpy.fmi3 import FMU3Model, FMU3Slave
+
+    names = ("doStep", "getReal", "setReal", "getFloat64", "setFloat64", "fmi2GetDirectionalDerivative",
+             "fmi3GetDirectionalDerivative")
+    return {cls: {n: getattr(cls, n, None) for n in names} for cls in (FMU2Slave, FMU2Model, FMU3Slave, FMU3Model)}
+
+
+_FMPY = _methods()          # fmpy's own methods, as imported (before anybody wraps them)
+
+
+def allowed(fmu) -> bool:
+    """Whether direct calls do what fmpy's wrappers would: an fmpy FMU class whose methods are its
+    own (no tracer wrapped them) and no FMI call logger set. Otherwise every call goes through fmpy,
+    so that whoever watches it sees every call."""
+    own = _FMPY.get(type(fmu))
+    return (own is not None and getattr(fmu, "fmiCallLogger", None) is None
+            and all(getattr(type(fmu), n, None) is f for n, f in own.items()))
+
+
 def _entry(fmu, name: str, argtypes):
     """A fresh function object of the FMU library's `name` (fmpy's own keeps its argtypes)."""
     fn = fmu.dll[name]
@@ -81,27 +102,51 @@ class DoStep(_Call):
 
 
 class Jacobian(_Call):
-    """The matrix d unknowns / d knowns: one directional derivative per known (seed e_j)."""
+    """The matrix d unknowns / d knowns by directional derivatives, columns compressed.
 
-    def __init__(self, fmu, fmi_version: int, unknowns, knowns):
+    rows[j]: the unknowns (positions) that may depend on known j (the FMU's ModelStructure); None:
+    all. Knowns whose row sets are disjoint share one call with the sum of their unit seeds
+    (Curtis, Powell & Reid 1974; greedy grouping): for the blind-grasp law the five joint rates
+    each drive one torque only, so 6 calls give the 5 x 10 matrix instead of 10."""
+
+    def __init__(self, fmu, fmi_version: int, unknowns, knowns, rows=None):
         super().__init__(fmu, f"fmi{fmi_version}GetDirectionalDerivative")
         self.unknowns = np.array(unknowns, dtype=np.uint32)
-        self.knowns = np.array(knowns, dtype=np.uint32)
-        nu, nk = len(self.unknowns), len(self.knowns)
-        self.J = np.zeros((nk, nu))                 # row j: the column for known j (C order)
-        self._seed = np.ones(1)
+        nu, nk = len(self.unknowns), len(knowns)
+        rows = [set(range(nu)) if rows is None or rows[j] is None else set(rows[j]) for j in range(nk)]
+        self.groups: list[list[int]] = []
+        used: list[set] = []
+        for j in range(nk):
+            g = next((g for g, u in enumerate(used) if not u & rows[j]), None)
+            if g is None:
+                self.groups.append([j])
+                used.append(set(rows[j]))
+            else:
+                self.groups[g].append(j)
+                used[g] |= rows[j]
+        # J[i, j] = sens[g, i] for each j of group g and i of rows[j]: one gather, one scatter (flat)
+        pairs = [(g, i, j) for g, grp in enumerate(self.groups) for j in grp for i in sorted(rows[j])]
+        self._to = np.array([i * nk + j for _, i, j in pairs], dtype=np.intp)
+        self._from = np.array([g * nu + i for g, i, _ in pairs], dtype=np.intp)
+        self._knowns = [np.array([knowns[j] for j in grp], dtype=np.uint32) for grp in self.groups]
+        self._seeds = [np.ones(len(grp)) for grp in self.groups]
+        self._sens = np.zeros((len(self.groups), nu))
+        self.J = np.zeros((nu, nk))
         if fmi_version == 2:      # (c, vUnknown_ref, nUnknown, vKnown_ref, nKnown, dvKnown, dvUnknown)
             self._fn = _entry(fmu, self.name, [_vp, _vp, _size, _vp, _size, _vp, _vp])
-            self._args = [(self.component, self.unknowns.ctypes.data, nu, self.knowns.ctypes.data + 4 * j, 1,
-                           self._seed.ctypes.data, self.J.ctypes.data + 8 * nu * j) for j in range(nk)]
+            self._args = [(self.component, self.unknowns.ctypes.data, nu, k.ctypes.data, len(k),
+                           sd.ctypes.data, self._sens[g].ctypes.data)
+                          for g, (k, sd) in enumerate(zip(self._knowns, self._seeds))]
         else:                     # (..., seed, nSeed, sensitivity, nSensitivity)
             self._fn = _entry(fmu, self.name, [_vp, _vp, _size, _vp, _size, _vp, _size, _vp, _size])
-            self._args = [(self.component, self.unknowns.ctypes.data, nu, self.knowns.ctypes.data + 4 * j, 1,
-                           self._seed.ctypes.data, 1, self.J.ctypes.data + 8 * nu * j, nu) for j in range(nk)]
+            self._args = [(self.component, self.unknowns.ctypes.data, nu, k.ctypes.data, len(k),
+                           sd.ctypes.data, len(k), self._sens[g].ctypes.data, nu)
+                          for g, (k, sd) in enumerate(zip(self._knowns, self._seeds))]
 
     def __call__(self) -> np.ndarray:
-        """d unknowns / d knowns (unknowns x knowns); a view of the buffer."""
+        """d unknowns / d knowns (unknowns x knowns); the buffer, overwritten by the next call."""
         fn, check = self._fn, self._check
         for args in self._args:
             check(fn(*args))
-        return self.J.T
+        self.J.ravel()[self._to] = self._sens.ravel()[self._from]
+        return self.J

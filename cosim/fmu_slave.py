@@ -52,7 +52,7 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 
-from .fmi_direct import DoStep, Values
+from .fmi_direct import DoStep, Values, allowed
 from .slave import CosimError, Slave, SlaveError
 
 _STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
@@ -297,9 +297,8 @@ class FmuSlave(Slave):
 
     def set(self, values: Mapping[str, float]):
         self._require()
-        bad = [n for n in values if n not in self._input_set]
-        if bad:
-            self._check_known(bad, "input")
+        if not self._input_set.issuperset(values):
+            self._check_known([n for n in values if n not in self._input_set], "input")
         self._set_values(values, "set inputs")
         self._set_since_step = self._step_mode
 
@@ -334,7 +333,7 @@ class FmuSlave(Slave):
 
     def _direct_plan(self, names, setter: bool) -> Values | None:
         """One direct Get/Set call for names that are all Float64 (Real) scalars, else None."""
-        if any(n not in self._elements for n in names):
+        if not allowed(self._fmu) or any(n not in self._elements for n in names):
             return None
         elements = [self._elements[n] for n in names]
         if any(e.index is not None or e.type not in ("Real", "Float64") for e in elements):
@@ -364,7 +363,7 @@ class FmuSlave(Slave):
         self._require()
         v, n_before = self.fmi_version, len(self.messages)
         if self._direct_step is None:
-            self._direct_step = DoStep(self._fmu, v)
+            self._direct_step = DoStep(self._fmu, v) if allowed(self._fmu) else self._fmu.doStep
         try:
             out = self._direct_step(t, h)
         except FMICallException as err:

@@ -91,20 +91,26 @@ class CompiledLimex:
         self._step = lib.bg_limex_step
         self._step.restype = ctypes.c_int
         vp = ctypes.c_void_p
-        self._step.argtypes = [vp, vp, ctypes.c_double, ctypes.c_int, ctypes.c_int, vp, vp, vp, vp, vp]
+        self._step.argtypes = [vp, vp, ctypes.c_double, ctypes.c_int, ctypes.c_int, ctypes.c_int, vp, vp, vp, vp, vp]
+        self._jac_of = None                  # (h, n_basic) of the Jacobian left in the work array
         self.x0, self.P = np.zeros(self.nx), np.zeros(self.np)
         self.xf, self.zf, self.extra = np.zeros(self.nx), np.zeros(self.nz), np.zeros(max(self.nm, 1))
         self._work = np.zeros(lib.bg_work_doubles())
         self._iw = np.zeros(defines["BG_SZ_IW"], dtype=np.int64)     # casadi_int: long long
         self._ptr = [a.ctypes.data for a in (self.x0, self.P, self.xf, self.zf, self.extra, self._work, self._iw)]
 
-    def __call__(self, x, P, h: float, n_basic: int = 1, order: int | None = None):
-        """One step from x with the parameter vector P (None: the buffer `P` as it is)."""
+    def __call__(self, x, P, h: float, n_basic: int = 1, order: int | None = None, fresh: bool = True):
+        """One step from x with the parameter vector P (None: the buffer `P` as it is). fresh=False
+        keeps the Jacobian of the last call (if it was for the same h and n_basic; see the C)."""
         self.x0[:] = x
         if P is not None:
             self.P[:] = P
         x0, Pp, xf, zf, ex, w, iw = self._ptr
-        rc = self._step(x0, Pp, float(h), int(n_basic), int(order or self.order), xf, zf, ex, w, iw)
+        key = (h, n_basic)
+        fresh = fresh or self._jac_of != key
+        self._jac_of = None
+        rc = self._step(x0, Pp, float(h), int(n_basic), int(order or self.order), int(fresh), xf, zf, ex, w, iw)
         if rc:
             raise StepFailed(f"the plant step (C) failed: {_REASONS.get(rc, f'code {rc}')}")
+        self._jac_of = key
         return self.xf, self.zf, self.extra[: self.nm]

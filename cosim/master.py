@@ -295,6 +295,7 @@ class Master:
         points[-1] = t_end
         self._data = np.full((n + 1, len(self.columns)), np.nan)
         self._cache: dict[str, dict[str, float]] = {}
+        self._fresh: dict[str, tuple] = {}     # slave -> (names, values) read since its last set or step
         self.slave_time = {s: 0.0 for s in self.slaves}
         wall0 = _time.perf_counter()
         status, message, done, failure = "ok", "", 0, {}
@@ -308,6 +309,7 @@ class Master:
                     for s in self.order:
                         self._pass_on(s)
                 for s in self.order:
+                    self._fresh.pop(s, None)
                     self.slaves[s].exit_initialization()
                     self._read_after_step(s)
                 for _ in self.order:
@@ -353,6 +355,7 @@ class Master:
         return err
 
     def _do_step(self, s: str, t: float, h: float):
+        self._fresh.pop(s, None)
         w = _time.perf_counter()
         try:
             self.slaves[s].do_step(t, h)
@@ -373,7 +376,13 @@ class Master:
         cache = self._cache.get(s)
         if cache is not None:
             return np.array([cache[n] for n in names])
-        return self._checked(s, names, self.slaves[s].get(names))
+        # outputs read since the slave's last set or step are what it would answer again
+        fresh = self._fresh.get(s)
+        if fresh is not None and (fresh[0] is names or fresh[0] == names):
+            return fresh[1]
+        values = self._checked(s, names, self.slaves[s].get(names))
+        self._fresh[s] = (names, values)
+        return values
 
     def _checked(self, s: str, names: Sequence[str], values: np.ndarray) -> np.ndarray:
         # a sum is finite unless a term is not (or it overflows: then the exact test below passes);
@@ -393,8 +402,9 @@ class Master:
         if values is None:
             values = self._read(source, names)
         for sb, inputs, pos in targets:
+            self._fresh.pop(sb, None)
             try:
-                self.slaves[sb].set(dict(zip(inputs, values[pos])))
+                self.slaves[sb].set(dict(zip(inputs, values[pos].tolist())))     # floats: cheaper downstream
             except SlaveError as err:
                 err = self._located(err, sb, self._now)
                 raise err.with_message(f"{err} (passing the outputs of '{source}' on to '{sb}')") from None

@@ -75,6 +75,8 @@ class PlantSlave(Slave):
     on_contact_loss  "stop" (raise ContactLost at the first communication point where a monitored
                      expression, a tip force f, is <= 0) or "continue"; default: the scenario's setting
     method           "idas" (default) or "limex" (see the module docstring)
+    limex_jacobian_every  "limex" in C: the plant's Jacobian is evaluated every so many steps and kept
+                     in between (default 1: every step; see cosim/templates/limex_step.c)
     limex_order, limex_step  order K and longest basic step [s] of "limex" (default 6, 4 ms: paper_2d
                      with the Jacobian coupling at 4 ms, theta within 9.2e-5 rad of the monolithic run
                      over 0.5 s, as with IDAS, measured; order 4 with 1 ms basic steps: 9.0e-5, slower)
@@ -89,7 +91,8 @@ class PlantSlave(Slave):
     def __init__(self, problem: Problem, name: str = "plant", exclude: Sequence[str] | None = None,
                  observe: Sequence[str] = (), parameters: Mapping[str, float] | None = None,
                  options: SolverOptions | None = None, on_contact_loss: str | None = None,
-                 method: str = "idas", limex_order: int = 6, limex_step: float = 4e-3):
+                 method: str = "idas", limex_order: int = 6, limex_step: float = 4e-3,
+                 limex_jacobian_every: int = 1):
         super().__init__(name)
         sc = self.problem = problem
         self.system, self._input_param = plant_system(sc, exclude)
@@ -111,6 +114,10 @@ class PlantSlave(Slave):
         if not (limex_step > 0 and int(limex_order) >= 1):
             raise CosimError(f"slave '{name}': limex_step must be > 0 s and limex_order >= 1")
         self.method, self.limex_order, self.limex_step = method, int(limex_order), float(limex_step)
+        if not int(limex_jacobian_every) >= 1:
+            raise CosimError(f"slave '{name}': limex_jacobian_every must be >= 1 (steps)")
+        self.limex_jacobian_every = int(limex_jacobian_every)
+        self._jac_age = 0
         self._spec = sc.initial
         self._inputs = list(self._input_param)
         self._input_index = {n: flat.p_index(p) for n, p in self._input_param.items()}
@@ -130,6 +137,7 @@ class PlantSlave(Slave):
         self._monitor = flat.monitor_values
         self._build_symbols()
         self._step_fn: dict = {}
+        self._by_h: dict = {}                 # communication step -> its step function
         self._plans: dict[tuple, tuple] = {}
         self.t = float("nan")
         self.x = self.z = self.p = None
@@ -180,9 +188,10 @@ class PlantSlave(Slave):
         with jit_workdir():
             return ca.Function(name, inputs, outputs, jit_opts())
 
-    def _full_p(self) -> np.ndarray:
+    def _full_p(self, out: np.ndarray | None = None) -> np.ndarray:
+        """P = [p, vec(D), x_ref, r] (into `out` if given)."""
         x_ref = self.x if self.x_ref is None else self.x_ref
-        return np.concatenate([self.p, self.D.ravel(order="F"), x_ref, self.r])
+        return np.concatenate([self.p, self.D.ravel(order="F"), x_ref, self.r], out=out)
 
     def set_input_jacobian(self, D: np.ndarray | None, x_ref: np.ndarray | None = None,
                            r: np.ndarray | None = None):
@@ -213,6 +222,9 @@ class PlantSlave(Slave):
         self.D[:] = 0.0
         self.r[:] = 0.0
         self.x_ref = None
+        self._jac_age = 0
+        if getattr(self, "_c_limex", None) is not None:
+            self._c_limex._jac_of = None           # a new run: a fresh Jacobian first
         if self.coupling is not None:
             self.coupling.reset()
         self._z_current = True
@@ -262,9 +274,9 @@ class PlantSlave(Slave):
         t_next = t + h                  # the master's next communication point, exactly
         if self.coupling is not None:
             self.coupling.before_step(self)
-        F = self.step_function(h)
+        F = self._by_h.get(h) or self.step_function(h)
         try:
-            x, z, mon = (a.copy() for a in F(self.x, self.z, self._full_p(), h))
+            x, z, mon = (a.copy() for a in F(self.x, self.z, None, h))
         except RuntimeError as err:         # (StepFailed is one)
             raise SlaveError(f"{self.name}: {'IDAS' if self.method == 'idas' else 'the plant step'} failed "
                              f"between t = {t:.6g} s and t = {t + h:.6g} s: {first_line(err)}") from None
@@ -275,16 +287,25 @@ class PlantSlave(Slave):
         self._check_monitors(mon)
 
     def step_function(self, h: float) -> ca.Function:
-        """(x, z guess, P, h) -> (x(t + h), z(t + h), monitors(t + h)): one communication step.
-        IDAS: one Function for every h; limex: one per number of basic steps."""
+        """(x, z guess, P, h) -> (x(t + h), z(t + h), monitors(t + h)): one communication step
+        (P None: the slave's current [p, vec(D), x_ref, r]). IDAS: one Function for every h;
+        limex: one per number of basic steps (in C: one for all)."""
         key = basic_steps(h, self.limex_step) if self.method == "limex" else 0
         F = self._step_fn.get(key)
         if F is None:
             c = self._compiled_limex() if self.method == "limex" and self.options.jit else None
-            if c is not None:               # one ctypes call (cosim/limex_c.py)
-                F = self._step_fn[key] = lambda x, zg, P, h, n=key: c(x, P, h, n)
+            if c is not None:               # one ctypes call (cosim/limex_c.py), P written in place
+                def F(x, zg, P, h, n=key):
+                    if P is None:
+                        self._full_p(out=c.P)
+                    return c(x, P, h, n, fresh=self._fresh_jacobian())
             else:
-                F = self._step_fn[key] = FastCall(self._idas_step() if self.method == "idas" else self._limex_step(key))
+                fn = FastCall(self._idas_step() if self.method == "idas" else self._limex_step(key))
+
+                def F(x, zg, P, h):
+                    return fn(x, zg, self._full_p() if P is None else P, h)
+            self._step_fn[key] = F
+        self._by_h[h] = F
         return F
 
     def _idas_step(self) -> ca.Function:
@@ -307,6 +328,11 @@ class PlantSlave(Slave):
         xf = x + hm * xd0 + sol["xf"]
         mon = self._compiled("monitors", [flat.x, flat.z, self._P], [self._mon])(xf, sol["zf"], P)
         return ca.Function(f"{self.name}_step", [x, zg, P, hm], [xf, sol["zf"], mon])
+
+    def _fresh_jacobian(self) -> bool:
+        """Whether this step evaluates the plant's Jacobian (every limex_jacobian_every steps)."""
+        self._jac_age = (self._jac_age + 1) % self.limex_jacobian_every
+        return self._jac_age == 1 % self.limex_jacobian_every
 
     def _ode_form(self) -> tuple[ca.SX, ca.SX]:
         """(x', z) of (x, P, tau): z eliminated (cosim/limex.py ode_form), built once."""

@@ -92,9 +92,12 @@ static void bg_reduced_solve(const double *Jd, const double *R, const int *piv, 
 }
 
 /* x0 -> xf over one communication step of length h made of n_basic basic steps, extrapolation
- * order `order` (1..BG_ORDER_MAX); zf, mon at its end. 0: done; 1: an evaluation failed;
- * 2: a Newton matrix is singular; 3: bad arguments; 4: the state is not finite. */
-BG_EXPORT int bg_limex_step(const double *x0, const double *P, double h, int n_basic, int order,
+ * order `order` (1..BG_ORDER_MAX); zf, mon at its end. fresh = 0: the first basic step keeps the
+ * Jacobian the last call left in `work` (same h): extrapolated linearly implicit Euler is a
+ * W-method, of order `order` with any matrix in place of J (Hairer & Wanner II, IV.7 and IV.9),
+ * and a J one step old still damps the stiff modes. 0: done; 1: an evaluation failed; 2: a
+ * Newton matrix is singular; 3: bad arguments; 4: the state is not finite. */
+BG_EXPORT int bg_limex_step(const double *x0, const double *P, double h, int n_basic, int order, int fresh,
                             double *xf, double *zf, double *mon, double *work, casadi_int *iw) {
     const casadi_real *arg[BG_SZ_ARG];
     casadi_real *res[BG_SZ_RES];
@@ -109,8 +112,14 @@ BG_EXPORT int bg_limex_step(const double *x0, const double *P, double h, int n_b
     ds = 1.0 / n_basic;
     for (i = 0; i < BG_NX; i++) x[i] = x0[i];
     for (s = 0; s < n_basic; s++) {
-        arg[0] = x, arg[1] = P, arg[2] = &tau0, arg[3] = &h, res[0] = J;
-        if (BG_JAC(arg, res, iw, w, 0)) return 1;
+        arg[0] = x, arg[1] = P, arg[2] = &tau0, arg[3] = &h;
+        if (fresh || s > 0) {
+            res[0] = J;
+            if (BG_JAC(arg, res, iw, w, 0)) return 1;
+        } else {                                 /* J of the last call: F alone */
+            res[0] = (double *)f0;
+            if (BG_RHS(arg, res, iw, w, 0)) return 1;
+        }
         for (j = 0; j < order; j++) {
             int nj = j + 1;
             double *t;
