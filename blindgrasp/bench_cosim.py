@@ -122,7 +122,8 @@ def main(argv=None):
                 rest = wall - st["plant"] - st["controller"]
                 us = lambda t: t / n * 1e6          # noqa: E731
                 print(f"  jacobian coupling, plant {label}, h = {h * 1e3:g} ms: {r.status}, {wall * 1e3:.0f} ms = "
-                      f"{wall / t_mono:.2f} x monolithic, max |theta error| {err:.2e} rad; per step {us(wall):.0f} us "
+                      f"{wall / t_mono:.2f} x monolithic, "
+                      f"max |theta error| {err:.2e} rad; per step {us(wall):.0f} us "
                       f"(plant step {us(st['plant'] - t_coupling):.0f}, coupling derivatives "
                       f"{us(t_coupling):.0f}, controller doStep {us(st['controller']):.0f}, "
                       f"master + get/set + recording {us(rest):.0f})")

@@ -102,7 +102,8 @@ def setup(scenario: Scenario, step=None, algorithm=None, coupling=None, fmi=None
     for name, spec in sec.slaves.items():
         try:
             if spec.source == "components":
-                slaves.append(PlantSlave(problem, name))
+                # with the Jacobian coupling the plant steps in generated C (cosim/limex_c.py, issue 7.5)
+                slaves.append(PlantSlave(problem, name, method="limex" if coupling == "jacobian" else "idas"))
                 plant = name
             elif spec.source == "controller":
                 version = fmi or spec.fmi or 2

@@ -27,7 +27,7 @@ class StepFailed(RuntimeError):
 
 
 _REASONS = {1: "an evaluation of the plant equations failed", 2: "a Newton matrix I - h J is singular",
-            3: "bad arguments", 4: "the state is not finite"}
+            3: "bad arguments", 4: "the state is not finite (at the start or the end of the step)"}
 
 
 def rows(x: ca.SX, xdot: ca.SX) -> tuple[list[int], list[tuple[int, int]], list[int]]:
@@ -97,7 +97,11 @@ class CompiledLimex:
         self.xf, self.zf, self.extra = np.zeros(self.nx), np.zeros(self.nz), np.zeros(max(self.nm, 1))
         self._work = np.zeros(lib.bg_work_doubles())
         self._iw = np.zeros(defines["BG_SZ_IW"], dtype=np.int64)     # casadi_int: long long
-        self._ptr = [a.ctypes.data for a in (self.x0, self.P, self.xf, self.zf, self.extra, self._work, self._iw)]
+        # prebuilt ctypes arguments, no argtypes: nothing is converted per call
+        self._step.argtypes = None
+        self._ptr = [ctypes.c_void_p(a.ctypes.data)
+                     for a in (self.x0, self.P, self.xf, self.zf, self.extra, self._work, self._iw)]
+        self._int = [ctypes.c_int(k) for k in range(max(self.order, 64) + 1)]
 
     def __call__(self, x, P, h: float, n_basic: int = 1, order: int | None = None, fresh: bool = True):
         """One step from x with the parameter vector P (None: the buffer `P` as it is). fresh=False
@@ -109,7 +113,10 @@ class CompiledLimex:
         key = (h, n_basic)
         fresh = fresh or self._jac_of != key
         self._jac_of = None
-        rc = self._step(x0, Pp, float(h), int(n_basic), int(order or self.order), int(fresh), xf, zf, ex, w, iw)
+        i = self._int
+        order = order or self.order
+        rc = self._step(x0, Pp, ctypes.c_double(h), i[n_basic] if n_basic < len(i) else ctypes.c_int(n_basic),
+                        i[order], i[1] if fresh else i[0], xf, zf, ex, w, iw)
         if rc:
             raise StepFailed(f"the plant step (C) failed: {_REASONS.get(rc, f'code {rc}')}")
         self._jac_of = key

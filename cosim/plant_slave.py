@@ -76,7 +76,7 @@ class PlantSlave(Slave):
                      expression, a tip force f, is <= 0) or "continue"; default: the scenario's setting
     method           "idas" (default) or "limex" (see the module docstring)
     limex_jacobian_every  "limex" in C: the plant's Jacobian is evaluated every so many steps and kept
-                     in between (default 1: every step; see cosim/templates/limex_step.c)
+                     in between (default 2; 1: every step; see cosim/templates/limex_step.c)
     limex_order, limex_step  order K and longest basic step [s] of "limex" (default 6, 4 ms: paper_2d
                      with the Jacobian coupling at 4 ms, theta within 9.2e-5 rad of the monolithic run
                      over 0.5 s, as with IDAS, measured; order 4 with 1 ms basic steps: 9.0e-5, slower)
@@ -92,7 +92,7 @@ class PlantSlave(Slave):
                  observe: Sequence[str] = (), parameters: Mapping[str, float] | None = None,
                  options: SolverOptions | None = None, on_contact_loss: str | None = None,
                  method: str = "idas", limex_order: int = 6, limex_step: float = 4e-3,
-                 limex_jacobian_every: int = 1):
+                 limex_jacobian_every: int = 2):
         super().__init__(name)
         sc = self.problem = problem
         self.system, self._input_param = plant_system(sc, exclude)
@@ -138,6 +138,7 @@ class PlantSlave(Slave):
         self._build_symbols()
         self._step_fn: dict = {}
         self._by_h: dict = {}                 # communication step -> its step function
+        self._checked_steps: set = set()      # step functions that refuse a non-finite state themselves
         self._plans: dict[tuple, tuple] = {}
         self.t = float("nan")
         self.x = self.z = self.p = None
@@ -231,9 +232,15 @@ class PlantSlave(Slave):
         self.contact_note = ""
 
     def set(self, values: Mapping[str, float]):
-        for k, v in self._checked_inputs(values, self._input_index):
-            if v != self.p[k]:
-                self.p[k] = v
+        index, p = self._input_index, self.p
+        try:        # the common case at a glance: known names, finite numbers
+            plain = math.isfinite(sum(values.values())) and index.keys() >= values.keys()
+        except TypeError:
+            plain = False
+        pairs = ((index[n], v) for n, v in values.items()) if plain else self._checked_inputs(values, index)
+        for k, v in pairs:
+            if v != p[k]:
+                p[k] = v
                 self._z_current = False
 
     def get(self, names: Sequence[str]) -> np.ndarray:
@@ -280,7 +287,8 @@ class PlantSlave(Slave):
         except RuntimeError as err:         # (StepFailed is one)
             raise SlaveError(f"{self.name}: {'IDAS' if self.method == 'idas' else 'the plant step'} failed "
                              f"between t = {t:.6g} s and t = {t + h:.6g} s: {first_line(err)}") from None
-        if not math.isfinite(x.sum() + z.sum()) and not (np.isfinite(x).all() and np.isfinite(z).all()):
+        if F not in self._checked_steps and not math.isfinite(x.sum() + z.sum()) and \
+                not (np.isfinite(x).all() and np.isfinite(z).all()):
             raise SlaveError(f"{self.name}: the state is not finite at t = {t + h:.6g} s")
         self.x, self.z, self.t = x, z, t_next
         self._z_current = True          # up to the integrator's tolerance; steps start from a fresh solve
@@ -299,6 +307,7 @@ class PlantSlave(Slave):
                     if P is None:
                         self._full_p(out=c.P)
                     return c(x, P, h, n, fresh=self._fresh_jacobian())
+                self._checked_steps.add(F)  # the C step itself refuses a state that is not finite
             else:
                 fn = FastCall(self._idas_step() if self.method == "idas" else self._limex_step(key))
 

@@ -110,7 +110,8 @@ BG_EXPORT int bg_limex_step(const double *x0, const double *P, double h, int n_b
     int s, j, k, i, a;
     if (n_basic < 1 || order < 1 || order > BG_ORDER_MAX || !(h > 0.0)) return 3;
     ds = 1.0 / n_basic;
-    for (i = 0; i < BG_NX; i++) x[i] = x0[i];
+    for (i = 0; i < BG_NX; i++)
+        if (!isfinite(x[i] = x0[i])) return 4;
     for (s = 0; s < n_basic; s++) {
         arg[0] = x, arg[1] = P, arg[2] = &tau0, arg[3] = &h;
         if (fresh || s > 0) {
@@ -156,5 +157,8 @@ BG_EXPORT int bg_limex_step(const double *x0, const double *P, double h, int n_b
     }
     for (i = 0; i < BG_NX; i++) xf[i] = x[i];
     arg[0] = xf, arg[1] = P, res[0] = zf, res[1] = mon;
-    return BG_OUT(arg, res, iw, w, 0) ? 1 : 0;
+    if (BG_OUT(arg, res, iw, w, 0)) return 1;
+    for (i = 0; i < BG_NZ; i++)
+        if (!isfinite(zf[i])) return 4;
+    return 0;
 }

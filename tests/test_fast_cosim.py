@@ -1,0 +1,173 @@
+"""The fast co-simulation path (issue 7, item 5): the plant step in generated C, the FMU calls
+direct, the directional derivatives compressed. Same numbers as the paths they replace.
+
+- The C step (cosim/limex_c.py) is the CasADi graph's method (cosim/limex.py), the linear systems
+  solved differently (reduced LU against a dense inverse; condition ~1e6): equal to 1e-8 relative
+  on a 4 ms step with an affine input, one and two basic steps, orders 6 and 4.
+- Closed loop, 4 ms, Jacobian coupling, full 6 s: the fast path (C step, the Jacobian kept for two
+  steps) follows the IDAS plant slave's trajectory to 1e-5 rad in theta and 2e-5 rad in the joint
+  angles (measured 6.4e-6 and 1.3e-5; the coupling error of either path against the monolithic
+  run is 9e-5 rad in theta) and stays within the acceptance bound of 1e-4 rad of the monolithic run.
+- The compressed directional derivatives are the column-by-column ones, to roundoff.
+Speed is measured by `python -m blindgrasp.bench_cosim`, not here.
+"""
+import casadi as ca
+import numpy as np
+import pytest
+
+from blindgrasp.cosim import FmuSlave, GaussSeidel, PlantSlave, SlaveError, controller_connections
+from blindgrasp.cosim.coupling import JacobianCoupling, _ViaFmpy
+from blindgrasp.cosim.fmi_direct import Jacobian, allowed
+from blindgrasp.cosim.limex import LimexStep
+from blindgrasp.cosim.limex_c import rows
+from blindgrasp.fmu.controller import export_controller
+from blindgrasp.scenario import Scenario
+from blindgrasp.solver import cache
+from blindgrasp.solver.prepared import prepare
+
+H = 4e-3
+
+
+@pytest.fixture(scope="module")
+def problem(scenario_dir):
+    return Scenario.load(scenario_dir / "paper_2d.yaml", [f"simulation.output_interval={H}"]).problem()
+
+
+@pytest.fixture(scope="module")
+def fmu(problem, tmp_path_factory):
+    return export_controller(problem, tmp_path_factory.mktemp("fast") / "controller.fmu", 2)
+
+
+@pytest.fixture(scope="module")
+def loops(problem, fmu):
+    """Gauss-Seidel, Jacobian coupling, 4 ms, 6 s: the IDAS plant slave and the fast (C) one."""
+    connections = controller_connections(problem.build())
+    out = {}
+    observe = ["tip1.f", "tip2.f"]
+    for key, plant in (("idas", PlantSlave(problem, method="idas", observe=observe)),
+                       ("fast", PlantSlave(problem, method="limex", observe=observe))):
+        ctrl = FmuSlave(fmu, "controller")
+        coupling = JacobianCoupling(plant, ctrl, connections)
+        out[key] = GaussSeidel([plant, ctrl], connections, H).run(problem.stop_time)
+        coupling.detach()
+        out[f"{key}_plant"] = plant
+    return out
+
+
+def test_c_step_is_the_casadi_step(problem, fmu):
+    plant = PlantSlave(problem, method="limex")
+    connections = controller_connections(problem.build())
+    ctrl = FmuSlave(fmu, "controller")
+    JacobianCoupling(plant, ctrl, connections)
+    r = GaussSeidel([plant, ctrl], connections, H).run(0.1)      # a state inside the grasp transient
+    assert r.ok, r.message
+    flat = plant.flat
+    x = np.array([r[n][-1] for n in flat.x_names])
+    P = plant._full_p()
+    P[plant.input_positions] = [r[n][-1] for n in ("finger1.u[1]", "finger1.u[2]", "finger1.u[3]",
+                                                    "finger2.u[1]", "finger2.u[2]")]
+    nu, nx = len(plant.inputs), len(x)
+    rng = np.random.default_rng(3)
+    D = rng.normal(0, 1e-3, (nu, nx))                  # an affine input du/dx, the curvature term r
+    P[len(plant.p): len(plant.p) + nu * nx] = D.ravel(order="F")
+    P[len(plant.p) + nu * nx: len(plant.p) + nu * nx + nx] = x
+    P[-nu:] = rng.normal(0, 1e-4, nu)
+    xdot, z = plant._ode_form()
+    c = plant._compiled_limex()                       # order 6 at most; called with 6 and 4
+    for order in (6, 4):
+        mx = LimexStep(flat.x, plant._P, xdot, z, flat.z, plant._tau, plant._mon, order=order, jit=False)
+        for n_basic in (1, 2):
+            xr, zr, mr = (np.array(a).ravel() for a in mx.function(n_basic)(x, P, H))
+            xc, zc, mc = (a.copy() for a in c(x, P, H, n_basic, order))
+            assert np.max(np.abs(xr - x)) > 1e-3                      # the step moves the state
+            for got, ref in ((xc, xr), (zc, zr), (mc, mr)):
+                # LU of the reduced system against CasADi's dense inverse: condition ~1e6 (the distal link)
+                np.testing.assert_allclose(got, ref, rtol=1e-8, atol=1e-9 * max(1.0, np.abs(ref).max()))
+    # the kept Jacobian (W-method): another matrix, the same step to the order of the method
+    c(x, P, H, 1)
+    xs, _, _ = (a.copy() for a in c(x * (1 + 1e-4), P, H, 1, fresh=False))
+    xf, _, _ = (a.copy() for a in c(x * (1 + 1e-4), P, H, 1, fresh=True))
+    assert 0 < np.max(np.abs(xs - xf)) < 1e-6 * max(1.0, np.abs(xf).max())
+
+
+def test_ode_rows(problem):
+    """paper_2d: 8 kinematic rows (q' = qd, object x' = v, theta' = w), 2 held (tips' separated), 8 dynamic."""
+    plant = PlantSlave(problem, method="limex")
+    flat = plant.flat
+    xdot, _ = plant._ode_form()
+    dyn, kin, zero = rows(flat.x, xdot)
+    names = flat.x_names
+    assert [names[i] for i in zero] == ["tip1.separated", "tip2.separated"]
+    assert {names[i]: names[j] for i, j in kin} == {
+        "finger1.q[1]": "finger1.qd[1]", "finger1.q[2]": "finger1.qd[2]", "finger1.q[3]": "finger1.qd[3]",
+        "finger2.q[1]": "finger2.qd[1]", "finger2.q[2]": "finger2.qd[2]", "object.x[1]": "object.v[1]",
+        "object.x[2]": "object.v[2]", "object.theta": "object.w"}
+    assert len(dyn) == 8
+    # a chain x0' = x1, x1' = x2 (x2 dynamic): x1 is not a kinematic row of a dynamic one -> dynamic
+    x = ca.SX.sym("x", 3)
+    d, k, zr = rows(x, ca.vertcat(x[1], x[2], -x[0]))
+    assert k == [(1, 2)] and d == [0, 2] and zr == []
+
+
+def test_fast_path_follows_the_idas_path(loops, problem):
+    fast, ref = loops["fast"], loops["idas"]
+    assert fast.ok and ref.ok, (fast.message, ref.message)
+    assert fast.time[-1] == pytest.approx(problem.stop_time)
+    assert np.all(fast["tip1.f"][1:] > 0) and np.all(fast["tip2.f"][1:] > 0)      # contact kept
+    # measured: theta 6.4e-6 rad, joint angles <= 1.3e-5 rad (finger2.q[2]); each path's own error
+    # against the monolithic run is 9e-5 (theta) and 6-7e-5 (those joints)
+    joints = [n for n in ref.columns if ".q[" in n]
+    assert len(joints) == 5
+    for name, bound in [("object.theta", 1e-5)] + [(n, 2e-5) for n in joints]:
+        d = np.max(np.abs(fast[name] - ref[name]))
+        assert d < bound, (name, d)
+    assert loops["fast_plant"]._c_limex is not None         # it ran in C, not on CasADi's graph
+
+
+def test_fast_path_within_the_acceptance_bound(loops, problem):
+    mono = prepare(problem).simulate()
+    assert mono.ok
+    th = loops["fast"]["object.theta"]
+    err = np.max(np.abs(th - mono["object.theta"][: len(th)]))
+    assert err <= 1e-4, err
+
+
+def test_compressed_derivatives_are_the_columns(fmu, problem):
+    slave = FmuSlave(fmu, "controller")
+    slave.setup(0.0)
+    rng = np.random.default_rng(11)
+    y0 = rng.uniform(-1, 1, len(slave.inputs))
+    slave.set(dict(zip(slave.inputs, y0.tolist())))
+    slave.exit_initialization()
+    vr = {v.name: v.valueReference for v in slave.model_description.modelVariables}
+    outs, ins = slave.outputs, slave.inputs
+    deps = slave.feedthrough()
+    fast = Jacobian(slave._fmu, 2, [vr[n] for n in outs], [vr[n] for n in ins],
+                    [[i for i, o in enumerate(outs) if n in deps[o]] for n in ins])
+    slow = _ViaFmpy(slave, [vr[n] for n in outs], [vr[n] for n in ins])
+    assert len(fast.groups) == 6 and sorted(j for g in fast.groups for j in g) == list(range(len(ins)))
+    for _ in range(5):
+        slave.set(dict(zip(slave.inputs, (y0 + rng.normal(0, 0.2, len(y0))).tolist())))
+        ref = slow().copy()
+        assert np.count_nonzero(ref) > len(outs)
+        np.testing.assert_allclose(fast(), ref, rtol=0, atol=1e-14 * np.abs(ref).max())
+    assert allowed(slave._fmu)
+    slave.terminate()
+
+
+def test_the_c_step_refuses_a_state_that_is_not_finite(problem):
+    plant = PlantSlave(problem, method="limex")
+    plant.setup(0.0)
+    plant.x = plant.x.copy()
+    plant.x[3] = np.nan
+    with pytest.raises(SlaveError, match="not finite"):
+        plant.do_step(0.0, H)
+
+
+def test_the_c_step_is_compiled_once(problem, loops):
+    """A second plant slave of the same model loads the cached library (solver/cache.py)."""
+    before = cache.stats["compiles"]
+    plant = PlantSlave(problem, method="limex")
+    assert plant._compiled_limex() is not None
+    assert cache.stats["compiles"] == before
+    assert plant._c_limex.library == loops["fast_plant"]._c_limex.library
