@@ -91,6 +91,14 @@ class Progress:
                 f"speed {self.speed:.3g} s/s, {self.eta:.0f} s to go")
 
 
+def _index(positions: list[int]):
+    """A slice where the positions are a contiguous run, else an index array: numpy converts a
+    list on every use, and a slice is a view."""
+    if positions and positions == list(range(positions[0], positions[-1] + 1)):
+        return slice(positions[0], positions[-1] + 1)
+    return np.array(positions, dtype=np.intp)
+
+
 def _split(path: str) -> tuple[str, str]:
     slave, dot, var = path.partition(".")
     if not dot or not var:
@@ -197,7 +205,7 @@ class Master:
         for sa, targets in per_source.items():
             names = sorted({va for pairs in targets.values() for va, _ in pairs})
             pos = {n: k for k, n in enumerate(names)}
-            routes[sa] = (names, [(sb, [vb for _, vb in pairs], [pos[va] for va, _ in pairs])
+            routes[sa] = (names, [(sb, [vb for _, vb in pairs], _index([pos[va] for va, _ in pairs]))
                                   for sb, pairs in targets.items()])
         return routes
 
@@ -269,7 +277,7 @@ class Master:
             names, idx = plan.setdefault(s, ([], []))
             names.append(v)
             idx.append(k)
-        return plan
+        return {s: (names, _index(idx)) for s, (names, idx) in plan.items()}
 
     def _plan_reads_once(self) -> dict[str, list[str]]:
         """For each slave that allows no get after set: all it must give, read once per step."""

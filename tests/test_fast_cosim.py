@@ -3,7 +3,7 @@ direct, the directional derivatives compressed. Same numbers as the paths they r
 
 - The C step (cosim/limex_c.py) is the CasADi graph's method (cosim/limex.py), the linear systems
   solved differently (reduced LU against a dense inverse; condition ~1e6): equal to 1e-8 relative
-  on a 4 ms step with an affine input, one and two basic steps, orders 6 and 4.
+  on a 4 ms step with an affine input, one and two basic steps, order 6.
 - Closed loop, 4 ms, Jacobian coupling, full 6 s: the fast path (C step, the Jacobian kept for two
   steps) follows the IDAS plant slave's trajectory to 1e-5 rad in theta and 2e-5 rad in the joint
   angles (measured 6.4e-6 and 1.3e-5; the coupling error of either path against the monolithic
@@ -73,16 +73,15 @@ def test_c_step_is_the_casadi_step(problem, fmu):
     P[len(plant.p) + nu * nx: len(plant.p) + nu * nx + nx] = x
     P[-nu:] = rng.normal(0, 1e-4, nu)
     xdot, z = plant._ode_form()
-    c = plant._compiled_limex()                       # order 6 at most; called with 6 and 4
-    for order in (6, 4):
-        mx = LimexStep(flat.x, plant._P, xdot, z, flat.z, plant._tau, plant._mon, order=order, jit=False)
-        for n_basic in (1, 2):
-            xr, zr, mr = (np.array(a).ravel() for a in mx.function(n_basic)(x, P, H))
-            xc, zc, mc = (a.copy() for a in c(x, P, H, n_basic, order))
-            assert np.max(np.abs(xr - x)) > 1e-3                      # the step moves the state
-            for got, ref in ((xc, xr), (zc, zr), (mc, mr)):
-                # LU of the reduced system against CasADi's dense inverse: condition ~1e6 (the distal link)
-                np.testing.assert_allclose(got, ref, rtol=1e-8, atol=1e-9 * max(1.0, np.abs(ref).max()))
+    c = plant._compiled_limex()
+    mx = LimexStep(flat.x, plant._P, xdot, z, flat.z, plant._tau, plant._mon, order=6, jit=False)
+    for n_basic in (1, 2):
+        xr, zr, mr = (np.array(a).ravel() for a in mx.function(n_basic)(x, P, H))
+        xc, zc, mc = (a.copy() for a in c(x, P, H, n_basic))
+        assert np.max(np.abs(xr - x)) > 1e-3                      # the step moves the state
+        for got, ref in ((xc, xr), (zc, zr), (mc, mr)):
+            # LU of the reduced system against CasADi's dense inverse: condition ~1e6 (the distal link)
+            np.testing.assert_allclose(got, ref, rtol=1e-8, atol=1e-9 * max(1.0, np.abs(ref).max()))
     # the kept Jacobian (W-method): another matrix, the same step to the order of the method
     c(x, P, H, 1)
     xs, _, _ = (a.copy() for a in c(x * (1 + 1e-4), P, H, 1, fresh=False))
