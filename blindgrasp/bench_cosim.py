@@ -110,8 +110,16 @@ def main(argv=None):
                 ctrl = FmuSlave(fmu, "controller")
                 coupling = JacobianCoupling(plant, ctrl, connections)
                 GaussSeidel([plant, ctrl], connections, h).run(10 * h)       # warm: build, compile
-                r = best_of(args.repeat, lambda: GaussSeidel([plant, ctrl], connections, h).run(problem.stop_time))
-                t_coupling = coupling.time              # (of the last run; the best one is close)
+                runs, ratios = [], []
+                for _ in range(args.repeat):        # pairs run back to back: the same load for both
+                    m = prepared.simulate()
+                    r = GaussSeidel([plant, ctrl], connections, h).run(problem.stop_time)
+                    r.stats["coupling_time"] = coupling.time
+                    runs.append(r)
+                    ratios.append(r.stats["wall_time"] / m.stats["wall_time"])
+                    t_mono = min(t_mono, m.stats["wall_time"])
+                r = min(runs, key=lambda r: r.stats["wall_time"])
+                t_coupling = r.stats["coupling_time"]
                 coupling.detach()
                 n = max(r.stats["steps"], 1)
                 wall = r.stats["wall_time"]
@@ -122,7 +130,8 @@ def main(argv=None):
                 rest = wall - st["plant"] - st["controller"]
                 us = lambda t: t / n * 1e6          # noqa: E731
                 print(f"  jacobian coupling, plant {label}, h = {h * 1e3:g} ms: {r.status}, {wall * 1e3:.0f} ms = "
-                      f"{wall / t_mono:.2f} x monolithic, "
+                      f"{wall / t_mono:.2f} x the fastest monolithic ({t_mono * 1e3:.1f} ms; back-to-back pairs: "
+                      f"median {np.median(ratios):.2f} x, best {min(ratios):.2f} x), "
                       f"max |theta error| {err:.2e} rad; per step {us(wall):.0f} us "
                       f"(plant step {us(st['plant'] - t_coupling):.0f}, coupling derivatives "
                       f"{us(t_coupling):.0f}, controller doStep {us(st['controller']):.0f}, "

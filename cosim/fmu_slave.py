@@ -296,6 +296,18 @@ class FmuSlave(Slave):
         self._step_mode, self._set_since_step = True, False
 
     def set(self, values: Mapping[str, float]):
+        plan = self._set_plans.get(tuple(values))
+        if type(plan) is Values:                # planned before: known Float64 inputs, a live instance
+            given = list(values.values())
+            if math.isfinite(sum(given)):
+                plan.values[:] = given
+                try:
+                    plan()
+                except FMICallException as err:
+                    raise SlaveError(f"{self.name}: set inputs " + ", ".join(f"{n} = {v}" for n, v in values.items())
+                                     + f": {err}" + self._last_message(), slave=self.name) from None
+                self._set_since_step = self._step_mode
+                return
         self._require()
         if not self._input_set.issuperset(values):
             self._check_known([n for n in values if n not in self._input_set], "input")
