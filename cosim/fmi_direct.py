@@ -41,10 +41,22 @@ def allowed(fmu) -> bool:
 
 
 def _entry(fmu, name: str, argtypes):
-    """A fresh function object of the FMU library's `name` (fmpy's own keeps its argtypes)."""
+    """A fresh function object of the FMU library's `name` (fmpy's own keeps its argtypes), called
+    with arguments built once as these ctypes types (`_args`): nothing is converted per call."""
     fn = fmu.dll[name]
-    fn.argtypes, fn.restype = argtypes, ctypes.c_int
+    fn.argtypes, fn.restype = None, ctypes.c_int
+    fn.types = argtypes
     return fn
+
+
+def _address(component) -> int:
+    """fmpy keeps the instance as an int (a c_void_p result) or a c_void_p."""
+    return getattr(component, "value", component)
+
+
+def _args(fn, *values):
+    """The arguments of fn as ctypes objects of its declared types."""
+    return tuple(t(v) for t, v in zip(fn.types, values))
 
 
 class _Call:
@@ -67,8 +79,8 @@ class Values(_Call):
         extra = [] if fmi_version == 2 else [_size]          # FMI 3: nValues
         self._fn = _entry(fmu, self.name, [_vp, _vp, _size, _vp, *extra])
         n = len(self.vrs)
-        self._args = (self.component, self.vrs.ctypes.data, n, self.values.ctypes.data,
-                      *([n] if fmi_version == 3 else []))
+        self._args = _args(self._fn, _address(self.component), self.vrs.ctypes.data, n, self.values.ctypes.data,
+                           *([n] if fmi_version == 3 else []))
 
     def __call__(self) -> np.ndarray:
         self._check(self._fn(*self._args))
@@ -85,10 +97,12 @@ class DoStep(_Call):
         d, b = ctypes.c_double, ctypes.c_int if fmi_version == 2 else ctypes.c_bool
         if fmi_version == 2:
             self._fn = _entry(fmu, self.name, [_vp, d, d, ctypes.c_int])
+            self._fn.argtypes = self._fn.types
         else:
             self._flags = (ctypes.c_bool * 3)()
             self._last = ctypes.c_double()
             self._fn = _entry(fmu, self.name, [_vp, d, d, b, _vp, _vp, _vp, _vp])
+            self._fn.argtypes = self._fn.types
             base = ctypes.addressof(self._flags)
             self._out = (base, base + 1, base + 2, ctypes.addressof(self._last))
 
@@ -134,13 +148,13 @@ class Jacobian(_Call):
         self.J = np.zeros((nu, nk))
         if fmi_version == 2:      # (c, vUnknown_ref, nUnknown, vKnown_ref, nKnown, dvKnown, dvUnknown)
             self._fn = _entry(fmu, self.name, [_vp, _vp, _size, _vp, _size, _vp, _vp])
-            self._args = [(self.component, self.unknowns.ctypes.data, nu, k.ctypes.data, len(k),
-                           sd.ctypes.data, self._sens[g].ctypes.data)
+            self._args = [_args(self._fn, _address(self.component), self.unknowns.ctypes.data, nu, k.ctypes.data, len(k),
+                                sd.ctypes.data, self._sens[g].ctypes.data)
                           for g, (k, sd) in enumerate(zip(self._knowns, self._seeds))]
         else:                     # (..., seed, nSeed, sensitivity, nSensitivity)
             self._fn = _entry(fmu, self.name, [_vp, _vp, _size, _vp, _size, _vp, _size, _vp, _size])
-            self._args = [(self.component, self.unknowns.ctypes.data, nu, k.ctypes.data, len(k),
-                           sd.ctypes.data, len(k), self._sens[g].ctypes.data, nu)
+            self._args = [_args(self._fn, _address(self.component), self.unknowns.ctypes.data, nu, k.ctypes.data, len(k),
+                                sd.ctypes.data, len(k), self._sens[g].ctypes.data, nu)
                           for g, (k, sd) in enumerate(zip(self._knowns, self._seeds))]
 
     def __call__(self) -> np.ndarray:

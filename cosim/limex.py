@@ -15,6 +15,9 @@ torque is affine in the state, see cosim/coupling.py).
 The DAE is made an ODE first: the algebraic equations 0 = g(x, z, p) of the flattened plant are
 affine in z (accelerations and rolling multipliers enter linearly), so z = -A(x, p)^-1 g(x, 0, p)
 with A = dg/dz, solved symbolically, and x' = f(x, z(x, p), p).
+
+cosim/limex_c.py runs the same method in C (the plant slave's default with jit); this CasADi graph
+is the reference it is tested against, and the path without a compiler.
 """
 from __future__ import annotations
 

@@ -5,13 +5,16 @@ drove is connected to a ConstantTorque source whose parameters are the slave's i
 `<finger>.u[k]` (a zero-order hold over the communication step). The result is flattened once and
 stepped with CasADi's IDAS, one integrator per step size, built once and reused.
 
-Speed (issue 7, item 5): a communication step is ONE call of one compiled CasADi Function
-(`step_function`): consistent z, the integration and the contact monitors at the end, with the step
-length h and the input as parameters (time runs over tau in [0, 1], x' scaled by h), so the same
-Function serves every h and the Jacobian coupling (below) without being rebuilt. Two integrators:
-  "idas"   (default) IDAS restarted at each communication point, as accurate as the monolithic run;
+Speed (issue 7, item 5): a communication step is ONE call (`step_function`): consistent z, the
+integration and the contact monitors at the end, with the step length h and the input as
+parameters (time runs over tau in [0, 1], x' scaled by h), so the same code serves every h and the
+Jacobian coupling (below) without being rebuilt. Two integrators:
+  "idas"   (default) IDAS restarted at each communication point, as accurate as the monolithic run
+           (one compiled CasADi Function);
   "limex"  the extrapolated linearly implicit Euler step of cosim/limex.py: no start-up cost, for
-           large communication steps (Jacobian coupling).
+           large communication steps (Jacobian coupling). With jit (the default) it runs as one C
+           function through ctypes (cosim/limex_c.py: ~20 us for paper_2d's 4 ms step, against
+           ~100 us for the CasADi graph), compiled once into the cache; without, on CasADi's graph.
 
 Affine input (Jacobian coupling, cosim/coupling.py): the torque input over the step is
 u(t) = u_k + D (x(t) - x_ref), D = du/dx from the controller's directional derivatives, x_ref the
