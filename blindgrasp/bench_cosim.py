@@ -1,22 +1,28 @@
 """Benchmark (not a test): the co-simulation against the monolithic integration, in one process.
 
-    python -m blindgrasp.bench_cosim [SCENARIO.yaml] [--step H ...] [--stop T] [--method idas|limex ...]
+    python -m blindgrasp.bench_cosim [SCENARIO.yaml] [--step H ...] [--stop T] [--method limex|idas ...]
+                                     [--jacobian-every N ...] [--repeat R]
 
 For paper_2d over its horizon: the monolithic IDAS integration (Prepared.simulate: its wall time
 without building/compiling), then Gauss-Seidel with the Jacobian coupling (plant slave + the
-exported controller FMU, FMI 2, through fmpy) at each step and plant method, each once warm (built
-by a first short run). Printed per run: wall time of the master's run, its ratio to the monolithic
-integration, the max error in theta against the monolithic samples, microseconds per
-communication step, and split into plant slave, controller slave and master (the rest: reading,
-setting, recording, the coupling's directional derivatives).
+exported controller FMU, FMI 2) at each step and plant method, warm (built by a first short run),
+R times, each run back to back with a monolithic one (the fastest of each counts; the pairs' ratios
+show the load). Printed per run: wall time of the master's run, its ratio to the fastest
+monolithic integration, the max error in theta against the monolithic samples, microseconds per
+communication step, split into the plant step, the coupling's directional derivatives (the
+controller FMU's, taken before each plant step), the controller's doStep, and the master (the
+rest: reading, setting, recording).
 
 The master's own overhead is also measured alone: the same connections between two slaves that do
 nothing (outputs constant, do_step empty), microseconds per step.
 
-Measured (paper_2d, 6 s, 2 shared cores): monolithic 42 ms; Jacobian coupling at 4 ms (theta within
-9.0e-5 rad) 0.75 s with the IDAS plant (17.8x; per step 498 us: plant 390, FMU doStep 4, the rest
-105), 0.65 s with LIMEX (15.5x; plant 301); master alone 16 us per step. The 3x target is not met:
-the plant step and fmpy's get/set of the FMU each cost more than the 84 us a step it allows.
+Measured (paper_2d, 6 s, 2 shared cores at load average ~1.5; docs/plant-fmu.md has the table):
+monolithic 32.6 ms; Jacobian coupling at 4 ms with the plant's LIMEX step in C (the Jacobian kept
+for two steps, the default): 95 ms = 2.92x, theta within 9.14e-5 rad, 63 us a step (plant step 30,
+coupling derivatives 13, controller doStep 2, master + get/set + recording 19); 2 ms 5.7x (1.24e-5
+rad), 1 ms 11.7x (1.50e-6 rad); the IDAS plant at 4 ms 10.2x. Master alone 6.4 us per step. The 3x
+target is met at 4 ms, narrowly: 2.9-3.0x at low load, up to 4.8x while other processes load the
+machine. Before (main): 16.1x with IDAS, 10.6x with the LIMEX graph, 285-433 us a step.
 """
 from __future__ import annotations
 
