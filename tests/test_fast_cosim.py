@@ -39,13 +39,18 @@ def fmu(problem, tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def loops(problem, fmu):
+def fast_plant(problem):
+    """The fast plant slave (LIMEX in C), built once: its ODE form takes ~2 s of symbolic work."""
+    return PlantSlave(problem, method="limex", observe=["tip1.f", "tip2.f"])
+
+
+@pytest.fixture(scope="module")
+def loops(problem, fmu, fast_plant):
     """Gauss-Seidel, Jacobian coupling, 4 ms, 6 s: the IDAS plant slave and the fast (C) one."""
     connections = controller_connections(problem.build())
     out = {}
-    observe = ["tip1.f", "tip2.f"]
-    for key, plant in (("idas", PlantSlave(problem, method="idas", observe=observe)),
-                       ("fast", PlantSlave(problem, method="limex", observe=observe))):
+    for key, plant in (("idas", PlantSlave(problem, method="idas", observe=["tip1.f", "tip2.f"])),
+                       ("fast", fast_plant)):
         ctrl = FmuSlave(fmu, "controller")
         coupling = JacobianCoupling(plant, ctrl, connections)
         out[key] = GaussSeidel([plant, ctrl], connections, H).run(problem.stop_time)
@@ -54,12 +59,13 @@ def loops(problem, fmu):
     return out
 
 
-def test_c_step_is_the_casadi_step(problem, fmu):
-    plant = PlantSlave(problem, method="limex")
+def test_c_step_is_the_casadi_step(problem, fmu, fast_plant):
+    plant = fast_plant
     connections = controller_connections(problem.build())
     ctrl = FmuSlave(fmu, "controller")
     JacobianCoupling(plant, ctrl, connections)
     r = GaussSeidel([plant, ctrl], connections, H).run(0.1)      # a state inside the grasp transient
+    plant.coupling.detach()
     assert r.ok, r.message
     flat = plant.flat
     x = np.array([r[n][-1] for n in flat.x_names])
@@ -89,9 +95,9 @@ def test_c_step_is_the_casadi_step(problem, fmu):
     assert 0 < np.max(np.abs(xs - xf)) < 1e-6 * max(1.0, np.abs(xf).max())
 
 
-def test_ode_rows(problem):
+def test_ode_rows(fast_plant):
     """paper_2d: 8 kinematic rows (q' = qd, object x' = v, theta' = w), 2 held (tips' separated), 8 dynamic."""
-    plant = PlantSlave(problem, method="limex")
+    plant = fast_plant
     flat = plant.flat
     xdot, _ = plant._ode_form()
     dyn, kin, zero = rows(flat.x, xdot)
@@ -154,8 +160,8 @@ def test_compressed_derivatives_are_the_columns(fmu, problem):
     slave.terminate()
 
 
-def test_the_c_step_refuses_a_state_that_is_not_finite(problem):
-    plant = PlantSlave(problem, method="limex")
+def test_the_c_step_refuses_a_state_that_is_not_finite(fast_plant):
+    plant = fast_plant
     plant.setup(0.0)
     plant.x = plant.x.copy()
     plant.x[3] = np.nan
