@@ -187,6 +187,8 @@ class JacobianCoupling:
         nx = len(x_index)
         self._scatter = (np.array([r * nx + c for r in rows for c in cols], dtype=np.intp)
                          if len(set(cols)) == len(cols) else None)
+        self._rows_cols = (rows, cols)
+        self._in_c = None               # the plant's C assembly of its parameters (decided at the first step)
         self.curvature = curvature and algorithm == "gauss-seidel"
         self.reset()
         plant.coupling = self
@@ -200,6 +202,15 @@ class JacobianCoupling:
         """du/dx for the step starting now, and the state u was evaluated at."""
         w = _time.perf_counter()
         J = self._jac()
+        if self._in_c is None:          # Gauss-Seidel with the plant's C step: D, x_ref, r in C as below
+            make = getattr(plant, "_c_coupled", None)
+            ok = make is not None and self.algorithm == "gauss-seidel" and self._scatter is not None
+            self._in_c = (ok and make(*self._rows_cols, self.curvature)) or False
+        if self._in_c:
+            self._in_c(np.ascontiguousarray(J, dtype=float), self._last is None)
+            self._last = True
+            self.time += _time.perf_counter() - w
+            return
         if self._scatter is not None:
             D = np.zeros((self.S.shape[0], self.C.shape[1]))
             D.ravel()[self._scatter] = J.ravel()

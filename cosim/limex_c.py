@@ -87,7 +87,7 @@ class CompiledLimex:
                   + "".join(f"static const int {k}[] = {{{', '.join(map(str, v or [0]))}}};\n" for k, v in arrays.items())
                   + (resources.files(__package__) / "templates" / TEMPLATE).read_text())
         self.library = cache.library(source)
-        lib = ctypes.CDLL(str(self.library))
+        lib = self._lib = ctypes.CDLL(str(self.library))
         self._step = lib.bg_limex_step
         self._step.restype = ctypes.c_int
         vp = ctypes.c_void_p
@@ -102,6 +102,40 @@ class CompiledLimex:
         self._ptr = [ctypes.c_void_p(a.ctypes.data)
                      for a in (self.x0, self.P, self.xf, self.zf, self.extra, self._work, self._iw)]
         self._int = [ctypes.c_int(k) for k in range(max(self.order, 64) + 1)]
+
+    def coupled(self, n_p: int, rows, cols, input_positions, curvature: bool):
+        """f(p, J, x, first): P assembled in C for a Jacobian-coupled step (see bg_coupled_parameters
+        in the C): D[rows[a], cols[b]] = J[a, b], x_ref = x, r from the last call; False if J is not
+        finite. rows: the plant input each controller output drives; cols: the state each
+        controller input reads (distinct)."""
+        nu = len(input_positions)
+        entries = [(a, b) for a in range(len(rows)) for b in range(len(cols))]
+        i32 = lambda v: np.array(v, dtype=np.intc)          # noqa: E731
+        pd = i32([n_p + rows[a] + cols[b] * nu for a, b in entries])
+        row, col, upos = i32([rows[a] for a, _ in entries]), i32([cols[b] for _, b in entries]), i32(input_positions)
+        mem = np.zeros(self.nx + nu + len(entries))
+        self.P[n_p: n_p + nu * self.nx] = 0.0
+        fn = self._lib.bg_coupled_parameters
+        fn.restype = ctypes.c_int
+        ne = len(entries)
+        keep = (pd, row, col, upos, mem)
+        c = ctypes.c_void_p
+        fixed = (c(pd.ctypes.data), c(row.ctypes.data), c(col.ctypes.data), c(upos.ctypes.data), ctypes.c_int(nu))
+        # p and x are copied into the step's own buffers (P's head, x0) first: fixed addresses
+        P, p_in, x_in = self.P, self.P[:n_p], self.x0
+        head = (c(P.ctypes.data), c(P.ctypes.data), ctypes.c_int(n_p))
+        tail = (c(x_in.ctypes.data), ctypes.c_int(int(curvature)))
+        one, zero, c_ne, c_mem = ctypes.c_int(1), ctypes.c_int(0), ctypes.c_int(ne), c(mem.ctypes.data)
+        J_at = [None, None]                 # the last J array and its address
+
+        def assemble(p: np.ndarray, J: np.ndarray, x: np.ndarray, first: bool) -> bool:
+            if J is not J_at[0]:
+                assert keep and J.size == ne and J.flags.c_contiguous and J.dtype == np.float64
+                J_at[:] = J, c(J.ctypes.data)
+            p_in[:] = p
+            x_in[:] = x
+            return fn(*head, J_at[1], c_ne, *fixed, *tail, one if first else zero, c_mem) == 0
+        return assemble
 
     def __call__(self, x, P, h: float, n_basic: int = 1, order: int | None = None, fresh: bool = True):
         """One step from x with the parameter vector P (None: the buffer `P` as it is). fresh=False

@@ -143,6 +143,7 @@ class PlantSlave(Slave):
         self._by_h: dict = {}                 # communication step -> its step function
         self._checked_steps: set = set()      # step functions that refuse a non-finite state themselves
         self._P_views: dict = {}              # id(buffer) -> (buffer, its pieces) for _full_p(out=)
+        self._P_ready = False                 # the C step's P already holds this step's parameters
         self._plans: dict[tuple, tuple] = {}
         self.t = float("nan")
         self.x = self.z = self.p = None
@@ -227,6 +228,7 @@ class PlantSlave(Slave):
             raise SlaveError(f"{self.name}: input Jacobian is not finite")
         self.D, self.x_ref, self.r = D, x_ref, r
         self._z_current = False
+        self._P_ready = False
 
     # -- life cycle ----------------------------------------------------------------------------
     def setup(self, t0: float):
@@ -236,6 +238,7 @@ class PlantSlave(Slave):
         self.D[:] = 0.0
         self.r[:] = 0.0
         self.x_ref = None
+        self._P_ready = False
         self._jac_age = 0
         if getattr(self, "_c_limex", None) is not None:
             self._c_limex._jac_of = None           # a new run: a fresh Jacobian first
@@ -317,8 +320,9 @@ class PlantSlave(Slave):
             c = self._compiled_limex() if self.method == "limex" and self.options.jit else None
             if c is not None:               # one ctypes call (cosim/limex_c.py), P written in place
                 def F(x, zg, P, h, n=key):
-                    if P is None:
+                    if P is None and not self._P_ready:
                         self._full_p(out=c.P)
+                    self._P_ready = False
                     return c(x, P, h, n, fresh=self._fresh_jacobian())
                 self._checked_steps.add(F)  # the C step itself refuses a state that is not finite
             else:
@@ -350,6 +354,27 @@ class PlantSlave(Slave):
         xf = x + hm * xd0 + sol["xf"]
         mon = self._compiled("monitors", [flat.x, flat.z, self._P], [self._mon])(xf, sol["zf"], P)
         return ca.Function(f"{self.name}_step", [x, zg, P, hm], [xf, sol["zf"], mon])
+
+    def _c_coupled(self, rows, cols, curvature: bool):
+        """(J, first) -> None: the next step's parameters of a Jacobian coupling assembled in C
+        (CompiledLimex.coupled), the slave's D, x_ref, r then views of them; None without the C step."""
+        c = self._compiled_limex() if self.method == "limex" and self.options.jit else None
+        if c is None:
+            return None
+        n_p, (nu, nx) = len(self._p_start), self.D.shape
+        assemble = c.coupled(n_p, rows, cols, self.input_positions, curvature)
+        D = c.P[n_p: n_p + nu * nx].reshape((nu, nx), order="F")
+        x_ref, r = c.P[n_p + nu * nx: n_p + nu * nx + nx], c.P[n_p + nu * nx + nx:]
+
+        def coupled(J: np.ndarray, first: bool):
+            if first:
+                D[:] = 0.0
+            if not assemble(self.p, J, self.x, first):
+                raise SlaveError(f"{self.name}: input Jacobian is not finite")
+            self.D, self.x_ref, self.r = D, x_ref, r
+            self._z_current = False
+            self._P_ready = True
+        return coupled
 
     def _fresh_jacobian(self) -> bool:
         """Whether this step evaluates the plant's Jacobian (every limex_jacobian_every steps)."""

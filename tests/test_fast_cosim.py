@@ -176,3 +176,36 @@ def test_the_c_step_is_compiled_once(problem, loops):
     assert plant._compiled_limex() is not None
     assert cache.stats["compiles"] == before
     assert plant._c_limex.library == loops["fast_plant"]._c_limex.library
+
+
+def test_coupled_parameters_in_c_are_the_python_ones(problem, fmu, fast_plant):
+    """P = [p, vec(D), x_ref, r] of two consecutive Jacobian-coupled steps (the second with the
+    curvature term r): assembled in C (bg_coupled_parameters) as JacobianCoupling does in numpy."""
+    plant = fast_plant
+    connections = controller_connections(problem.build())
+    coupling = JacobianCoupling(plant, FmuSlave(fmu, "controller"), connections)
+    coupling.detach()
+    rows, cols = coupling._rows_cols
+    rng = np.random.default_rng(5)
+    plant.setup(0.0)
+    assemble = plant._c_coupled(rows, cols, True)
+    c = plant._c_limex
+    x0, x1 = plant.x.copy(), plant.x + rng.normal(0, 1e-3, plant.x.size)
+    J0, J1 = (rng.normal(0, 1.0, (len(rows), len(cols))) for _ in range(2))
+    u0, u1 = rng.normal(0, 1e-2, len(rows)), rng.normal(0, 1e-2, len(rows))
+    D = []
+    for x, J, u, first in ((x0, J0, u0, True), (x1, J1, u1, False)):
+        plant.x = x
+        plant.p[plant.input_positions] = u
+        Dk = np.zeros((len(plant.inputs), len(x)))
+        Dk[np.ix_(rows, cols)] = J
+        D.append(Dk)
+        assemble(J.copy(), first)
+        r = np.zeros(len(u)) if first else u - u0 - D[0] @ (x - x0)
+        ref = np.concatenate([plant.p, Dk.ravel(order="F"), x, r])
+        np.testing.assert_allclose(c.P, ref, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(plant._full_p(), ref, rtol=0, atol=1e-15)     # the slave's own view
+        if not first:
+            assert np.abs(r).max() > 1e-4
+    with pytest.raises(SlaveError, match="input Jacobian is not finite"):
+        assemble(np.full_like(J0, np.nan), False)

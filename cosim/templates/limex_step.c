@@ -162,3 +162,30 @@ BG_EXPORT int bg_limex_step(const double *x0, const double *P, double h, int n_b
         if (!isfinite(zf[i])) return 4;
     return 0;
 }
+
+/* The parameter vector P = [p | vec(D) | x_ref | r] of a Jacobian-coupled step (cosim/coupling.py),
+ * assembled here instead of by a dozen numpy operations: J (ne entries, the controller's du/dy in
+ * its row-major order), entry e at P[pd[e]] = D[row[e], col[e]] (column-major vec(D); the other
+ * entries of D stay 0), x_ref = x, and the curvature term r = u - u0 - D0 (x - x0) of the last call's
+ * x0, u0 = p[upos], D0 (kept in mem: BG_NX + nu + ne doubles) unless `first` or not `curvature`.
+ * 1 if an entry of J is not finite (nothing written), else 0. */
+BG_EXPORT int bg_coupled_parameters(double *P, const double *p, int np, const double *J, int ne, const int *pd,
+                                    const int *row, const int *col, const int *upos, int nu, const double *x,
+                                    int curvature, int first, double *mem) {
+    double *x0 = mem, *u0 = x0 + BG_NX, *J0 = u0 + nu, *xr = P + np + nu * BG_NX, *r = xr + BG_NX;
+    int i, e, k;
+    for (e = 0; e < ne; e++)
+        if (!isfinite(J[e])) return 1;
+    for (i = 0; i < np; i++) P[i] = p[i];
+    for (e = 0; e < ne; e++) P[pd[e]] = J[e];
+    for (i = 0; i < BG_NX; i++) xr[i] = x[i];
+    for (k = 0; k < nu; k++) r[k] = 0.0;
+    if (curvature && !first) {
+        for (k = 0; k < nu; k++) r[k] = p[upos[k]] - u0[k];
+        for (e = 0; e < ne; e++) r[row[e]] -= J0[e] * (x[col[e]] - x0[col[e]]);
+    }
+    for (i = 0; i < BG_NX; i++) x0[i] = x[i];
+    for (k = 0; k < nu; k++) u0[k] = p[upos[k]];
+    for (e = 0; e < ne; e++) J0[e] = J[e];
+    return 0;
+}
