@@ -16,13 +16,13 @@ rest: reading, setting, recording).
 The master's own overhead is also measured alone: the same connections between two slaves that do
 nothing (outputs constant, do_step empty), microseconds per step.
 
-Measured (paper_2d, 6 s, 2 shared cores at load average ~1.5; docs/plant-fmu.md has the table):
-monolithic 32.6 ms; Jacobian coupling at 4 ms with the plant's LIMEX step in C (the Jacobian kept
-for two steps, the default): 95 ms = 2.92x, theta within 9.14e-5 rad, 63 us a step (plant step 30,
-coupling derivatives 13, controller doStep 2, master + get/set + recording 19); 2 ms 5.7x (1.24e-5
-rad), 1 ms 11.7x (1.50e-6 rad); the IDAS plant at 4 ms 10.2x. Master alone 6.4 us per step. The 3x
-target is met at 4 ms, narrowly: 2.9-3.0x at low load, up to 4.8x while other processes load the
-machine. Before (main): 16.1x with IDAS, 10.6x with the LIMEX graph, 285-433 us a step.
+Measured (paper_2d, 6 s, 2 shared cores at load average ~3; docs/plant-fmu.md has the table):
+monolithic 31.8 ms; Jacobian coupling at 4 ms with the plant's LIMEX step in C (the Jacobian kept
+for two steps, the default): 84 ms = 2.65x, theta within 9.14e-5 rad, 56 us a step (plant step 28,
+coupling derivatives 8, controller doStep 2, master + get/set + recording 19); 2 ms 5.3x (1.24e-5
+rad), 1 ms 10.5x (1.50e-6 rad); the IDAS plant at 4 ms 11x. Master alone 7-9 us per step. The 3x
+target is met at 4 ms: 2.65-2.82x in repeated runs (median of back-to-back pairs 2.66-2.75x).
+Before (main): 16.1x with IDAS, 10.6x with the LIMEX graph, 285-433 us a step.
 """
 from __future__ import annotations
 
