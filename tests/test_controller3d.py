@@ -50,7 +50,8 @@ GAINS = dict(f_d=0.7, c=[0.006, 0.004], gamma_M=0.01, gamma_N=[0.001, 0.002], M_
 GAINS3 = dict(GAINS, c_q20=0.005, gamma_N0=0.003)
 
 
-I_XYZ = [[1.613e-5, 5.625e-7, 1.613e-5], [1.254e-5, 4.375e-7, 1.254e-5]]     # (I_X, I_Y, I_Z): Table III's I_xx is about the link axis, our Y
+# (I_X, I_Y, I_Z) of Table III: its I_xx, about the link axis, is our I_Y
+I_XYZ = [[1.613e-5, 5.625e-7, 1.613e-5], [1.254e-5, 4.375e-7, 1.254e-5]]
 
 
 def spatial_finger(name, f, base_joint=False):
