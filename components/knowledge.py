@@ -1,12 +1,9 @@
 """What a blind-grasp controller may know of the plant: the finger kinematics and the tip radii.
 
-Shared by BlindGraspController (2-D, eqs. 18-20) and BlindGraspController3D (eqs. 52-56): both
-read only the joint sensors, know the fingers' link lengths, masses, mass centres and bases and the
-tips' radii, and nothing of the object. Each knowledge parameter is *bound* to the plant parameter
-it describes (Parameter.binding, like Modelica's `r = tip1.r`) unless the scenario gives the
-controller a value of its own (a deliberate model mismatch). The law is one CasADi Function
-law(y, p, c): y = (q_1, q_1', q_2, q_2'), p = every parameter in parameter_list() order (bound ones
-included), c = the values captured at t = 0; the DAE and the FMU use that same Function.
+Shared by BlindGraspController (2-D, eqs. 18-20) and BlindGraspController3D (eqs. 52-56): both read
+only the joint sensors and know nothing of the object (the point of blind grasping), so what they
+know, how it is bound to the plant, and the one exported law(y, p, c) live here once
+(GraspController).
 """
 from __future__ import annotations
 
@@ -21,7 +18,23 @@ from .ports import JointSensorInput, JointTorqueOutput
 
 
 class GraspController(Component):
-    """Base of the blind-grasp controllers: finger knowledge, tip radii, the exported law."""
+    """Base of the blind-grasp controllers (eqs. 18-20 in 2-D, 52-56 in 3-D): what they may know.
+
+    Knowledge of the plant, one set per finger i of `fingers` (two finger components):
+      finger<i>.lengths [m], .masses [kg], .com [-] per link and .base [m]: the controller's model
+          of the finger's parameters of those names (the finger's handedness, and a 3-D finger's
+          base_joint, are structural: taken from the finger);
+      radii[i] [m]: r of the tip on finger i, the component connected to its tip frame that has a
+          radius parameter r (a SoftTip or SoftTip3D): found through the connections (bind), so a
+          scenario names only the fingers.
+    A knowledge parameter not given is *bound* to the plant parameter it describes (Parameter.binding,
+    like Modelica's `r = tip1.r`): same value, one symbol in the flattened DAE, so an override or a
+    sweep of tip1.r changes the controller's r_1 too. Given (`radii=[...]`, `finger1={"lengths":
+    [...]}`), it is the controller's own value: a deliberate model mismatch, listed by
+    System.mismatches() when it differs. The law is one CasADi Function law(y, p, c) of the
+    controller's own symbols (y = (q_1, q_1', q_2, q_2'), p = every parameter, bound ones included,
+    in parameter_list() order, c = q_i(0) captured at t = 0), used in the DAE and exported to the FMU.
+    """
 
     references = ("fingers",)      # scenario names resolved to components
     KNOWLEDGE = (("lengths", "m", "link lengths", positive), ("masses", "kg", "link masses", positive),
@@ -80,6 +93,20 @@ class GraspController(Component):
                              f"controller's own model of that finger, a mapping with some of "
                              f"{', '.join(keys)}; got {own!r}")
         return own
+
+    def _fingers(self, fingers, owns, geometry):
+        """Each finger's knowledge (finger<i>.*), its sensor<i>/torque<i> ports and q_i(0), in that
+        order (the order of the law's p); geometry(syms, finger) -> the controller's chain model."""
+        self.geometries, self.link_masses, sensors, torques, q0s = [], [], [], [], []
+        for i, (f, own) in enumerate(zip(fingers, owns), start=1):
+            syms = self._knowledge(i, f, own)
+            self.geometries.append(geometry(syms, f))
+            self.link_masses.append(syms["masses"])
+            sensor, torque, q0 = self._joint_ports(i, f.n)
+            sensors.append(sensor)
+            torques.append(torque)
+            q0s.append(q0)
+        return sensors, torques, q0s
 
     def _joint_ports(self, i, n):
         """sensor<i> (input), torque<i> (output) of n joints, and q_i(0) captured at t = 0."""

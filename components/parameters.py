@@ -48,7 +48,7 @@ class Parameter:
 def declare(component: str, name: str, value, unit: str, description: str,
             check=finite, size: int | None = None) -> list[Parameter]:
     """Check a user value and create its symbol(s). `size` given: a vector parameter of that length."""
-    values = _as_list(component, name, value, size)
+    values = _as_list(component, name, value, size, description)
     ok, expected = check
     params = []
     for k, v in enumerate(values):
@@ -61,7 +61,7 @@ def declare(component: str, name: str, value, unit: str, description: str,
     return params
 
 
-def _as_list(component, name, value, size):
+def _as_list(component, name, value, size, description=""):
     where = f"component '{component}': parameter '{name}'"
     if size is None:
         if isinstance(value, (list, tuple)):
@@ -71,9 +71,22 @@ def _as_list(component, name, value, size):
         if not isinstance(value, (list, tuple)):
             value = [value] * size
         if len(value) != size:
-            raise ModelError(f"{where} needs {size} values (one per link), got {len(value)}: {value!r}")
+            what = "one per link" if "link" in description else description     # base: (x, y, z), ...
+            raise ModelError(f"{where} needs {size} values ({what}), got {len(value)}: {value!r}")
         values = list(value)
     try:
         return [float(v) for v in values]
     except (TypeError, ValueError):
         raise ModelError(f"{where} must be numeric, got {value!r}") from None
+
+
+def check_principal_moments(where: str, label: str, moments, of: str = ""):
+    """ModelError unless the principal moments (I_X, I_Y, I_Z) of one rigid body satisfy the triangle
+    inequalities I_X <= I_Y + I_Z (and cyclically): I_X = int (y^2 + z^2) dm and so on, so no moment
+    exceeds the sum of the other two (equality for a lamina; 0.1 % slack for rounded values)."""
+    for k in range(3):
+        others = moments[(k + 1) % 3] + moments[(k + 2) % 3]
+        if moments[k] > 1.001 * others:
+            raise ModelError(f"{where}: parameter '{label}'{of} = {list(moments)!r} [kg.m2] is not a rigid body's: "
+                             f"its {'XYZ'[k]} moment exceeds the sum of the other two ({others:.4g}); principal "
+                             "moments satisfy I_X <= I_Y + I_Z, I_Y <= I_Z + I_X, I_Z <= I_X + I_Y")
