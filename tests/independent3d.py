@@ -12,7 +12,8 @@ Where blindgrasp's model could be wrong in a way a rewrite would notice, this on
                                                 accelerations (J' q'), link inertias R I R^T
   one DAE of ports, flows and alias equations   one hand-assembled saddle-point system per RHS
   (IDAS, index 1)                               [H -G^T; G 0] [nu'; lambda] = [Q; -G' nu - alpha G nu]
-                                                (ODE form, CasADi's CVODES, BDF)
+                                                (ODE form, CasADi's CVODES, BDF; G' nu is the rate
+                                                of this model's own G nu along the motion, by AD)
   contact forces through Frame3D flows          tangential forces as G^T lambda (the rolling rows' own
                                                 transpose, virtual work), normal force and spin moment
                                                 as generalised forces of the contact point
@@ -104,7 +105,8 @@ class Params:
     @classmethod
     def from_values(cls, v: dict, gravity_compensation: bool):
         """From resolved scenario values by name ('finger1.lengths[1]', 'tip2.k', 'controller.f_d', ...)
-        for the paper_3d topology (finger1 planar 2 links, finger2 base joint + 2 links)."""
+        for the paper_3d topology (finger1 planar 2 links, finger2 base joint + 2 links); a tip without
+        c_spin has free spin (m_n = 0)."""
         def vec(name, n):
             return [float(v[f"{name}[{k}]"]) for k in range(1, n + 1)]
         fingers = []
@@ -115,7 +117,8 @@ class Params:
                                   vec(f"{f}.com", 2), vec(f"{f}.base", 3), h, base,
                                   float(v.get(f"{f}.base_inertia", 0.0))))
         tip = lambda key: tuple(float(v[f"tip{i}.{key}"]) for i in (1, 2))      # noqa: E731
-        return cls(tuple(fingers), tip("r"), tip("k"), tip("c"), tip("alpha"), tip("c_spin"),
+        c_spin = tuple(float(v.get(f"tip{i}.c_spin", 0.0)) for i in (1, 2))      # absent: spin free
+        return cls(tuple(fingers), tip("r"), tip("k"), tip("c"), tip("alpha"), c_spin,
                    float(v["object.M"]), tuple(vec("object.inertia", 3)),
                    (float(v["object.l1"]), float(v["object.l2"])), float(v["object.g"]),
                    float(v["controller.f_d"]), tuple(vec("controller.c", 2)), float(v["controller.c_q20"]),
@@ -127,9 +130,10 @@ class Params:
 def chain(fg: Finger, q, qd, g):
     """Kinematics and dynamics terms of one finger, geometrically.
 
-    Returns a dict: tip x0, tip rotation Rt, tip angular velocity w, J_v0 (3 x n), J_w (3 x n) of the
-    last link, their bias accelerations (J_v0' q', J_w' q'), H (n x n), the bias force b (so that the
-    joint equations read H q'' + b = u + Q), and the gravity torque g(q) = dP/dq."""
+    Returns a dict: the tip centre x0, the last link's rotation R and angular velocity w, its
+    Jacobians J_v (of x0) and J_w (3 x n, geometric: axis x lever, axis), the mass matrix H and the
+    bias force b (the joint equations read H q'' + b = u + Q; b holds the links' J' q' terms, the
+    gyroscopic w x I w and gravity), and the gravity torque grav = dP/dq."""
     n = fg.n
     q0, qd0 = (q[0], qd[0]) if fg.base_joint else (0, 0)
     off = int(fg.base_joint)
@@ -137,10 +141,9 @@ def chain(fg: Finger, q, qd, g):
     axis_planar = -fg.handedness * (Rb @ ca.DM([0, 0, 1]))     # phi = h q turns about -z of the plane
     w_carrier = qd0 * E_Y                                      # angular velocity of the base-joint body
     axis_rate = ca.cross(w_carrier, axis_planar)              # d/dt of the planar axis
-    # joint list: (axis, point on the axis, axis rate, index)
-    joints = []
+    joints = []                                                # (axis, a point on it, index in q)
     if fg.base_joint:
-        joints.append((E_Y, ca.DM(fg.base), ca.DM.zeros(3), 0))
+        joints.append((E_Y, ca.DM(fg.base), 0))
     p = ca.DM(fg.base)
     phi = 0
     w = w_carrier
@@ -151,7 +154,7 @@ def chain(fg: Finger, q, qd, g):
     grav = ca.SX.zeros(n, 1)
     for j in range(len(fg.lengths)):
         phi = phi + fg.handedness * q[off + j]
-        joints.append((axis_planar, p, axis_rate, off + j))
+        joints.append((axis_planar, p, off + j))
         R = Rb @ _rot_z(-phi)
         d = R[:, 1]
         c = p + fg.com[j] * fg.lengths[j] * d
@@ -161,7 +164,7 @@ def chain(fg: Finger, q, qd, g):
         Jv = ca.SX.zeros(3, n)
         Jw = ca.SX.zeros(3, n)
         Jv_end = ca.SX.zeros(3, n)
-        for axis, point, _, k in joints:
+        for axis, point, k in joints:
             Jw[:, k] = axis
             Jv[:, k] = ca.cross(axis, c - point)
             Jv_end[:, k] = ca.cross(axis, end - point)
@@ -178,7 +181,7 @@ def chain(fg: Finger, q, qd, g):
         Jv_last, Jw_last, R_last = Jv_end, Jw, R
     if fg.base_joint:
         H[0, 0] = H[0, 0] + fg.base_inertia                    # the base body turns about its axis
-    return dict(x0=p, R=R_last, w=w, Jv=Jv_last, Jw=Jw_last, av_bias=a_p, aw_bias=wdot_bias, H=H, b=b, grav=grav)
+    return dict(x0=p, R=R_last, w=w, Jv=Jv_last, Jw=Jw_last, H=H, b=b, grav=grav)
 
 
 class Grasp3D:
@@ -195,7 +198,6 @@ class Grasp3D:
         R = ca.reshape(R9, 3, 3)                                # column-stacked
         P = par
         fing = [chain(P.fingers[i], q[i], qd[i], P.g) for i in range(2)]
-        ns = [2, 3]
         cols = [slice(0, 2), slice(2, 5)]
         # --- the law, eqs. (52)-(56), with g_i(q_i) of eq. (18) when compensated
         kf = P.f_d / (P.r[0] + P.r[1])
@@ -276,7 +278,8 @@ class Grasp3D:
         Am, bm = system(Xm)
         sol = ca.solve(Am, bm, "qr")
         nu_dot, lam = sol[:nq + 6], sol[nq + 6:]
-        kin_rate = ca.Function("kin_rate", [X], [ca.vertcat(qd[0], qd[1]), v, ca.reshape(_skew(w) @ R, 9, 1), est_rate])
+        kin_rate = ca.Function("kin_rate", [X],
+                               [ca.vertcat(qd[0], qd[1]), v, ca.reshape(_skew(w) @ R, 9, 1), est_rate])
         qdot, xdot, Rdot, estdot = kin_rate(Xm)
         Xdot = ca.vertcat(qdot, nu_dot[0:5], xdot, Rdot, nu_dot[5:8], nu_dot[8:11], estdot)
         out.update(slip=s, R_drift=ca.norm_fro(R.T @ R - ca.DM.eye(3)))

@@ -57,7 +57,8 @@ def to_ours(X: np.ndarray, names) -> np.ndarray:
     vals = dict(zip(JOINTS + RATES, X[:10]))
     quat = matrix_to_quat(X[13:22].reshape(3, 3).T)
     for k in range(3):
-        vals[f"object.x[{k + 1}]"], vals[f"object.v[{k + 1}]"], vals[f"object.w[{k + 1}]"] = X[10 + k], X[22 + k], X[25 + k]
+        for name, start in (("x", 10), ("v", 22), ("w", 25)):
+            vals[f"object.{name}[{k + 1}]"] = X[start + k]
     for k in range(4):
         vals[f"object.quat[{k + 1}]"] = quat[k]
     vals["tip1.separated"] = vals["tip2.separated"] = 0.0
@@ -66,18 +67,30 @@ def to_ours(X: np.ndarray, names) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def setup():
-    scenario = Scenario.load(SCENARIO, overrides=[f"simulation.stop_time={HORIZON}", "simulation.output_interval=0.02",
-                                                  "solver.reltol=1e-12", "solver.abstol=1e-14", "solver.jit=false"])
-    prepared = prepare(scenario)
-    flat = prepared.flat
-    x0, _, p = consistent_state(flat, flat.p_vector(None), prepared.problem.initial)
-    values = dict(zip(flat.p_names, p))
-    model = Grasp3D(Params.from_values(values, gravity_compensation=True))
-    return prepared, model, dict(zip(flat.x_names, x0)), p, [values[n] for n in EST]
+    return build()
 
 
 @pytest.fixture(scope="module")
 def runs(setup):
+    return simulate_both(setup)
+
+
+def build(path=SCENARIO, overrides=()):
+    """(prepared paper_3d over HORIZON, the independent model, blindgrasp's x0 by name, its p, the
+    initial estimates)."""
+    scenario = Scenario.load(path, overrides=[f"simulation.stop_time={HORIZON}", "simulation.output_interval=0.02",
+                                              "solver.reltol=1e-12", "solver.abstol=1e-14", "solver.jit=false",
+                                              *overrides])
+    prepared = prepare(scenario)
+    flat = prepared.flat
+    x0, _, p = consistent_state(flat, flat.p_vector(None), prepared.problem.initial)
+    values = dict(zip(flat.p_names, p))
+    model = Grasp3D(Params.from_values(values, prepared.system.components["controller"].gravity_compensation))
+    return prepared, model, dict(zip(flat.x_names, x0)), p, [values[n] for n in EST]
+
+
+def simulate_both(setup):
+    """(blindgrasp's result columns, the independent model's states and named outputs on that grid)."""
     prepared, model, xs0, _, est0 = setup
     ours = prepared.simulate()
     assert ours.ok, ours.message
@@ -157,12 +170,18 @@ def test_independent_model_is_passive_and_keeps_a_rotation(runs):
     assert np.max(m["R_drift"]) < 1e-12
 
 
-def test_right_hand_sides_agree_at_random_states(setup, runs):
+@pytest.mark.parametrize("variant", [(), ("components.tip1.spin=free", "components.tip2.spin=free"),
+                                     ("components.controller.gravity_compensation=false",)],
+                         ids=["as_scenario", "spin_free", "uncompensated"])
+def test_right_hand_sides_agree_at_random_states(runs, variant):
     """At states off the trajectory (poses turned by up to ~0.05 rad, both tips pressed in by 2-10 um,
     random velocities that slip and spin) blindgrasp's accelerations and multipliers (its algebraic
     variables, solved from its DAE) equal the independent model's to 1e-9 of their size: a
-    discrepancy in any term (Coriolis, gyroscopic, Baumgarte, spin, law) would show here."""
-    prepared, model, _, p, est0 = setup
+    discrepancy in any term (Coriolis, gyroscopic, Baumgarte, spin, law) would show here (measured
+    3e-11 and 1e-12; with the spin moment dropped from one model 2.4e-7, without Baumgarte 0.35, the
+    base body's inertia doubled 1.3e-2). Also with spin free and with eq. (52) uncompensated."""
+    prepared, model, _, p, est0 = build(overrides=variant)
+    assert model.par.gravity_compensation == prepared.system.components["controller"].gravity_compensation
     _, X, _ = runs
     flat = prepared.flat
     rng = np.random.default_rng(8)
@@ -182,7 +201,8 @@ def test_right_hand_sides_agree_at_random_states(setup, runs):
         z = algebraic_state(flat, xo, po)
         zs = dict(zip(flat.z_names, z))
         nud, lam = (np.array(v).ravel() for v in model.accelerations(Xr))
-        theirs = np.r_[[zs[n.replace(".q[", ".qdd[")] for n in JOINTS], _vec(zs, "object.a", 3), _vec(zs, "object.dw", 3)]
+        theirs = np.r_[[zs[n.replace(".q[", ".qdd[")] for n in JOINTS], _vec(zs, "object.a", 3),
+                       _vec(zs, "object.dw", 3)]
         assert np.max(np.abs(nud - theirs)) < 1e-9 * np.max(np.abs(theirs)), (k, nud, theirs)
         lam_ours = np.r_[-zs["tip1.lambda[1]"], zs["tip1.lambda[2]"], zs["tip2.lambda[1]"], zs["tip2.lambda[2]"]]
         assert np.max(np.abs(lam - lam_ours)) < 1e-9 * np.max(np.abs(lam_ours)), (k, lam, lam_ours)
