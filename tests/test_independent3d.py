@@ -11,7 +11,8 @@ estimators integrated (eq. 53) instead of closed form, CVODES instead of IDAS (d
 * right-hand side: at random states off the trajectory (perturbed poses, tips pressed in,
   velocities that slip and spin, so the Baumgarte and spin terms act) the accelerations and
   multipliers agree to round-off;
-* the independent model is itself physical: its W (eq. 30) never increases, its R stays a rotation.
+* both keep the rolling constraints; the independent model is itself physical: its W (eq. 30)
+  never increases, its R stays a rotation.
 
 Bounds. Both integrators run at reltol 1e-12 (IDAS) / 1e-13 (CVODES) here, tighter than the
 scenario's 1e-10: the comparison is of the models, so the integration error must sit below it.
@@ -161,10 +162,15 @@ def test_forces_agree(runs):
     assert _diff(m["dx1"], c["tip1.dx"]) < 1e-13 and _diff(m["dx2"], c["tip2.dx"]) < 1e-13
 
 
-def test_independent_model_is_passive_and_keeps_a_rotation(runs):
-    """W of eq. (30) (kinetic + tips + the law's potential, the fingers' weight compensated) never
-    increases over a sample, and falls; R stays orthonormal to 1e-12 without correction."""
-    _, _, m = runs
+def test_both_keep_the_constraints_and_the_independent_model_is_passive(runs):
+    """The rolling constraints hold in both models (slip velocities below 1e-12 m/s: measured 2e-14
+    here, 6e-16 in the independent model); W of eq. (30) (kinetic + tips + the law's potential, the
+    fingers' weight compensated) never increases over a sample, and falls; R stays orthonormal to
+    1e-12 without correction."""
+    c, _, m = runs
+    for name in ("tip1.slip[1]", "tip1.slip[2]", "tip2.slip[1]", "tip2.slip[2]"):
+        assert np.max(np.abs(c[name])) < 1e-12, name
+    assert np.max(np.abs(m["slip"])) < 1e-12
     W = m["W"]
     assert np.all(np.diff(W) <= 1e-12 * W[0]) and W[-1] < W[0] - 1e-6
     assert np.max(m["R_drift"]) < 1e-12
