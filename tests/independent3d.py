@@ -292,6 +292,7 @@ class Grasp3D:
         out["W"] = K + Wtip + V
         out["damping"] = sum(ca.dot((P.c_joint[i] * e[i] + P.c_q20 * e0[i]) * qd[i], qd[i]) for i in range(2))
         self.Xm, self.ode = Xm, Xdot
+        self.constraint_matrix = ca.Function("G", [X], [G])    # slip = G nu, nu = (q_1', q_2', v, w)
         self.rhs = ca.Function("rhs", [Xm], [Xdot])
         self.accelerations = ca.Function("accelerations", [Xm], [nu_dot, lam])
         names = sorted(out)

@@ -181,7 +181,8 @@ def test_both_keep_the_constraints_and_the_independent_model_is_passive(runs):
                          ids=["as_scenario", "spin_free", "uncompensated"])
 def test_right_hand_sides_agree_at_random_states(runs, variant):
     """At states off the trajectory (poses turned by up to ~0.05 rad, both tips pressed in by 2-10 um,
-    random velocities that slip and spin) blindgrasp's accelerations and multipliers (its algebraic
+    random velocities that slip and spin, and once velocities that roll) blindgrasp's slip velocities
+    equal the independent model's G nu, and its accelerations and multipliers (its algebraic
     variables, solved from its DAE) equal the independent model's to 1e-9 of their size: a
     discrepancy in any term (Coriolis, gyroscopic, Baumgarte, spin, law) would show here (measured
     3e-11 and 1e-12; with the spin moment dropped from one model 2.4e-7, without Baumgarte 0.35, the
@@ -191,6 +192,7 @@ def test_right_hand_sides_agree_at_random_states(runs, variant):
     _, X, _ = runs
     flat = prepared.flat
     rng = np.random.default_rng(8)
+    slip = flat.function("slip", [flat.expr(f"tip{i}.slip[{j}]") for i in (1, 2) for j in (1, 2)])
     for k in (10, 25, 40):
         Xr = X[k].copy()
         Xr[0:5] += rng.normal(0, 0.05, 5)                                   # joints
@@ -201,7 +203,15 @@ def test_right_hand_sides_agree_at_random_states(runs, variant):
         Xr[25:28] = rng.normal(0, 0.5, 3)
         Xr[28:32] = rng.normal(0, 0.01, 4) + np.asarray(est0)
         Xr = _press(model, Xr, rng.uniform(2e-6, 1e-5, 2))
+        G = np.array(model.constraint_matrix(Xr))
+        nu = np.r_[Xr[5:10], Xr[22:28]]
+        if k == 25:          # one state rolls without slip: nu projected on G's null space
+            nu -= G.T @ np.linalg.solve(G @ G.T, G @ nu)
+            Xr[5:10], Xr[22:28] = nu[:5], nu[5:]
         xo = to_ours(Xr, flat.x_names)
+        # the rolling rows agree: blindgrasp's slip velocities (face 1's Y is -t_Y) are G nu
+        s_ours = np.array(slip(xo, 0, p)).ravel() * [-1, 1, 1, 1]
+        assert np.max(np.abs(s_ours - G @ nu)) < 1e-14 + 1e-12 * np.max(np.abs(G @ nu)), (k, s_ours, G @ nu)
         # the estimators are closed forms of q in blindgrasp: choose its q_i(0) to give the same values
         po = _captured_for(flat, p, Xr)
         z = algebraic_state(flat, xo, po)
