@@ -1,4 +1,5 @@
-"""blindgrasp's 3-D grasp (scenarios/paper_3d.yaml) against an independent model (tests/independent3d.py).
+"""blindgrasp's 3-D grasp (scenarios/paper_3d.yaml, paper_3d_card.yaml) against an independent model
+(tests/independent3d.py).
 
 The independent model shares only conventions and the scenario's choices (gravity compensation,
 viscous spin c_spin = c, Baumgarte alpha); it is Newton-Euler/Kane instead of Lagrange, an ODE from
@@ -21,6 +22,7 @@ The difference shrinks with the tolerances (measured: forces 2.3e-9 N at IDAS 1e
 Angles and positions agree to ~1e-13 (bound 1e-11 rad, 1e-12 m). The forces are stiff functions of
 the positions: f = k dx^2 with k = 3e9 N/m^2 and dx ~ 6 um gives df/d(dx) = 2 k dx = 3.6e4 N/m, so
 a 1e-13 m difference in dx is 3.6e-9 N; bound 5e-9 N (5e-8 of f_d = 0.1 N), measured 6e-10 N.
+The softened card (k = 1e5) is far less stiff: there everything agrees to ~1e-12 or better.
 """
 from __future__ import annotations
 
@@ -72,8 +74,17 @@ def setup():
 
 
 @pytest.fixture(scope="module")
-def runs(setup):
+def base_runs(setup):
     return simulate_both(setup)
+
+
+@pytest.fixture(scope="module", params=["paper_3d", "paper_3d_card"])
+def runs(request, base_runs):
+    """paper_3d (Tables III-IV: k = 3e9, the 5 mm plate), and the card with Tables V-VI (k = 1e5,
+    1 mm, f_d = 0.01 N: other geometry, contacts and gains); the f_d of each with its columns."""
+    if request.param == "paper_3d":
+        return base_runs
+    return simulate_both(build(SCENARIO.with_name(f"{request.param}.yaml")))
 
 
 def build(path=SCENARIO, overrides=()):
@@ -97,7 +108,7 @@ def simulate_both(setup):
     assert ours.ok, ours.message
     X = model.simulate(to_mine(xs0, est0), ours.time, reltol=1e-13, abstol=1e-15)
     mine = [model.evaluate(x) for x in X]
-    return ours.columns, X, {k: np.array([m[k] for m in mine]) for k in mine[0]}
+    return ours.columns, X, {"f_d": model.par.f_d, **{k: np.array([m[k] for m in mine]) for k in mine[0]}}
 
 
 def _diff(a, b):
@@ -119,11 +130,13 @@ def test_the_start_moves_out_of_the_plane(runs):
     """What is compared is 3-D: the base joint turns, the plate leaves z = 0, lambda_Z carries force,
     and both tips stay pressed (f > 0 after t = 0) in both models."""
     c, X, m = runs
-    assert np.max(np.abs(c["finger2.q[1]"])) > 0.01                   # q_20 [rad]
-    assert np.max(np.abs(c["object.x[3]"])) > 1e-4                    # z of the mass centre [m]
-    assert np.max(np.abs(c["tip1.lambda[2]"])) > 0.05                 # lambda_Z1 [N]
+    f_d = m["f_d"]
+    assert np.max(np.abs(c["finger2.q[1]"])) > 1e-3                   # q_20 [rad]
+    assert np.max(np.abs(c["object.x[3]"])) > 1e-5                    # z of the mass centre [m]
+    assert np.max(np.abs(c["tip1.lambda[2]"])) > 0.5 * f_d            # lambda_Z1 [N]
     for i in (1, 2):
-        assert np.min(c[f"tip{i}.f"][1:]) > 0.05 and np.min(m[f"f{i}"][1:]) > 0.05
+        for f in (c[f"tip{i}.f"], m[f"f{i}"]):
+            assert np.min(f[1:]) > 0 and np.max(f) > 0.3 * f_d
 
 
 def test_poses_agree(runs):
@@ -179,7 +192,7 @@ def test_both_keep_the_constraints_and_the_independent_model_is_passive(runs):
 @pytest.mark.parametrize("variant", [(), ("components.tip1.spin=free", "components.tip2.spin=free"),
                                      ("components.controller.gravity_compensation=false",)],
                          ids=["as_scenario", "spin_free", "uncompensated"])
-def test_right_hand_sides_agree_at_random_states(runs, variant):
+def test_right_hand_sides_agree_at_random_states(base_runs, variant):
     """At states off the trajectory (poses turned by up to ~0.05 rad, both tips pressed in by 2-10 um,
     random velocities that slip and spin, and once velocities that roll) blindgrasp's slip velocities
     equal the independent model's G nu, and its accelerations and multipliers (its algebraic
@@ -189,7 +202,7 @@ def test_right_hand_sides_agree_at_random_states(runs, variant):
     base body's inertia doubled 1.3e-2). Also with spin free and with eq. (52) uncompensated."""
     prepared, model, _, p, est0 = build(overrides=variant)
     assert model.par.gravity_compensation == prepared.system.components["controller"].gravity_compensation
-    _, X, _ = runs
+    _, X, _ = base_runs
     flat = prepared.flat
     rng = np.random.default_rng(8)
     slip = flat.function("slip", [flat.expr(f"tip{i}.slip[{j}]") for i in (1, 2) for j in (1, 2)])
