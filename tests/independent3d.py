@@ -290,7 +290,6 @@ class Grasp3D:
              + P.gamma_N[0] / 2 * N_hat[0] ** 2 + P.gamma_N[1] / 2 * N_hat[1] ** 2 + P.gamma_N0 / 2 * N_hat0 ** 2
              + P.M * P.g / 2 * (fing[0]["x0"][1] + fing[1]["x0"][1] - 2 * x[1]))
         out["W"] = K + Wtip + V
-        out["damping"] = sum(ca.dot((P.c_joint[i] * e[i] + P.c_q20 * e0[i]) * qd[i], qd[i]) for i in range(2))
         self.Xm, self.ode = Xm, Xdot
         self.constraint_matrix = ca.Function("G", [X], [G])    # slip = G nu, nu = (q_1', q_2', v, w)
         self.rhs = ca.Function("rhs", [Xm], [Xdot])
