@@ -1,22 +1,28 @@
 """Benchmark (not a test): the co-simulation against the monolithic integration, in one process.
 
-    python -m blindgrasp.bench_cosim [SCENARIO.yaml] [--step H ...] [--stop T] [--method idas|limex ...]
+    python -m blindgrasp.bench_cosim [SCENARIO.yaml] [--step H ...] [--stop T] [--method limex|idas ...]
+                                     [--jacobian-every N ...] [--repeat R]
 
 For paper_2d over its horizon: the monolithic IDAS integration (Prepared.simulate: its wall time
 without building/compiling), then Gauss-Seidel with the Jacobian coupling (plant slave + the
-exported controller FMU, FMI 2, through fmpy) at each step and plant method, each once warm (built
-by a first short run). Printed per run: wall time of the master's run, its ratio to the monolithic
-integration, the max error in theta against the monolithic samples, microseconds per
-communication step, and split into plant slave, controller slave and master (the rest: reading,
-setting, recording, the coupling's directional derivatives).
+exported controller FMU, FMI 2) at each step and plant method, warm (built by a first short run),
+R times, each run back to back with a monolithic one (the fastest of each counts; the pairs' ratios
+show the load). Printed per run: wall time of the master's run, its ratio to the fastest
+monolithic integration, the max error in theta against the monolithic samples, microseconds per
+communication step, split into the plant step, the coupling's directional derivatives (the
+controller FMU's, taken before each plant step), the controller's doStep, and the master (the
+rest: reading, setting, recording).
 
 The master's own overhead is also measured alone: the same connections between two slaves that do
 nothing (outputs constant, do_step empty), microseconds per step.
 
-Measured (paper_2d, 6 s, 2 shared cores): monolithic 42 ms; Jacobian coupling at 4 ms (theta within
-9.0e-5 rad) 0.75 s with the IDAS plant (17.8x; per step 498 us: plant 390, FMU doStep 4, the rest
-105), 0.65 s with LIMEX (15.5x; plant 301); master alone 16 us per step. The 3x target is not met:
-the plant step and fmpy's get/set of the FMU each cost more than the 84 us a step it allows.
+Measured (paper_2d, 6 s, 2 shared cores at load average ~3; docs/plant-fmu.md has the table):
+monolithic 31.8 ms; Jacobian coupling at 4 ms with the plant's LIMEX step in C (the Jacobian kept
+for two steps, the default): 84 ms = 2.65x, theta within 9.14e-5 rad, 56 us a step (plant step 28,
+coupling derivatives 8, controller doStep 2, master + get/set + recording 19); 2 ms 5.3x (1.24e-5
+rad), 1 ms 10.5x (1.50e-6 rad); the IDAS plant at 4 ms 11x. Master alone 7-9 us per step. The 3x
+target is met at 4 ms: 2.65-2.82x in repeated runs (median of back-to-back pairs 2.66-2.75x).
+Before (main): 16.1x with IDAS, 10.6x with the LIMEX graph, 285-433 us a step.
 """
 from __future__ import annotations
 
@@ -39,9 +45,10 @@ DEFAULT = Path(__file__).resolve().parent.parent / "scenarios" / "paper_2d.yaml"
 class Idle(Slave):
     """A slave with the given variables that costs nothing: the master's overhead alone."""
 
-    def __init__(self, name, inputs, outputs):
+    def __init__(self, name, inputs, outputs, feedthrough):
         super().__init__(name)
         self._inputs, self._outputs = list(inputs), list(outputs)
+        self._feedthrough = feedthrough
         self._values = np.zeros(len(outputs))
         self._index = {n: k for k, n in enumerate(outputs)}
 
@@ -57,11 +64,14 @@ class Idle(Slave):
     def do_step(self, t, h):
         pass
 
+    def feedthrough(self):
+        return self._feedthrough
+
 
 def master_overhead(connections, plant, controller, steps=20000) -> float:
     """us per step of GaussSeidel over Idle slaves with the closed loop's variables."""
-    a = Idle(plant.name, plant.inputs, plant.outputs)
-    b = Idle(controller.name, controller.inputs, controller.outputs)
+    a = Idle(plant.name, plant.inputs, plant.outputs, plant.feedthrough())
+    b = Idle(controller.name, controller.inputs, controller.outputs, controller.feedthrough())
     m = GaussSeidel([a, b], connections, 1e-3)
     m.run(100 * 1e-3)
     m = GaussSeidel([a, b], connections, 1e-3)
@@ -69,34 +79,53 @@ def master_overhead(connections, plant, controller, steps=20000) -> float:
     return r.stats["wall_time"] / steps * 1e6
 
 
+def best_of(repeat, run):
+    """The Result with the least wall time of `repeat` runs (a shared machine's load only adds)."""
+    return min((run() for _ in range(repeat)), key=lambda r: r.stats["wall_time"])
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("scenario", nargs="?", default=str(DEFAULT))
-    ap.add_argument("--step", type=float, action="append", help="communication step [s] (default 4e-3, 2e-3)")
+    ap.add_argument("--step", type=float, action="append", help="communication step [s] (default 4e-3, 2e-3, 1e-3)")
     ap.add_argument("--stop", type=float, help="horizon [s] (default: the scenario's)")
-    ap.add_argument("--method", action="append", choices=PlantSlave.METHODS, help="plant integrator (default both)")
+    ap.add_argument("--method", action="append", choices=PlantSlave.METHODS, help="plant integrator (default limex)")
+    ap.add_argument("--jacobian-every", type=int, action="append",
+                    help="limex: the plant's Jacobian every so many steps (default 1 and 2)")
+    ap.add_argument("--repeat", type=int, default=3, help="runs of each, the fastest counts (default 3)")
     args = ap.parse_args(argv)
-    steps = args.step or [4e-3, 2e-3]
-    methods = args.method or list(PlantSlave.METHODS)
+    steps = args.step or [4e-3, 2e-3, 1e-3]
+    methods = args.method or ["limex"]
     over = [f"simulation.output_interval={max(steps)}"] + ([f"simulation.stop_time={args.stop}"] if args.stop else [])
     sc = Scenario.load(args.scenario, over)
     problem = sc.problem()
     prepared = prepare(sc)
     prepared.simulate()                                      # build and compile once
-    mono = prepared.simulate()
+    mono = best_of(args.repeat, prepared.simulate)
     t_mono = mono.stats["wall_time"]
     print(f"{sc.model.name}: {problem.stop_time:g} s; monolithic integration {t_mono * 1e3:.1f} ms "
-          f"({len(mono.time)} samples)")
+          f"({len(mono.time)} samples; fastest of {args.repeat})")
     connections = controller_connections(problem.build())
     with tempfile.TemporaryDirectory() as tmp:
         fmu = export_controller(problem, Path(tmp) / "controller.fmu", 2)
-        for method in methods:
-            plant = PlantSlave(problem, method=method)
+        variants = [(m, e) for m in methods for e in ((args.jacobian_every or [1, 2]) if m == "limex" else [1])]
+        for method, every in variants:
+            plant = PlantSlave(problem, method=method, limex_jacobian_every=every)
+            label = f"{method}" + (f" (J every {every})" if method == "limex" else "")
             for h in steps:
                 ctrl = FmuSlave(fmu, "controller")
                 coupling = JacobianCoupling(plant, ctrl, connections)
                 GaussSeidel([plant, ctrl], connections, h).run(10 * h)       # warm: build, compile
-                r = GaussSeidel([plant, ctrl], connections, h).run(problem.stop_time)
+                runs, ratios = [], []
+                for _ in range(args.repeat):        # pairs run back to back: the same load for both
+                    m = prepared.simulate()
+                    r = GaussSeidel([plant, ctrl], connections, h).run(problem.stop_time)
+                    r.stats["coupling_time"] = coupling.time
+                    runs.append(r)
+                    ratios.append(r.stats["wall_time"] / m.stats["wall_time"])
+                    t_mono = min(t_mono, m.stats["wall_time"])
+                r = min(runs, key=lambda r: r.stats["wall_time"])
+                t_coupling = r.stats["coupling_time"]
                 coupling.detach()
                 n = max(r.stats["steps"], 1)
                 wall = r.stats["wall_time"]
@@ -105,10 +134,14 @@ def main(argv=None):
                 th = r["object.theta"][::stride]
                 err = np.max(np.abs(th - mono["object.theta"][: len(th)]))
                 rest = wall - st["plant"] - st["controller"]
-                print(f"  jacobian coupling, plant {method:5s}, h = {h * 1e3:g} ms: {r.status}, {wall:.3f} s = "
-                      f"{wall / t_mono:.1f} x monolithic, max |theta error| {err:.2e} rad; per step "
-                      f"{wall / n * 1e6:.0f} us (plant {st['plant'] / n * 1e6:.0f}, controller "
-                      f"{st['controller'] / n * 1e6:.0f}, master + get/set + derivatives {rest / n * 1e6:.0f})")
+                us = lambda t: t / n * 1e6          # noqa: E731
+                print(f"  jacobian coupling, plant {label}, h = {h * 1e3:g} ms: {r.status}, {wall * 1e3:.0f} ms = "
+                      f"{wall / t_mono:.2f} x the fastest monolithic ({t_mono * 1e3:.1f} ms; back-to-back pairs: "
+                      f"median {np.median(ratios):.2f} x, best {min(ratios):.2f} x), "
+                      f"max |theta error| {err:.2e} rad; per step {us(wall):.0f} us "
+                      f"(plant step {us(st['plant'] - t_coupling):.0f}, coupling derivatives "
+                      f"{us(t_coupling):.0f}, controller doStep {us(st['controller']):.0f}, "
+                      f"master + get/set + recording {us(rest):.0f})")
         plant = PlantSlave(problem)
         print(f"  master alone (idle slaves, same {len(connections)} connections): "
               f"{master_overhead(connections, plant, FmuSlave(fmu, 'controller')):.1f} us per step")
