@@ -19,7 +19,7 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationEr
 
 from blindgrasp.components import COMPONENT_TYPES, ModelError, System
 from blindgrasp.solver import InitialSpec, Problem, SolverOptions
-from blindgrasp.solver.outcome import PAPER_QUANTITIES, JudgementSettings
+from blindgrasp.solver.outcome import PAPER_QUANTITIES, PAPER_QUANTITIES_3D, JudgementSettings
 
 from . import plausible
 from .errors import ScenarioError, suggest
@@ -74,9 +74,9 @@ class SolverModel(_Strict):
 
 class JudgementModel(_Strict):
     """When a run counts as converged (blindgrasp.solver.outcome; defaults documented there)."""
-    tolerances: dict[Literal[tuple(PAPER_QUANTITIES)], float] = Field(
+    tolerances: dict[Literal[tuple({**PAPER_QUANTITIES, **PAPER_QUANTITIES_3D})], float] = Field(
         default_factory=dict, description="band per paper quantity (delta_f1 ... S, theta, dY), in its unit")
-    targets: dict[Literal[tuple(PAPER_QUANTITIES)], Literal["zero", "constant"]] = Field(
+    targets: dict[Literal[tuple({**PAPER_QUANTITIES, **PAPER_QUANTITIES_3D})], Literal["zero", "constant"]] = Field(
         default_factory=dict, description="what a paper quantity settles to: zero (default for the Deltas) "
                                           "or constant (a non-redundant grasp, Sec. IV)")
     window: float = Field(0.1, gt=0, le=1, description="last fraction of the horizon judged for settling")

@@ -29,10 +29,11 @@ class GraspRoles:
     controller: str
 
     @classmethod
-    def infer(cls, system: System) -> "GraspRoles":
-        ctrl = [c for c in system.components.values() if c.type_name == "BlindGraspController"]
+    def infer(cls, system: System, controller="BlindGraspController", tip="SoftTip") -> "GraspRoles":
+        """The roles from the connections: controller and tip are the type names to look for."""
+        ctrl = [c for c in system.components.values() if c.type_name == controller]
         if len(ctrl) != 1:
-            raise ModelError("grasp diagnostics need exactly one BlindGraspController")
+            raise ModelError(f"grasp diagnostics need exactly one {controller}")
         fingers = tuple(ctrl[0].finger_names)
         peer = {}
         for a, b in system.connections:
@@ -40,14 +41,14 @@ class GraspRoles:
             peer.setdefault(b.path, []).append(a)
         tips, objs = [], []
         for i, f in enumerate(fingers, start=1):
-            tip = [p.component for p in peer.get(f"{f}.tip", [])
-                   if system.components[p.component].type_name == "SoftTip"]
-            if len(tip) != 1:
-                raise ModelError(f"grasp diagnostics: {f}.tip must connect to one SoftTip")
-            surf = peer.get(f"{tip[0]}.frame_b", [])
+            on_tip = [p.component for p in peer.get(f"{f}.tip", [])
+                      if system.components[p.component].type_name == tip]
+            if len(on_tip) != 1:
+                raise ModelError(f"grasp diagnostics: {f}.tip must connect to one {tip}")
+            surf = peer.get(f"{on_tip[0]}.frame_b", [])
             if len(surf) != 1 or surf[0].name != f"surface{i}":
-                raise ModelError(f"grasp diagnostics: {tip[0]}.frame_b must connect to the object's surface{i}")
-            tips.append(tip[0])
+                raise ModelError(f"grasp diagnostics: {on_tip[0]}.frame_b must connect to the object's surface{i}")
+            tips.append(on_tip[0])
             objs.append(surf[0].component)
         if objs[0] != objs[1]:
             raise ModelError("grasp diagnostics: both tips must touch the same object")

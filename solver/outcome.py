@@ -14,9 +14,11 @@ Definitions (documented in the summary too):
   tolerance to the end of the run; target = 0 for the quantities the paper drives to zero
   (Delta f'_i, Delta lambda'_i, Delta N'_i, Delta M, S', eqs. 42-47) and the final value for those
   that converge to constants (theta, Y'_1 - Y'_2). None if the last sample is outside the band.
+  A 3-D run (Sec. VI) is judged on PAPER_QUANTITIES_3D: eq. (51)'s Deltas, S_Y, S_Z and the plate's
+  pose settle to constants, and the pairs of eq. (51) (pair_f, pair_lambdaY, pair_lambdaZ) to zero.
   q is settled if its settling time falls before the judgement window (the last `window` fraction
   of the horizon), i.e. it stayed in its band over the whole window.
-- friction ratio |lambda_i| / f_i, judged only on samples with a meaningful normal force
+- friction ratio |lambda_i| / f_i (3-D: |(lambda_Yi, lambda_Zi)| / f_i), judged only on samples with a meaningful normal force
   f_i > `meaningful_force` x max f_i (so f ~ 1e-30 N at t = 0 does not read as a ratio of 1e29).
 """
 from __future__ import annotations
@@ -39,6 +41,28 @@ PAPER_QUANTITIES = {
     "delta_M": ("zero", 1e-4, "kg"), "S": ("zero", 1e-5, "N.m"),
     "theta": ("constant", 1e-4, "rad"), "dY": ("constant", 1e-5, "m"),
 }
+# The 3-D grasp (Sec. VI, eq. 51; solver/diagnostics3d.py): the Deltas settle to constants, not to 0
+# (5 finger joints cannot zero all 10 of them), paired as eq. (51) says (pair_* -> 0). Bands suit
+# f_d = 0.1 N and a 6.7 g plate (paper_3d): forces 1e-4 N (0.1 % of f_d), dM 1e-5 kg (0.15 % of M),
+# S 1e-6 N.m (the force band times the 1 cm tip radius), angles 1e-4 rad, lengths 1e-5 m; the card
+# (f_d = 0.01 N, 1.3 g) states its own, ten times tighter, in its scenario file.
+_F3, _A3, _L3 = 1e-4, 1e-4, 1e-5
+PAPER_QUANTITIES_3D = {
+    **{f"{k}{i}": ("constant", _F3, "N") for k in ("delta_f", "delta_lambdaY", "delta_lambdaZ", "delta_N")
+       for i in (1, 2)},
+    "delta_N0": ("constant", _F3, "N"), "delta_M": ("constant", 1e-5, "kg"),
+    "pair_f": ("zero", _F3, "N"), "pair_lambdaY": ("zero", _F3, "N"), "pair_lambdaZ": ("zero", _F3, "N"),
+    "S_Y": ("constant", 1e-6, "N.m"), "S_Z": ("constant", 1e-6, "N.m"),
+    "theta": ("constant", _A3, "rad"), "psi": ("constant", _A3, "rad"), "phi": ("constant", _A3, "rad"),
+    "x_obj": ("constant", _L3, "m"), "y_obj": ("constant", _L3, "m"), "z_obj": ("constant", _L3, "m"),
+}
+
+
+def quantity_table(columns) -> dict:
+    """The paper quantities a run has: the 3-D set if it has the 3-D diagnostics, else the 2-D one."""
+    return PAPER_QUANTITIES_3D if "S_Z" in columns else PAPER_QUANTITIES
+
+
 OUTCOMES = ("converged", "not_settled", "friction_exceeded", "contact_lost", "failed")
 
 
@@ -72,12 +96,11 @@ class JudgementSettings:
     min_normal_force: float = 0.0
     meaningful_force: float = 0.01
 
-    def target(self, name: str) -> str:
-        return self.targets.get(name, PAPER_QUANTITIES.get(name, ("constant",))[0])
+    def target(self, name: str, table=PAPER_QUANTITIES) -> str:
+        return self.targets.get(name, table.get(name, ("constant",))[0])
 
-    def tolerance(self, name: str) -> float:
-        return self.tolerances.get(name, PAPER_QUANTITIES[name][1] if name in PAPER_QUANTITIES
-                                   else self.state_tolerance)
+    def tolerance(self, name: str, table=PAPER_QUANTITIES) -> float:
+        return self.tolerances.get(name, table[name][1] if name in table else self.state_tolerance)
 
 
 def settling_time(t: np.ndarray, q: np.ndarray, tol: float, target: float) -> float | None:
@@ -139,15 +162,16 @@ def _settling(result, settings, stop_time):
     """Per quantity: settling time, settled or not, and how far outside its band it ends
     (max |q - target| over the window, in tolerances)."""
     t, c = result.time, result.columns
-    names = [n for n in PAPER_QUANTITIES if n in c] or list(result.info.get("states", []))
+    table = quantity_table(c)
+    names = [n for n in table if n in c] or list(result.info.get("states", []))
     times, settled, excess = {}, {}, {}
     start = stop_time * (1 - settings.window)
     for n in names:
         q = np.asarray(c[n], float)
         if not len(q):
             continue
-        target = 0.0 if settings.target(n) == "zero" else float(q[-1])
-        tol = settings.tolerance(n)
+        target = 0.0 if settings.target(n, table) == "zero" else float(q[-1])
+        tol = settings.tolerance(n, table)
         times[n] = settling_time(t, q, tol, target)
         settled[n] = times[n] is not None and times[n] <= start + 1e-12
         excess[n] = float(np.max(np.abs(q[t >= start] - target), initial=0.0)) / tol
@@ -176,15 +200,16 @@ def judge(result, settings: JudgementSettings | None = None) -> dict:
     limits = {tip: own.get(tip, settings.friction_limit) for tip in tips}
     friction = {}
     for tip in tips:
-        if f"{tip}.f" in c and f"{tip}.lambda" in c:
-            friction[tip] = friction_demand(t, np.asarray(c[f"{tip}.f"]), np.asarray(c[f"{tip}.lambda"]),
-                                            limits.get(tip), settings)
+        lam = _tangential(c, tip)
+        if f"{tip}.f" in c and lam is not None:
+            friction[tip] = friction_demand(t, np.asarray(c[f"{tip}.f"]), lam, limits.get(tip), settings)
     ratios = [(d["max_ratio"], tip) for tip, d in friction.items() if d["max_ratio"] is not None]
     max_ratio, ratio_tip = max(ratios) if ratios else (None, None)
     slipping = sorted((tip for tip, d in friction.items() if d["time_over_limit"] > settings.friction_grace),
                       key=lambda tip: -friction[tip]["time_over_limit"])
     times, settled, excess = _settling(result, settings, stop_time)
     moving = [n for n, ok in settled.items() if not ok]
+    table = quantity_table(c)
 
     stats = result.stats
     if result.status not in ("ok", "contact_lost"):
@@ -204,14 +229,14 @@ def judge(result, settings: JudgementSettings | None = None) -> dict:
         outcome = "not_settled"
         if moving:
             worst = max(moving, key=lambda n: excess[n])
-            unit = PAPER_QUANTITIES.get(worst, ("", 0, ""))[2]
-            what = "ends at" if settings.target(worst) == "zero" else "still changes by"
-            size = abs(c[worst][-1]) if what == "ends at" else excess[worst] * settings.tolerance(worst)
+            unit = table.get(worst, ("", 0, ""))[2]
+            what = "ends at" if settings.target(worst, table) == "zero" else "still changes by"
+            size = abs(c[worst][-1]) if what == "ends at" else excess[worst] * settings.tolerance(worst, table)
             which = (f"none of the {len(times)} quantities settled" if len(moving) == len(times)
                      else f"{', '.join(moving)} did not settle")
             reason = (f"Contact was kept but {which} over the last "
                       f"{settings.window:.0%} of the {stop_time:g} s horizon ({worst} {what} {size:.3g} {unit}, "
-                      f"tolerance {settings.tolerance(worst):g}).")
+                      f"tolerance {settings.tolerance(worst, table):g}).")
         else:
             reason = f"The run ended at t = {t_end:.4g} s, before the horizon ({stop_time:g} s)."
     else:
@@ -226,8 +251,8 @@ def judge(result, settings: JudgementSettings | None = None) -> dict:
             grip += f", friction within mu (peak |lambda|/f = {max_ratio:.3g})"
         slips = [f"{tip} slipped for {d['time_in_slip']:.3g} s and stuck again"
                  for tip, d in (stats.get("contacts") or {}).items() if d.get("time_in_slip")]
-        constants = [n for n in times if settings.target(n) == "constant" and
-                     PAPER_QUANTITIES.get(n, ("constant",))[0] == "zero"]
+        constants = [n for n in times if settings.target(n, table) == "constant" and
+                     table.get(n, ("constant",))[0] == "zero"]
         rest = f" ({', '.join(constants)} at constants, as the scenario's judgement asks)" if constants else ""
         reason = grip + (f"; {', '.join(slips)}" if slips else "") + \
             (f"; every quantity settled{rest} (the last, {last}, at t = {times[last]:.3g} s)." if last else ".")
@@ -256,7 +281,7 @@ def judge(result, settings: JudgementSettings | None = None) -> dict:
                                       f"more than {settings.friction_grace:g} s in total"),
         "settling_time": times,
         "settled": settled,
-        "tolerances": {n: settings.tolerance(n) for n in times},
+        "tolerances": {n: settings.tolerance(n, table) for n in times},
         "final": _final(result),
         "solver": stats.get("solver", {}),
         "timing": _timing(stats),
@@ -273,9 +298,19 @@ def _one(limits: dict):
     return values.pop() if len(values) == 1 else (dict(limits) if limits else None)
 
 
+def _tangential(c, tip):
+    """The tangential contact force magnitude's samples: lambda (2-D), |(lambda_Y, lambda_Z)| (3-D)."""
+    if f"{tip}.lambda" in c:
+        return np.asarray(c[f"{tip}.lambda"])
+    if f"{tip}.lambda_Y" in c and f"{tip}.lambda_Z" in c:
+        return np.hypot(np.asarray(c[f"{tip}.lambda_Y"]), np.asarray(c[f"{tip}.lambda_Z"]))
+    return None
+
+
 def _final(result) -> dict:
     c, info = result.columns, result.info
-    names = [n for n in PAPER_QUANTITIES if n in c] + [n for n in ("f1", "f2", "lambda1", "lambda2") if n in c]
+    extra = ("f1", "f2", "lambda1", "lambda2", "lambdaY1", "lambdaY2", "lambdaZ1", "lambdaZ2")
+    names = [n for n in quantity_table(c) if n in c] + [n for n in extra if n in c]
     names += [n for n in info.get("states", []) if n in c]
     return {n: float(c[n][-1]) for n in names if len(c[n])}
 

@@ -11,6 +11,7 @@ import numpy as np
 from blindgrasp.components import FlatSystem, System
 
 from .diagnostics import GraspRoles, grasp_diagnostics
+from .diagnostics3d import CONTROLLER as CONTROLLER_3D, GraspRoles3D, grasp_diagnostics_3d
 from .initialize import consistent_state
 from .problem import Problem
 from .simulate import Result, Simulator
@@ -71,8 +72,9 @@ class Prepared:
     def run_info(self, p) -> dict:
         """Tips and fingers, the tips' own mu, the scenario's identity, the units: for summary/to_csv."""
         pr = self.problem
-        tips = [c.name for c in self.system.components.values() if c.type_name == "SoftTip"]
-        fingers = [c.name for c in self.system.components.values() if c.type_name == "PlanarFinger"]
+        tips = [c.name for c in self.system.components.values() if c.type_name in ("SoftTip", "SoftTip3D")]
+        fingers = [c.name for c in self.system.components.values()
+                   if c.type_name in ("PlanarFinger", "SpatialFinger")]
         # a tip with its own (Coulomb, static) friction coefficient is judged against it
         tip_mu = {tip: float(p[self.flat.p_index(f"{tip}.mu_s")]) for tip in tips
                   if f"{tip}.mu_s" in self.flat.p_names}
@@ -93,9 +95,15 @@ def prepare(problem: Problem) -> Prepared:
     t0 = _time.perf_counter()
     system = problem.build()
     flat = system.flatten()
-    has_grasp = any(c.type_name == "BlindGraspController" for c in system.components.values())
-    roles = GraspRoles.infer(system) if has_grasp else None
-    outputs = grasp_diagnostics(flat, roles) if roles else {"E": flat.energy}
+    types = {c.type_name for c in system.components.values()}
+    if CONTROLLER_3D in types:
+        roles = GraspRoles3D.infer(system)
+        outputs = grasp_diagnostics_3d(flat, roles)
+    elif "BlindGraspController" in types:
+        roles = GraspRoles.infer(system)
+        outputs = grasp_diagnostics(flat, roles)
+    else:
+        roles, outputs = None, {"E": flat.energy}
     observed = {k: v for k, v in flat.observed.items() if k not in flat.x_names and k not in flat.z_names}
     outputs = {**outputs, **observed}
     quad = {"damping_work": flat.expr(f"{roles.controller}.damping_power")} if roles else {}

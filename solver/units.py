@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from blindgrasp.components.system import FlatSystem
 
+from .diagnostics3d import UNITS_3D
+
 # Columns the solver adds: time, the integrated balances and the paper's analysis quantities
 # (solver/diagnostics.py). Units as in the component library: "1" for a dimensionless ratio.
 DIAGNOSTIC_UNITS = {
@@ -12,6 +14,7 @@ DIAGNOSTIC_UNITS = {
     "theta": "rad", "dY": "m", "delta_M": "kg", "S": "N.m", "W": "J", "E": "J",
     **{f"{q}{i}": "N" for q in ("delta_f", "delta_lambda", "delta_N", "N", "f", "lambda") for i in (1, 2)},
     "friction_ratio1": "1", "friction_ratio2": "1",
+    **UNITS_3D,                  # the 3-D grasp's columns (solver/diagnostics3d.py)
 }
 
 
