@@ -8,18 +8,20 @@
 # - Link lengths 0.040 m as printed (Table III). The printed inertias are those of solid cylinders of
 #   radius r_0 = 5 mm and length 0.065 m (m (3 r_0^2 + l^2)/12 = 1.613e-5 and 1.254e-5 kg m^2, the
 #   axial m r_0^2/2 = 5.625e-7 and 4.375e-7), so 0.065 m may be meant; we run both as printed
-#   (a 0.065 m variant converges too: docs/derivation-3d.md).
+#   (with 0.065 m links the grasp settles as slowly: phi within 1.1e-4 rad over the last 40 s of 400 s).
 # - Table III's I_xx (about the link axis) is SpatialFinger's I_Y; I_yy = I_zz are I_X and I_Z.
 # - m_13 = 0.020 kg is read as the base-joint body of finger 2 (l_20 = 0: it never moves); only its
 #   inertia about the vertical enters, taken as a 5 mm-radius cylinder's m r_0^2/2 = 2.5e-7 kg m^2.
 # - The plate: l_1 = l_2 = 2.5 mm, h = 50 mm; its depth is not given: 20 mm (density 1.33 g/cm^3,
 #   a PVC card's). Inertia of a box about its centre: I_X = M (h^2 + d^2)/12 (about the face normal),
 #   I_Y = M (w^2 + d^2)/12 (about the height), I_Z = M (w^2 + h^2)/12 (the 2-D I), w = 5 mm.
-# - Stiffness k = 3.0e9 N/m^2 run as printed (four orders above Table I's; 3e5 may be meant: the
-#   softened variant converges as well, docs/derivation-3d.md); viscosity 1000 N s/m^2.
-# - Gravity compensation ON (the law's g_i(q_i) of eq. 18): eq. (52) prints none, but without it the
-#   fingers' weight (links of 45 and 35 g, torques ~ 1e-2 N m against f_d-torques ~ 4e-3 N m) is not
-#   held: measured, the grasp is lost within 0.1 s (docs/derivation-3d.md, sec. 6).
+# - Stiffness k = 3.0e9 N/m^2 run as printed (four orders above Table I's; 3e5 may be meant: with it
+#   the grasp converges within 13 s); viscosity 1000 N s/m^2.
+# - Gravity compensation ON (the law's g_i(q_i) of eq. 18): eq. (52) prints none. Without it the
+#   grasp depends on the pose: from this one the fingers' weight presses the tips in, the mass
+#   estimator takes up the fingers' weight (Delta M -> 0.054 kg, eight times the plate's mass,
+#   f_i ~ 0.23 N for f_d = 0.1 N) and the roll still swings by 0.018 rad at 400 s; from fingers
+#   standing nearly upright the card's tip 2 separates at t = 0 (docs/derivation-3d.md, sec. 7).
 # - Spin about the contact normal: viscous (SoftTip3D's default: the torsional part of the viscous bed
 #   that gives eq. 10, c_spin = c). Eq. (51) has no multiplier for it; with spin free the plate swings
 #   about the line through the contacts without loss and never settles; locked adds a constraint moment
@@ -28,9 +30,15 @@
 #   turn freely about the contact line (no restoring moment) and never settle.
 # - Initial pose, at rest, tips just touching (Delta x_i = 0 as in 2-D): finger 1 at (-20, 75) deg,
 #   finger 2 at q_20 = 0, q_21 = -20 deg (first link leaning out, away from the [A, D] singularity at
-#   q_21 = 0, docs/derivation-2d.md sec. 8); the plate upright (quat = 1), its mass centre in z = 0
-#   and 5 mm below finger 1's tip centre: y = l (cos 20 + cos 55) deg + 0.005 = 0.065531 m. The
-#   root-finder places the plate along x and bends finger 2's second joint until both tips touch.
+#   q_21 = 0, docs/derivation-2d.md sec. 8); the plate yawed 10 deg about the vertical (quat =
+#   (cos 5, 0, sin 5, 0) deg: without a yaw every quantity stays in the plane z = 0 and the 3-D part
+#   of eq. 51 is never excited), its mass centre in z = 0 and 5 mm below finger 1's tip centre:
+#   y = l (cos 20 + cos 55) deg + 0.005 = 0.065531 m. The root-finder places the plate along x and
+#   bends finger 2's second joint until both tips touch.
+# - Measured (docs/derivation-3d.md sec. 8): converged, contact kept (f_i >= 0.098 N for t > 0),
+#   Delta f_i -> -7.67e-3 N (paired to 2e-8 N), Delta lambda_Yi -> +-2.75e-3 N, Delta lambda_Zi ->
+#   -+4.56e-2 N, Delta M -> 2.24e-3 kg, Delta N_0 -> 0.134 N; rest |lambda|/f = 0.58. ~31 s of wall
+#   time for the 400 s (compiled DAE).
 name: paper_3d
 description: "Paper Sec. VI: 3-D blind grasp, 5 mm plate (Tables III-IV)"
 
