@@ -33,8 +33,8 @@ HEIGHT = 0.005          # the scenarios' contact height over the mass centre [m]
 FACTORS = {             # factor -> values, the bases' own first (run once, as the height's)
     "height_mm": [5.0, 0.0, 2.0, 10.0],
     "yaw_deg": [10.0, 0.0, 20.0],
-    "k": [3e9, 3e7, 3e5, 1e5],
-    "f_d": [0.1, 0.01],
+    "k": [3e9, 3e8, 1e8, 3e7, 3e5, 1e5],
+    "f_d": [0.1, 0.05, 0.03, 0.01],
     "spin": ["viscous", "locked", "free"],
 }
 OWN = {"stiff": {"k": 3e9, "f_d": 0.1}, "soft": {"k": 1e5, "f_d": 0.01}}   # the bases' k and f_d

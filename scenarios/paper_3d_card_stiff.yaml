@@ -11,16 +11,16 @@
 # Finding (python -m blindgrasp.study_3d; docs/derivation-3d.md sec. 8): contact is kept (f_i >=
 # 0.10 N once loaded) but the card does not settle on any horizon a figure would show. It keeps a
 # roll swing about the line through the contacts (a pendulum, period 0.48 s) whose peak-to-peak
-# decays from 0.15 to 0.085 rad over 300 s: an e-folding time of ~550 s (judged: not_settled). The
-# paper's "did not converge" and the independent model's "converges" both read this slow decay.
-# One factor at a time, the swing decays within ~10 s once k <= 3e7 (tau = 10 s) or f_d = 0.01 N
-# (tau = 12 s); it stays slow with the contacts 2 or 10 mm above the mass centre (tau = 919 s,
-# 247 s) or free spin (1190 s); without an initial yaw nothing excites it and the card converges;
-# through the mass centre (0 mm) the card turns over and over. The softened card (paper_3d_card)
-# converges in every one of these variants but a 20 deg yaw (still swinging at 120 s, tau = 82 s)
-# and locked spin (which over-constrains this finger pair: tip 2 separates, in both cards).
-# So the stiff card fails where Table III's k = 3e9 meets Table IV's f_d = 0.1 N and the start
-# excites the roll; either of the paper's two changes alone suffices.
+# decays from 0.15 to 0.085 rad over 300 s: an e-folding time tau of ~550 s (judged: not_settled).
+# The paper's "did not converge" and the independent model's "converges" both read this slow decay.
+# One factor at a time: tau falls smoothly with k (95 s at 3e8, 34 s at 1e8, 10 s at 3e7 N/m^2) and
+# with f_d (239 s at 0.05 N, 89 s at 0.03 N, 12 s at 0.01 N); it stays slow with the contacts 2 or
+# 10 mm above the mass centre (919 s, 247 s) and with free spin (1190 s); through the mass centre
+# (0 mm) the card turns over and over; without an initial yaw nothing excites the roll and the card
+# converges. The softened card (paper_3d_card) converges in every variant but a 20 deg yaw (still
+# swinging at 120 s, tau = 82 s) and locked spin (which over-constrains this finger pair: tip 2
+# separates, in both cards). So the stiff card fails where Table III's k = 3e9 meets Table IV's
+# f_d = 0.1 N and the start excites the roll; either of the paper's two changes alone suffices.
 name: paper_3d_card_stiff
 description: "Paper Sec. VI: 3-D blind grasp, 1 mm card with Table III-IV tips and gains"
 extends: paper_3d.yaml

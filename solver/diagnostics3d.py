@@ -139,12 +139,13 @@ def closed_loop_energy_3d(flat, roles, x0, M, g, kf, dM, N_hat):
 
     W = E - P_ctrl + k_f/2 |x01 - x02|^2 + gamma_M/2 dM^2 + sum gamma_Ni/2 N^_i^2 + gamma_N0/2 N^_0^2
         + Mg/2 (y01 + y02), with E the plant's energy (kinetic, gravity incl. -Mgy, tips) and
-    P_ctrl the finger gravity potential the law compensates (0 if it compensates none)."""
+    P_ctrl the finger gravity potential the law compensates (0 without gravity_compensation: then
+    the fingers' own potential stays in W). Holds for any controller knowledge: P_ctrl is the law's."""
     c = roles.controller
     ctrl = flat.components[c]
     par = flat.parameter
     P_ctrl = ca.SX(0)
-    if getattr(ctrl, "gravity_compensation", True):
+    if ctrl.gravity_compensation:
         gc = par(f"{c}.g")
         for i, f in enumerate(roles.fingers):
             q = _vec(flat.expr, f"{f}.q", flat.components[f].n)

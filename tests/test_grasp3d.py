@@ -10,7 +10,7 @@ import yaml
 from blindgrasp.runner import prepare
 from blindgrasp.scenario import Scenario
 from blindgrasp.solver import cache
-from blindgrasp.solver.outcome import judge
+from blindgrasp.solver.outcome import PAPER_QUANTITIES_3D, judge
 
 from conftest import SCENARIOS
 
@@ -174,7 +174,7 @@ def test_judged_converged(case):
     name, r = case
     s = judge(r, replace(r.info["judgement"], friction_limit=None))
     assert s["outcome"] == "converged", s["reason"]
-    assert s["contact_kept"]
+    assert s["contact_kept"] and set(s["settled"]) == set(PAPER_QUANTITIES_3D)
 
 
 def test_card_at_rest_needs_more_friction_than_a_pad_has(paper_3d, paper_3d_card):
@@ -289,3 +289,5 @@ def test_stiff_card_keeps_swinging_where_the_softened_one_settles(paper_3d_card)
     swing = lambda r: np.ptp(r.columns["phi"][tail(r)])
     soft = paper_3d_card.columns["phi"][paper_3d_card.time <= 60]
     assert swing(stiff) > 0.05 and np.ptp(soft[-int(0.1 * len(soft)):]) < 1e-6
+    s = judge(stiff)
+    assert s["outcome"] == "not_settled" and not s["settled"]["phi"] and s["contact_kept"]
