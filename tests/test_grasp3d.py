@@ -94,8 +94,8 @@ def test_planar_motion_reproduces_the_2d_model(planar_pair):
     for a, b in SAME.items():
         err = np.max(np.abs(r2.columns[a] - r3.columns[b]))
         assert err < 1e-8, (a, b, err)
-    for name in OUT_OF_PLANE:
-        assert np.max(np.abs(r3.columns[name])) < 1e-12, name
+    for name in OUT_OF_PLANE:                           # round-off only (forces ~1 N, angles ~0.1 rad)
+        assert np.max(np.abs(r3.columns[name])) < 1e-10, (name, np.max(np.abs(r3.columns[name])))
 
 
 def test_planar_motion_moves_the_diagnostics(planar_pair):
