@@ -37,8 +37,8 @@
 #   bends finger 2's second joint until both tips touch.
 # - Measured (docs/derivation-3d.md sec. 8): converged, contact kept (f_i >= 0.098 N for t > 0),
 #   Delta f_i -> -7.67e-3 N (paired to 2e-8 N), Delta lambda_Yi -> +-2.75e-3 N, Delta lambda_Zi ->
-#   -+4.56e-2 N, Delta M -> 2.24e-3 kg, Delta N_0 -> 0.134 N; rest |lambda|/f = 0.58. ~31 s of wall
-#   time for the 400 s (compiled DAE).
+#   -+4.56e-2 N, Delta M -> 2.24e-3 kg, Delta N_0 -> 0.134 N; rest |lambda|/f = 0.58. 25-31 s to
+#   integrate the 400 s (compiled DAE), the roll phi settling last (284 s).
 name: paper_3d
 description: "Paper Sec. VI: 3-D blind grasp, 5 mm plate (Tables III-IV)"
 
