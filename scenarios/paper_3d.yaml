@@ -120,8 +120,8 @@ initial:
 
 simulation:
   stop_time: 400.0                          # the slowest mode, the plate's roll phi about the line through
-                                            # the contacts, swings with a period of ~60 s at the end and
-                                            # stays within 1e-4 rad over the last 40 s only after ~360 s
+                                            # the contacts, oscillates slowly (tens of seconds) and stays
+                                            # within 1e-4 rad of its final value only from 284 s on
   output_interval: 0.02
   on_contact_loss: stop
 

@@ -1,8 +1,8 @@
 # The paper's thin card with softened tips (Sec. VI, Tables V-VI, Fig. 7): k = 1.0e5 N/m^2,
 # c_Delta = 300 N s/m^2, f_d = 0.010 N; everything else as paper_3d_card_stiff.yaml.
 #
-# Measured (docs/derivation-3d.md sec. 8): the rolling model converges within ~45 s (every band
-# below met; ~1 s of wall time), contact kept (f_i >= 5.5e-3 N after 0.5 s), Delta f_i -> -4.57e-3 N,
+# Measured (docs/derivation-3d.md sec. 8): the rolling model converges (every band below met from
+# 22 s on; ~0.6 s of wall time), contact kept (f_i >= 5.5e-3 N after 0.5 s), Delta f_i -> -4.57e-3 N,
 # Delta lambda_Yi -> +-9.79e-4 N, Delta lambda_Zi -> -+1.38e-2 N, Delta M -> 1.64e-3 kg,
 # Delta N_0 -> 4.40e-2 N. But its rest state needs |lambda|/f = 3.0 (the weight and a shear along the
 # depth on a normal force below f_d; 0.86 without the initial yaw), and the start needs more for
@@ -20,7 +20,7 @@ components:
     f_d: 0.010                              # Table VI [N]
 
 simulation:
-  stop_time: 60.0                           # every quantity within its band after ~45 s
+  stop_time: 60.0                           # every quantity within its band from 22 s on
   output_interval: 0.01
 
 judgement:                                  # bands ten times tighter than paper_3d's: f_d and the weight are

@@ -273,7 +273,7 @@ UPRIGHT = ["initial.values.finger1.q=[10 deg, 10.6 deg]", "initial.values.finger
 def test_eq_52_without_gravity_compensation_drops_the_card():
     """Eq. (52) as printed has no g_i(q_i): from fingers standing nearly upright (joints at 10 deg,
     where their weight pulls them apart) tip 2 separates at t = 0; compensated as eq. (18), the same
-    start holds the card (docs/derivation-3d.md, sec. 6)."""
+    start holds the card (docs/derivation-3d.md, sec. 7)."""
     bare = _run("paper_3d_card", *UPRIGHT, "components.controller.gravity_compensation=false")
     assert bare.status == "contact_lost" and bare.time[-1] < 1e-3
     held = _run("paper_3d_card", *UPRIGHT)
