@@ -145,15 +145,17 @@ def test_contact_kept_throughout(case):
 
 def test_principal_variables_settle_to_constants(case):
     """Every Delta of eq. (51), S_Y, S_Z and the plate's pose change by less than the band over the
-    last 10 % of the horizon, and their mean rate there is below band / (0.1 T)."""
+    last 10 % of the horizon, and their rate over the last second is below band / (0.1 T) (paper_3d:
+    2.5e-6 N/s, 2.5e-6 rad/s; the card: 1.7e-7 N/s, 1.7e-7 rad/s)."""
     name, r = case
     k = tail(r)
     window = r.time[-1] - r.time[k][0]
+    last = r.time >= r.time[-1] - 1.0
     for q, unit in PRINCIPAL.items():
         band = BANDS[name][unit]
-        y = r.columns[q][k]
-        assert np.ptp(y) < band, (name, q, np.ptp(y))
-        assert abs(y[-1] - y[0]) / window < band / window, (name, q)
+        y = r.columns[q]
+        assert np.ptp(y[k]) < band, (name, q, np.ptp(y[k]))
+        assert abs(y[-1] - y[last][0]) < band / window, (name, q, abs(y[-1] - y[last][0]))
 
 
 def test_rest_is_paired_as_eq_51(case):
