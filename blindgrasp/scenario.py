@@ -75,7 +75,8 @@ class SolverModel(_Strict):
 class JudgementModel(_Strict):
     """When a run counts as converged (blindgrasp.solver.outcome; defaults documented there)."""
     tolerances: dict[Literal[tuple({**PAPER_QUANTITIES, **PAPER_QUANTITIES_3D})], float] = Field(
-        default_factory=dict, description="band per paper quantity (delta_f1 ... S, theta, dY), in its unit")
+        default_factory=dict, description="band per paper quantity (delta_f1 ... S, theta, dY; 3-D: "
+        "delta_lambdaY1 ... S_Z, psi, phi, pair_f ...), in its unit")
     targets: dict[Literal[tuple({**PAPER_QUANTITIES, **PAPER_QUANTITIES_3D})], Literal["zero", "constant"]] = Field(
         default_factory=dict, description="what a paper quantity settles to: zero (default for the Deltas) "
                                           "or constant (a non-redundant grasp, Sec. IV)")

@@ -18,8 +18,9 @@ Definitions (documented in the summary too):
   pose settle to constants, and the pairs of eq. (51) (pair_f, pair_lambdaY, pair_lambdaZ) to zero.
   q is settled if its settling time falls before the judgement window (the last `window` fraction
   of the horizon), i.e. it stayed in its band over the whole window.
-- friction ratio |lambda_i| / f_i (3-D: |(lambda_Yi, lambda_Zi)| / f_i), judged only on samples with a meaningful normal force
-  f_i > `meaningful_force` x max f_i (so f ~ 1e-30 N at t = 0 does not read as a ratio of 1e29).
+- friction ratio |lambda_i| / f_i (3-D: |(lambda_Yi, lambda_Zi)| / f_i), judged only on samples with
+  a meaningful normal force f_i > `meaningful_force` x max f_i (so f ~ 1e-30 N at t = 0 does not
+  read as a ratio of 1e29).
 """
 from __future__ import annotations
 
