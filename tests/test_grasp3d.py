@@ -293,3 +293,14 @@ def test_stiff_card_keeps_swinging_where_the_softened_one_settles(paper_3d_card)
     assert swing(stiff) > 0.05 and np.ptp(soft[-int(0.1 * len(soft)):]) < 1e-6
     s = judge(stiff)
     assert s["outcome"] == "not_settled" and not s["settled"]["phi"] and s["contact_kept"]
+
+
+def test_W_without_gravity_compensation_keeps_the_fingers_weight():
+    """Uncompensated (eq. 52 as printed) W keeps the fingers' gravity potential and is still the
+    Lyapunov function of eq. (30): non-increasing, balancing the losses (the card from its scenario
+    pose, where it holds: Delta M takes up the fingers' weight)."""
+    r = _run("paper_3d_card", "components.controller.gravity_compensation=false", "simulation.stop_time=5")
+    assert r.status == "ok" and r.columns["delta_M"][-1] > 0.02          # 15 times the card's mass
+    W = r.columns["W"]
+    assert np.diff(W).max() <= 1e-12 * abs(W[0])
+    assert np.max(np.abs(W - W[0] + r.columns["damping_work"] + r.columns["dissipated"])) < 1e-8 * (W[0] - W[-1])
