@@ -262,7 +262,7 @@ def test_finger_closed_loop_at_rest_balances_in_the_deltas(paper_3d):
                  -0.006 * _at(r, f"finger{i}.qd", k, f.n),           # c_i = c_q20 = 0.006 (Table IV)
                  -H @ _at(r, f"finger{i}.qdd", k, f.n)]
         scale = max(np.abs(t).max() for t in terms)
-        assert scale > 1e-4 and np.abs(sum(terms)).max() < 1e-6 * scale, (i, sum(terms), scale)
+        assert scale > 1e-4 and np.abs(sum(terms)).max() < 1e-8 * scale, (i, sum(terms), scale)
 
 
 # -- the decisions the scenarios make ------------------------------------------------------------
