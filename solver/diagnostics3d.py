@@ -5,7 +5,8 @@ them: each Delta is the deviation of a contact force (or of an estimator) from t
 finger, object and controller balance, so the closed loop reads
     H q'' + (H'/2 + S + C) q' = J_0^T dF - (dM g/2) J_0^T e_y - rho J_w^T (n x dLambda) - r dN e - r_2 dN_0 e_0
     M x'' = -sum dF_i,      d/dt(I w) = -sum (c_i - x) x dF_i + S
-with dF_i = df_i n_i + dlambda_Yi t_Y + dlambda_Zi t_Z. In planar motion (q_20 = 0, object in
+with dF_i = df_i n_i + dlambda_Yi t_Y + dlambda_Zi t_Z (and the tips' spin couples m_ni n_i, which
+vanish at rest). In planar motion (q_20 = 0, object in
 z = 0) every quantity equals its 2-D namesake of solver/diagnostics.py (delta_lambdaY_i =
 delta_lambda_i, S_Z = S, theta = theta, dY = dY), and at rest the object's force balance pairs
 them as eq. (51) says: delta_f1 = delta_f2, delta_lambdaY1 = -delta_lambdaY2, delta_lambdaZ1 =

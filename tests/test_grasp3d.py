@@ -169,6 +169,7 @@ def test_rest_is_paired_as_eq_51(case):
         assert abs(c[pair][-1]) < 1e-6 * fd, (name, pair, c[pair][-1])
     assert abs(c["delta_lambdaZ1"][-1]) > 0.1 * fd and abs(c["delta_N0"][-1]) > 0.1 * fd
     assert abs(c["psi"][-1]) > 1e-3 and abs(c["phi"][-1]) > 1e-3
+    assert c["psi"][0] == pytest.approx(np.radians(10), abs=1e-9) and abs(c["phi"][0]) < 1e-12
 
 
 def test_judged_converged(case):
