@@ -91,6 +91,14 @@ class Progress:
                 f"speed {self.speed:.3g} s/s, {self.eta:.0f} s to go")
 
 
+def _index(positions: list[int]):
+    """A slice where the positions are a contiguous run, else an index array: numpy converts a
+    list on every use, and a slice is a view."""
+    if positions and positions == list(range(positions[0], positions[-1] + 1)):
+        return slice(positions[0], positions[-1] + 1)
+    return np.array(positions, dtype=np.intp)
+
+
 def _split(path: str) -> tuple[str, str]:
     slave, dot, var = path.partition(".")
     if not dot or not var:
@@ -197,7 +205,7 @@ class Master:
         for sa, targets in per_source.items():
             names = sorted({va for pairs in targets.values() for va, _ in pairs})
             pos = {n: k for k, n in enumerate(names)}
-            routes[sa] = (names, [(sb, [vb for _, vb in pairs], [pos[va] for va, _ in pairs])
+            routes[sa] = (names, [(sb, [vb for _, vb in pairs], _index([pos[va] for va, _ in pairs]))
                                   for sb, pairs in targets.items()])
         return routes
 
@@ -269,7 +277,7 @@ class Master:
             names, idx = plan.setdefault(s, ([], []))
             names.append(v)
             idx.append(k)
-        return plan
+        return {s: (names, _index(idx)) for s, (names, idx) in plan.items()}
 
     def _plan_reads_once(self) -> dict[str, list[str]]:
         """For each slave that allows no get after set: all it must give, read once per step."""
@@ -295,6 +303,7 @@ class Master:
         points[-1] = t_end
         self._data = np.full((n + 1, len(self.columns)), np.nan)
         self._cache: dict[str, dict[str, float]] = {}
+        self._fresh: dict[str, tuple] = {}     # slave -> (names, values) read since its last set or step
         self.slave_time = {s: 0.0 for s in self.slaves}
         wall0 = _time.perf_counter()
         status, message, done, failure = "ok", "", 0, {}
@@ -308,6 +317,7 @@ class Master:
                     for s in self.order:
                         self._pass_on(s)
                 for s in self.order:
+                    self._fresh.pop(s, None)
                     self.slaves[s].exit_initialization()
                     self._read_after_step(s)
                 for _ in self.order:
@@ -353,6 +363,7 @@ class Master:
         return err
 
     def _do_step(self, s: str, t: float, h: float):
+        self._fresh.pop(s, None)
         w = _time.perf_counter()
         try:
             self.slaves[s].do_step(t, h)
@@ -373,7 +384,13 @@ class Master:
         cache = self._cache.get(s)
         if cache is not None:
             return np.array([cache[n] for n in names])
-        return self._checked(s, names, self.slaves[s].get(names))
+        # outputs read since the slave's last set or step are what it would answer again
+        fresh = self._fresh.get(s)
+        if fresh is not None and (fresh[0] is names or fresh[0] == names):
+            return fresh[1]
+        values = self._checked(s, names, self.slaves[s].get(names))
+        self._fresh[s] = (names, values)
+        return values
 
     def _checked(self, s: str, names: Sequence[str], values: np.ndarray) -> np.ndarray:
         # a sum is finite unless a term is not (or it overflows: then the exact test below passes);
@@ -393,8 +410,9 @@ class Master:
         if values is None:
             values = self._read(source, names)
         for sb, inputs, pos in targets:
+            self._fresh.pop(sb, None)
             try:
-                self.slaves[sb].set(dict(zip(inputs, values[pos])))
+                self.slaves[sb].set(dict(zip(inputs, values[pos].tolist())))     # floats: cheaper downstream
             except SlaveError as err:
                 err = self._located(err, sb, self._now)
                 raise err.with_message(f"{err} (passing the outputs of '{source}' on to '{sb}')") from None

@@ -5,13 +5,16 @@ drove is connected to a ConstantTorque source whose parameters are the slave's i
 `<finger>.u[k]` (a zero-order hold over the communication step). The result is flattened once and
 stepped with CasADi's IDAS, one integrator per step size, built once and reused.
 
-Speed (issue 7, item 5): a communication step is ONE call of one compiled CasADi Function
-(`step_function`): consistent z, the integration and the contact monitors at the end, with the step
-length h and the input as parameters (time runs over tau in [0, 1], x' scaled by h), so the same
-Function serves every h and the Jacobian coupling (below) without being rebuilt. Two integrators:
-  "idas"   (default) IDAS restarted at each communication point, as accurate as the monolithic run;
+Speed (issue 7, item 5): a communication step is ONE call (`step_function`): consistent z, the
+integration and the contact monitors at the end, with the step length h and the input as
+parameters (time runs over tau in [0, 1], x' scaled by h), so the same code serves every h and the
+Jacobian coupling (below) without being rebuilt. Two integrators:
+  "idas"   (default) IDAS restarted at each communication point, as accurate as the monolithic run
+           (one compiled CasADi Function);
   "limex"  the extrapolated linearly implicit Euler step of cosim/limex.py: no start-up cost, for
-           large communication steps (Jacobian coupling).
+           large communication steps (Jacobian coupling). With jit (the default) it runs as one C
+           function through ctypes (cosim/limex_c.py: ~20 us for paper_2d's 4 ms step, against
+           ~100 us for the CasADi graph), compiled once into the cache; without, on CasADi's graph.
 
 Affine input (Jacobian coupling, cosim/coupling.py): the torque input over the step is
 u(t) = u_k + D (x(t) - x_ref), D = du/dx from the controller's directional derivatives, x_ref the
@@ -35,6 +38,9 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
+import math
+import warnings
+
 import casadi as ca
 import numpy as np
 
@@ -48,6 +54,7 @@ from blindgrasp.solver.simulate import SolverOptions, first_line
 
 from .fastcall import FastCall
 from .limex import LimexStep, NotAffineInZ, basic_steps, ode_form
+from .limex_c import CompiledLimex
 from .slave import ContactLost, CosimError, Slave, SlaveError
 
 
@@ -71,6 +78,8 @@ class PlantSlave(Slave):
     on_contact_loss  "stop" (raise ContactLost at the first communication point where a monitored
                      expression, a tip force f, is <= 0) or "continue"; default: the scenario's setting
     method           "idas" (default) or "limex" (see the module docstring)
+    limex_jacobian_every  "limex" in C: the plant's Jacobian is evaluated every so many steps and kept
+                     in between (default 2; 1: every step; see cosim/templates/limex_step.c)
     limex_order, limex_step  order K and longest basic step [s] of "limex" (default 6, 4 ms: paper_2d
                      with the Jacobian coupling at 4 ms, theta within 9.2e-5 rad of the monolithic run
                      over 0.5 s, as with IDAS, measured; order 4 with 1 ms basic steps: 9.0e-5, slower)
@@ -85,7 +94,8 @@ class PlantSlave(Slave):
     def __init__(self, problem: Problem, name: str = "plant", exclude: Sequence[str] | None = None,
                  observe: Sequence[str] = (), parameters: Mapping[str, float] | None = None,
                  options: SolverOptions | None = None, on_contact_loss: str | None = None,
-                 method: str = "idas", limex_order: int = 6, limex_step: float = 4e-3):
+                 method: str = "idas", limex_order: int = 6, limex_step: float = 4e-3,
+                 limex_jacobian_every: int = 2):
         super().__init__(name)
         sc = self.problem = problem
         self.system, self._input_param = plant_system(sc, exclude)
@@ -107,6 +117,10 @@ class PlantSlave(Slave):
         if not (limex_step > 0 and int(limex_order) >= 1):
             raise CosimError(f"slave '{name}': limex_step must be > 0 s and limex_order >= 1")
         self.method, self.limex_order, self.limex_step = method, int(limex_order), float(limex_step)
+        if not int(limex_jacobian_every) >= 1:
+            raise CosimError(f"slave '{name}': limex_jacobian_every must be >= 1 (steps)")
+        self.limex_jacobian_every = int(limex_jacobian_every)
+        self._jac_age = 0
         self._spec = sc.initial
         self._inputs = list(self._input_param)
         self._input_index = {n: flat.p_index(p) for n, p in self._input_param.items()}
@@ -126,6 +140,10 @@ class PlantSlave(Slave):
         self._monitor = flat.monitor_values
         self._build_symbols()
         self._step_fn: dict = {}
+        self._by_h: dict = {}                 # communication step -> its step function
+        self._checked_steps: set = set()      # step functions that refuse a non-finite state themselves
+        self._P_views: dict = {}              # id(buffer) -> (buffer, its pieces) for _full_p(out=)
+        self._P_ready = False                 # the C step's P already holds this step's parameters
         self._plans: dict[tuple, tuple] = {}
         self.t = float("nan")
         self.x = self.z = self.p = None
@@ -176,9 +194,19 @@ class PlantSlave(Slave):
         with jit_workdir():
             return ca.Function(name, inputs, outputs, jit_opts())
 
-    def _full_p(self) -> np.ndarray:
+    def _full_p(self, out: np.ndarray | None = None) -> np.ndarray:
+        """P = [p, vec(D), x_ref, r] (into `out` if given)."""
         x_ref = self.x if self.x_ref is None else self.x_ref
-        return np.concatenate([self.p, self.D.ravel(order="F"), x_ref, self.r])
+        if out is None:
+            return np.concatenate([self.p, self.D.ravel(order="F"), x_ref, self.r])
+        views = self._P_views.get(id(out))
+        if views is None:       # out's pieces, vec(D) as the (inputs x states) matrix it stores
+            n_p, (nu, nx) = len(self.p), self.D.shape
+            views = self._P_views[id(out)] = (out, out[:n_p], out[n_p: n_p + nu * nx].reshape((nu, nx), order="F"),
+                                              out[n_p + nu * nx: n_p + nu * nx + nx], out[n_p + nu * nx + nx:])
+        _, p, D, xr, r = views
+        p[:], D[:], xr[:], r[:] = self.p, self.D, x_ref, self.r
+        return out
 
     def set_input_jacobian(self, D: np.ndarray | None, x_ref: np.ndarray | None = None,
                            r: np.ndarray | None = None):
@@ -189,12 +217,18 @@ class PlantSlave(Slave):
         r      what the affine input missed over the last step (the law's curvature), extrapolated
                as r tau^2, tau = (t - t_k) / h (zero by default)"""
         nu, nx = len(self._inputs), self.flat.x.numel()
-        self.D = np.zeros((nu, nx)) if D is None else np.asarray(D, dtype=float).reshape(nu, nx)
-        if not np.all(np.isfinite(self.D)):
+        D = np.zeros((nu, nx)) if D is None else np.asarray(D, dtype=float).reshape(nu, nx)
+        self._affine(D, None if x_ref is None else np.array(x_ref, dtype=float).ravel(),
+                     np.zeros(nu) if r is None else np.array(r, dtype=float).ravel())
+
+    def _affine(self, D: np.ndarray, x_ref: np.ndarray | None, r: np.ndarray):
+        """set_input_jacobian for arrays of the right shape that the caller no longer changes."""
+        # a sum is finite unless a term is not (or it overflows: then the exact test decides)
+        if not math.isfinite(D.sum()) and not np.isfinite(D).all():
             raise SlaveError(f"{self.name}: input Jacobian is not finite")
-        self.x_ref = None if x_ref is None else np.asarray(x_ref, dtype=float).copy()
-        self.r = np.zeros(nu) if r is None else np.asarray(r, dtype=float).ravel()
+        self.D, self.x_ref, self.r = D, x_ref, r
         self._z_current = False
+        self._P_ready = False
 
     # -- life cycle ----------------------------------------------------------------------------
     def setup(self, t0: float):
@@ -204,15 +238,25 @@ class PlantSlave(Slave):
         self.D[:] = 0.0
         self.r[:] = 0.0
         self.x_ref = None
+        self._P_ready = False
+        self._jac_age = 0
+        if getattr(self, "_c_limex", None) is not None:
+            self._c_limex._jac_of = None           # a new run: a fresh Jacobian first
         if self.coupling is not None:
             self.coupling.reset()
         self._z_current = True
         self.contact_note = ""
 
     def set(self, values: Mapping[str, float]):
-        for k, v in self._checked_inputs(values, self._input_index):
-            if v != self.p[k]:
-                self.p[k] = v
+        index, p = self._input_index, self.p
+        try:        # the common case at a glance: known names, finite numbers
+            plain = math.isfinite(sum(values.values())) and index.keys() >= values.keys()
+        except TypeError:
+            plain = False
+        pairs = ((index[n], v) for n, v in values.items()) if plain else self._checked_inputs(values, index)
+        for k, v in pairs:
+            if v != p[k]:
+                p[k] = v
                 self._z_current = False
 
     def get(self, names: Sequence[str]) -> np.ndarray:
@@ -253,25 +297,41 @@ class PlantSlave(Slave):
         t_next = t + h                  # the master's next communication point, exactly
         if self.coupling is not None:
             self.coupling.before_step(self)
-        F = self.step_function(h)
+        F = self._by_h.get(h) or self.step_function(h)
         try:
-            x, z, mon = (a.copy() for a in F(self.x, self.z, self._full_p(), h))
-        except RuntimeError as err:
+            x, z, mon = (a.copy() for a in F(self.x, self.z, None, h))
+        except RuntimeError as err:         # (StepFailed is one)
             raise SlaveError(f"{self.name}: {'IDAS' if self.method == 'idas' else 'the plant step'} failed "
                              f"between t = {t:.6g} s and t = {t + h:.6g} s: {first_line(err)}") from None
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(z))):
+        if F not in self._checked_steps and not math.isfinite(x.sum() + z.sum()) and \
+                not (np.isfinite(x).all() and np.isfinite(z).all()):
             raise SlaveError(f"{self.name}: the state is not finite at t = {t + h:.6g} s")
         self.x, self.z, self.t = x, z, t_next
         self._z_current = True          # up to the integrator's tolerance; steps start from a fresh solve
         self._check_monitors(mon)
 
     def step_function(self, h: float) -> ca.Function:
-        """(x, z guess, P, h) -> (x(t + h), z(t + h), monitors(t + h)): one communication step.
-        IDAS: one Function for every h; limex: one per number of basic steps."""
+        """(x, z guess, P, h) -> (x(t + h), z(t + h), monitors(t + h)): one communication step
+        (P None: the slave's current [p, vec(D), x_ref, r]). IDAS: one Function for every h;
+        limex: one per number of basic steps (in C: one for all)."""
         key = basic_steps(h, self.limex_step) if self.method == "limex" else 0
         F = self._step_fn.get(key)
         if F is None:
-            F = self._step_fn[key] = FastCall(self._idas_step() if self.method == "idas" else self._limex_step(key))
+            c = self._compiled_limex() if self.method == "limex" and self.options.jit else None
+            if c is not None:               # one ctypes call (cosim/limex_c.py), P written in place
+                def F(x, zg, P, h, n=key):
+                    if P is None and not self._P_ready:
+                        self._full_p(out=c.P)
+                    self._P_ready = False
+                    return c(x, P, h, n, fresh=self._fresh_jacobian())
+                self._checked_steps.add(F)  # the C step itself refuses a state that is not finite
+            else:
+                fn = FastCall(self._idas_step() if self.method == "idas" else self._limex_step(key))
+
+                def F(x, zg, P, h):
+                    return fn(x, zg, self._full_p() if P is None else P, h)
+            self._step_fn[key] = F
+        self._by_h[h] = F
         return F
 
     def _idas_step(self) -> ca.Function:
@@ -295,13 +355,60 @@ class PlantSlave(Slave):
         mon = self._compiled("monitors", [flat.x, flat.z, self._P], [self._mon])(xf, sol["zf"], P)
         return ca.Function(f"{self.name}_step", [x, zg, P, hm], [xf, sol["zf"], mon])
 
+    def _c_coupled(self, rows, cols, curvature: bool):
+        """(J, first) -> None: the next step's parameters of a Jacobian coupling assembled in C
+        (CompiledLimex.coupled), the slave's D, x_ref, r then views of them; None without the C step."""
+        c = self._compiled_limex() if self.method == "limex" and self.options.jit else None
+        if c is None:
+            return None
+        n_p, (nu, nx) = len(self._p_start), self.D.shape
+        assemble = c.coupled(n_p, rows, cols, self.input_positions, curvature)
+        D = c.P[n_p: n_p + nu * nx].reshape((nu, nx), order="F")
+        x_ref, r = c.P[n_p + nu * nx: n_p + nu * nx + nx], c.P[n_p + nu * nx + nx:]
+
+        def coupled(J: np.ndarray, first: bool):
+            if first:
+                D[:] = 0.0
+            if not assemble(self.p, J, self.x, first):
+                raise SlaveError(f"{self.name}: input Jacobian is not finite")
+            self.D, self.x_ref, self.r = D, x_ref, r
+            self._z_current = False
+            self._P_ready = True
+        return coupled
+
+    def _fresh_jacobian(self) -> bool:
+        """Whether this step evaluates the plant's Jacobian (every limex_jacobian_every steps)."""
+        self._jac_age = (self._jac_age + 1) % self.limex_jacobian_every
+        return self._jac_age == 1 % self.limex_jacobian_every
+
+    def _ode_form(self) -> tuple[ca.SX, ca.SX]:
+        """(x', z) of (x, P, tau): z eliminated (cosim/limex.py ode_form), built once."""
+        if not hasattr(self, "_ode_z"):
+            flat = self.flat
+            try:
+                self._ode_z = ode_form(flat.x, flat.z, self._P, self._ode, self._alg)
+            except NotAffineInZ as err:
+                raise CosimError(f"slave '{self.name}': method 'limex': {err}") from None
+        return self._ode_z
+
+    def _compiled_limex(self) -> CompiledLimex | None:
+        """The LIMEX step in C (cosim/limex_c.py), or None (with a warning) if it does not compile."""
+        if not hasattr(self, "_c_limex"):
+            xdot, z = self._ode_form()
+            flat = self.flat
+            try:
+                self._c_limex = CompiledLimex(flat.x, self._P, xdot, z, flat.z, self._tau, self._mon,
+                                              order=self.limex_order)
+            except RuntimeError as err:
+                warnings.warn(f"slave '{self.name}': the C plant step does not compile ({first_line(err)}); "
+                              "using CasADi's", RuntimeWarning, stacklevel=3)
+                self._c_limex = None
+        return self._c_limex
+
     def _limex_step(self, n_basic: int) -> ca.Function:
         flat = self.flat
         if not hasattr(self, "_limex"):
-            try:
-                xdot, z = ode_form(flat.x, flat.z, self._P, self._ode, self._alg)
-            except NotAffineInZ as err:
-                raise CosimError(f"slave '{self.name}': method 'limex': {err}") from None
+            xdot, z = self._ode_form()
             self._limex = LimexStep(flat.x, self._P, xdot, z, flat.z, self._tau, self._mon, order=self.limex_order,
                                     jit=self.options.jit, name=f"{self.name}_limex")
         step = self._limex.function(n_basic)
@@ -321,7 +428,7 @@ class PlantSlave(Slave):
 
     def _check_monitors(self, v: np.ndarray):
         """The components' monitors (a tip's contact force f) must stay > 0 after t0."""
-        if not len(v) or np.all(v > 0):
+        if not len(v) or min(v.tolist()) > 0:
             return
         k = int(np.flatnonzero(~(v > 0))[0])
         name, _, event = self.monitors[k]

@@ -14,7 +14,7 @@ from blindgrasp.solver.simulate import SolverOptions, Simulator
 
 LENGTHS, MASSES = [0.065, 0.039, 0.026], [0.045, 0.025, 0.015]
 I_Z = [1.584e-5, 3.169e-6, 8.45e-7]                         # the 2-D inertias (Table I)
-I_XYZ = [[1.5e-5, 6.0e-7, 1.584e-5], [3.0e-6, 3.0e-7, 3.169e-6], [8.0e-7, 1.5e-7, 8.45e-7]]
+I_XYZ = [[1.53e-5, 6.0e-7, 1.584e-5], [3.0e-6, 3.0e-7, 3.169e-6], [8.0e-7, 1.5e-7, 8.45e-7]]   # I_Z <= I_X + I_Y
 BASE = (0.01, -0.02)
 U = [0.004, 0.001, 0.0002]        # [N.m] a swing of ~1 rad per joint in 0.5 s (larger ones spin link 3)
 Q0, QD0 = [0.3, 0.4, 0.2], [0.0, 0.0, 0.0]
@@ -192,10 +192,15 @@ def test_spatial_finger_refuses_bad_parameters_by_name():
         spatial(inertias=I_Z)
     with pytest.raises(ModelError, match=r"'f'.*parameter 'base_inertia' = 1e-06 needs base_joint: true"):
         spatial(base_joint=False, base_inertia=1e-6)
+    with pytest.raises(ModelError, match=r"'f': parameter 'base' needs 3 values \(first joint centre \(x, y, z\)\)"):
+        SpatialFinger("f", LENGTHS, MASSES, I_XYZ, base=BASE)          # a 2-D base
     with pytest.raises(ModelError, match=r"'f'.*parameter 'base_joint' must be true or false"):
         spatial(base_joint="yes")
     with pytest.raises(ModelError, match=r"component 'f': parameter 'inertias\[5\]' = -1.0 \[kg.m2\] is not physical"):
         spatial(inertias=[[1e-6, 1e-6, 1e-6], [1e-6, -1.0, 1e-6], [1e-6, 1e-6, 1e-6]])
+    with pytest.raises(ModelError, match=r"'f' \(SpatialFinger\): parameter 'inertias' of link 2 = .* is not a rigid "
+                                         r"body's: its Z moment exceeds the sum of the other two"):
+        spatial(inertias=[I_XYZ[0], [1e-6, 1e-7, 2e-6], I_XYZ[2]])
 
 
 # -- RigidObject3D ---------------------------------------------------------------------------------
@@ -371,6 +376,11 @@ def test_rigid_object3d_refuses_bad_parameters_by_name():
         RigidObject3D("obj", M, 1e-6, L1, L2, H, DEPTH)
     with pytest.raises(ModelError, match=r"component 'obj': parameter 'depth' = 0.0 \[m\] is not physical"):
         RigidObject3D("obj", M, INERTIA, L1, L2, H, 0.0)
+    with pytest.raises(ModelError, match=r"component 'obj' \(RigidObject3D\): parameter 'inertia' = .* is not a "
+                                         r"rigid body's: its X moment exceeds the sum of the other two"):
+        RigidObject3D("obj", M, [3e-6, 1e-6, 1e-6], L1, L2, H, DEPTH)
+    lamina = [INERTIA[1] + INERTIA[2], INERTIA[1], INERTIA[2]]          # the thin limit, I_X = I_Y + I_Z
+    assert RigidObject3D("obj", M, [1.0005 * lamina[0], *lamina[1:]], L1, L2, H, DEPTH).value("inertia")[0] > 0
 
 
 def test_spatial_finger_energies_do_not_depend_on_the_base_angle():
@@ -387,6 +397,36 @@ def test_spatial_finger_energies_do_not_depend_on_the_base_angle():
     for _ in range(5):
         dK, dP, K_, P_ = (float(v) for v in F(rng.normal(size=4) * 2, rng.normal(size=4) * 3))
         assert abs(dK) < 1e-15 * abs(K_) + 1e-20 and abs(dP) < 1e-15 * abs(P_) + 1e-20
+
+
+@pytest.mark.parametrize("handedness", [1, -1])
+def test_spatial_finger_base_joint_turns_about_the_vertical_with_the_links_moments(handedness):
+    """Turning only q_0 (at rate w_0) moves each link about the vertical through the base. Written
+    here without kinematics3d: link j (along r_Y(phi_j) = (sin phi_j, cos phi_j) in its plane) has
+    the angular velocity w_0 e_y = w_0 (-sin phi_j X_j + cos phi_j Y_j) in its own axes and its mass
+    centre circles at the horizontal distance rho_j, so
+        K = 1/2 w_0^2 (I_0 + sum_j I_X,j sin^2 phi_j + I_Y,j cos^2 phi_j + m_j rho_j^2);
+    and q_0 > 0 turns the chain plane about +y as rot_y does (x towards -z, the object's yaw)."""
+    I0 = 2e-6
+    f = spatial(handedness=handedness, base_joint=True, base_inertia=I0)
+    q, qd = (v.symbol for v, _ in f.states[:2])
+    tip_r = next(e for v, e in f.definitions if v is f.ports["tip"].r)
+    F = ca.Function("k", [q, qd], [f.numeric(f.observed["f.K"]), f.numeric(tip_r)])
+    rng = np.random.default_rng(3)
+    for _ in range(4):
+        q0, w0, qp = rng.uniform(-2, 2), rng.uniform(-3, 3), rng.uniform(-1.5, 1.5, 3)
+        phi = handedness * np.cumsum(qp)
+        d = np.stack([np.sin(phi), np.cos(phi)], 1)                    # link directions in the plane
+        joints = np.vstack([[0.0, 0.0], np.cumsum(np.array(LENGTHS)[:, None] * d, 0)])
+        rho = joints[:-1, 0] + 0.5 * np.array(LENGTHS) * d[:, 0]      # mass centres' distance from the axis
+        IX, IY = (np.array([t[k] for t in I_XYZ]) for k in (0, 1))
+        K = 0.5 * w0 ** 2 * (I0 + np.sum(IX * np.sin(phi) ** 2 + IY * np.cos(phi) ** 2 + np.array(MASSES) * rho ** 2))
+        K_, tip = F([q0, *qp], [w0, 0, 0, 0])
+        assert abs(float(K_) - K) < 1e-12 * K
+        c, s = np.cos(q0), np.sin(q0)
+        Ry = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+        expected = np.array([*BASE, 0.0]) + Ry @ np.array([*joints[-1], 0.0])
+        assert np.allclose(np.asarray(tip).ravel(), expected, atol=1e-14)
 
 
 # -- the bodies in a scenario file -----------------------------------------------------------------
