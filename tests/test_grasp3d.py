@@ -42,7 +42,7 @@ def planar_3d_of(doc):
     for name, base, joint in (("finger1", [0.0, 0.0, 0.0], False), ("finger2", [0.063, 0.0, 0.0], True)):
         f = c[name]
         f.update(type="SpatialFinger", base=base, base_joint=joint,
-                 inertias=[[7e-7, 3e-7, I] for I in f["inertias"]])
+                 inertias=[[I + 1.5e-7, 3e-7, I] for I in f["inertias"]])     # a rigid body's moments
         if joint:
             f["base_inertia"] = 2e-7
     for tip in ("tip1", "tip2"):
