@@ -24,18 +24,10 @@ class BlindGraspController(GraspController):
     Parameters: f_d [N], c [N.m.s/rad] per finger, gamma_M [-], gamma_N [-] per finger,
                 M_hat0 [kg], g [m/s2]; q_i(0) are captured from the sensors at t = 0.
     Knowledge of the plant (eq. 18 needs the finger kinematics and the tip radii), bound by default:
-                finger<i>.lengths [m], .masses [kg], .com [-], .base [m]  describe the parameters of
-                    the i-th of `fingers`;
-                radii[i] [m]  describes `r` of the tip on finger i: the component connected to
-                    finger i's tip frame that has a radius parameter r (a SoftTip). The tips are
-                    found through the connections, so the scenario names only the fingers.
-                A knowledge parameter not given here is *bound* to the plant parameter it describes
-                (Parameter.binding, like Modelica's `r = tip1.r`): same value, and one symbol in the
-                flattened DAE, so an override or a sweep of tip1.r changes the controller's r_1 too.
-                Given here (`radii=[...]`, `finger1={"lengths": [...]}`), it is the controller's own
-                value: a deliberate model mismatch, listed by System.mismatches() when it differs.
-    The law is one CasADi Function law(y, p, c) of the controller's own symbols (p = every parameter
-    above, bound ones included, in parameter_list() order), used in the DAE and exported to the FMU.
+                finger<i>.lengths [m], .masses [kg], .com [-], .base [m] (x, y) of the i-th of
+                `fingers` (PlanarFinger); radii[i] [m] = r of the tip on finger i (GraspController).
+    Observed:   M_hat [kg], N_hat1, N_hat2 [N], damping_power [W] = sum_i c_i |q_i'|^2.
+    The law is one CasADi Function law(y, p, c), used in the DAE and exported to the FMU.
     """
 
     type_name = "BlindGraspController"
@@ -52,16 +44,9 @@ class BlindGraspController(GraspController):
         M0 = self.parameter("M_hat0", M_hat0, "kg", "initial mass estimate M^(0)", finite)
         g = self.parameter("g", g, "m/s2", "gravity acceleration", non_negative)
         r = self._radii(radii)
-        geoms, masses, sensors, torques, q0s = [], [], [], [], []
-        for i, (f, own) in enumerate(zip(fingers, (finger1, finger2)), start=1):
-            syms = self._knowledge(i, f, own)
-            geoms.append(kin.ChainGeometry(syms["lengths"], syms["com"], syms["base"], f.geometry.handedness))
-            masses.append(syms["masses"])
-            sensor, torque, q0 = self._joint_ports(i, f.n)      # q_i(0): eqs. 19-20
-            sensors.append(sensor)
-            torques.append(torque)
-            q0s.append(q0)
-        self.geometries, self.link_masses = geoms, masses
+        sensors, torques, q0s = self._fingers(      # q0s: q_i(0) of eqs. 19-20
+            fingers, (finger1, finger2),
+            lambda s, f: kin.ChainGeometry(s["lengths"], s["com"], s["base"], f.geometry.handedness))
         u, est = self._law(sensors, q0s, fd, cs, gM, gN, M0, g, r)
         self._install_law("blind_grasp_law", sensors, torques, q0s, u)
         self.observe("M_hat", est[0], "kg")
