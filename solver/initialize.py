@@ -90,7 +90,7 @@ def consistent_state(flat: FlatSystem, p: np.ndarray, spec: InitialSpec):
     for (name, _, meaning), value in zip(flat.invariants, invariants):
         if abs(value) > 1e-9:
             raise InitializationError(f"initial state: {name} = {value:.3e}, but {meaning} ({name} = 0); "
-                                      f"change the initial velocities, or make some free with {name} "
+                                      f"change the initial values, or make some of them free with {name} "
                                       "among the conditions")
     k = 0
     for idx, _ in flat.captures:
