@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .diagnostics3d import PANELS_3D, UNITS_3D
 from .files import atomic_path, write_text
 from .simulate import Result
 
@@ -16,6 +17,9 @@ from .simulate import Result
 DIAGNOSTICS = ["theta", "dY", "delta_f1", "delta_f2", "delta_lambda1", "delta_lambda2", "delta_M",
                "delta_N1", "delta_N2", "S", "f1", "f2", "lambda1", "lambda2", "W",
                "passivity_residual", "friction_ratio1", "friction_ratio2"]
+# A 3-D run's (solver/diagnostics3d.py): as its Fig. 6/7 panels list them, then the others.
+DIAGNOSTICS_3D = list(dict.fromkeys([c for _, cols, _ in PANELS_3D for c in cols] + list(UNITS_3D)
+                                    + ["passivity_residual"]))
 
 
 CSV_BLOCK = 2000    # rows formatted at once (bounded memory for long runs)
@@ -23,7 +27,8 @@ CSV_BLOCK = 2000    # rows formatted at once (bounded memory for long runs)
 
 def column_order(result: Result, state_names: list[str]) -> list[str]:
     cols = result.columns
-    first = ["time"] + [n for n in state_names if n in cols] + [n for n in DIAGNOSTICS if n in cols]
+    diagnostics = DIAGNOSTICS_3D if "delta_lambdaY1" in cols else DIAGNOSTICS
+    first = ["time"] + [n for n in state_names if n in cols] + [n for n in diagnostics if n in cols]
     return first + sorted(n for n in cols if n not in first)
 
 
