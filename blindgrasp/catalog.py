@@ -22,7 +22,7 @@ EXAMPLE = {"lengths": [0.065, 0.065], "masses": [0.045, 0.040], "inertias": [1.5
            "r": 0.01, "k": 3.0e5, "c": 1.0, "M": 0.04, "I": 1.248e-5, "l1": 0.013, "l2": 0.023,
            "h": 0.05, "radii": 0.01, "f_d": 1.0, "gamma_M": 0.01, "gamma_N": 0.001, "u": 0.0}
 # Where a type's argument has another shape than EXAMPLE's: per type, over EXAMPLE (Table III).
-EXAMPLE_OF = {"SpatialFinger": {"inertias": [[5.625e-7, 1.613e-5, 1.613e-5], [4.375e-7, 1.254e-5, 1.254e-5]]},
+EXAMPLE_OF = {"SpatialFinger": {"inertias": [[1.613e-5, 5.625e-7, 1.613e-5], [1.254e-5, 4.375e-7, 1.254e-5]]},
               "RigidObject3D": {"M": 6.667e-3, "inertia": [1.89e-6, 5.14e-7, 1.40e-6], "l1": 2.5e-3,
                                 "l2": 2.5e-3, "depth": 0.03}}
 EXAMPLE_OF["BlindGraspController3D"] = {"c_q20": 0.006, "gamma_N0": 0.001}      # Table IV
