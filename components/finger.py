@@ -18,6 +18,20 @@ def frame_motion(r, phi, q, qd, qdd):
     return v, w, a, dw
 
 
+def lagrange_lhs(K, P, q, qd, qdd):
+    """d/dt dK/dqd - dK/dq + dP/dq = H(q) qdd + (dp/dq) qd - dK/dq + dP/dq, p = dK/dqd (eq. 14)."""
+    p_mom = ca.gradient(K, qd)
+    return ca.jacobian(p_mom, qd) @ qdd + ca.jtimes(p_mom, q, qd) - ca.gradient(K, q) + ca.gradient(P, q)
+
+
+def store_energy(finger, K, P, qd, u):
+    """A finger's stored energy K + P, its input power qd . u (the passivity check), K and P observed."""
+    finger.energy = K + P
+    finger.power_in = ca.dot(qd, u)
+    finger.observe("K", K, "J")
+    finger.observe("P", P, "J")
+
+
 class PlanarFinger(Component):
     """Serial planar finger; Lagrange's equations H(q) q'' + (1/2 H' + S) q' + g(q) = u + J_0^T f + e_phi t.
 
@@ -69,16 +83,10 @@ class PlanarFinger(Component):
         P = kin.gravity_potential(self.geometry, m, gr, q)
         x0 = kin.tip_position(self.geometry, q)
         phi = kin.tip_angle(self.geometry, q)
-        p_mom = ca.gradient(K, qd)
-        H = ca.jacobian(p_mom, qd)
-        lhs = H @ qdd + ca.jtimes(p_mom, q, qd) - ca.gradient(K, q) + ca.gradient(P, q)
         Q = torque.u + ca.jacobian(x0, q).T @ tip.f + ca.jacobian(phi, q).T @ tip.t
-        self.equation(lhs - Q, "Lagrange equations of the links (eq. 14)")
+        self.equation(lagrange_lhs(K, P, q, qd, qdd) - Q, "Lagrange equations of the links (eq. 14)")
         v, w, a, dw = frame_motion(x0, phi, q, qd, qdd)
         for var, expr in ((tip.r, x0), (tip.phi, phi), (tip.v, v), (tip.w, w), (tip.a, a), (tip.dw, dw),
                           (sensor.q, q), (sensor.qd, qd)):
             self.define(var, expr)
-        self.energy = K + P
-        self.power_in = ca.dot(qd, torque.u)
-        self.observe("K", K, "J")
-        self.observe("P", P, "J")
+        store_energy(self, K, P, qd, torque.u)

@@ -6,6 +6,7 @@ import casadi as ca
 from . import kinematics3d as kin
 from .component import Component
 from .errors import ModelError
+from .finger import lagrange_lhs, store_energy
 from .frames3d import angular_velocity, flat
 from .parameters import check_principal_moments, finite, non_negative, positive
 from .ports import Frame3D, JointSensorOutput, JointTorqueInput
@@ -111,19 +112,13 @@ class SpatialFinger(Component):
         x0 = kin.tip_position(self.geometry, q)
         R = kin.tip_rotation(self.geometry, q)
         w = angular_velocity(R, q, qd)
-        p_mom = ca.gradient(K, qd)
-        H = ca.jacobian(p_mom, qd)
-        lhs = H @ qdd + ca.jtimes(p_mom, q, qd) - ca.gradient(K, q) + ca.gradient(P, q)
         Q = torque.u + ca.jacobian(x0, q).T @ tip.f + ca.jacobian(w, qd).T @ tip.t
-        self.equation(lhs - Q, "Lagrange equations of the base joint and the links")
+        self.equation(lagrange_lhs(K, P, q, qd, qdd) - Q, "Lagrange equations of the base joint and the links")
         v, a, dw = frame_motion3d(x0, w, q, qd, qdd)
         for var, expr in ((tip.r, x0), (tip.R, flat(R)), (tip.v, v), (tip.w, w), (tip.a, a), (tip.dw, dw),
                           (sensor.q, q), (sensor.qd, qd)):
             self.define(var, expr)
-        self.energy = K + P
-        self.power_in = ca.dot(qd, torque.u)
-        self.observe("K", K, "J")
-        self.observe("P", P, "J")
+        store_energy(self, K, P, qd, torque.u)
 
 
 def _triples(where, inertias, n):
