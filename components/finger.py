@@ -10,12 +10,15 @@ from .parameters import finite, non_negative, positive
 from .ports import Frame2D, JointSensorOutput, JointTorqueInput
 
 
+def joint_rate(expr, q, qd, qdd):
+    """d/dt of an expression of q and q' (a velocity J q' -> the acceleration J q'' + J' q')."""
+    return ca.jtimes(expr, q, qd) + ca.jtimes(expr, qd, qdd)
+
+
 def frame_motion(r, phi, q, qd, qdd):
     """Velocity and acceleration of a pose that is a function of q: v = J q', a = J q'' + J' q'."""
     v, w = ca.jtimes(r, q, qd), ca.jtimes(phi, q, qd)
-    a = ca.jtimes(v, q, qd) + ca.jtimes(v, qd, qdd)
-    dw = ca.jtimes(w, q, qd) + ca.jtimes(w, qd, qdd)
-    return v, w, a, dw
+    return v, w, joint_rate(v, q, qd, qdd), joint_rate(w, q, qd, qdd)
 
 
 def lagrange_lhs(K, P, q, qd, qdd):

@@ -6,7 +6,7 @@ import casadi as ca
 from . import kinematics3d as kin
 from .component import Component
 from .errors import ModelError
-from .finger import lagrange_lhs, store_energy
+from .finger import joint_rate, lagrange_lhs, store_energy
 from .frames3d import angular_velocity, flat
 from .parameters import check_principal_moments, finite, non_negative, positive
 from .ports import Frame3D, JointSensorOutput, JointTorqueInput
@@ -15,9 +15,7 @@ from .ports import Frame3D, JointSensorOutput, JointTorqueInput
 def frame_motion3d(r, w, q, qd, qdd):
     """v = J_v q', a = J_v q'' + J_v' q'; dw likewise from w = J_w q' (w already linear in q')."""
     v = ca.jtimes(r, q, qd)
-    a = ca.jtimes(v, q, qd) + ca.jtimes(v, qd, qdd)
-    dw = ca.jtimes(w, q, qd) + ca.jtimes(w, qd, qdd)
-    return v, a, dw
+    return v, joint_rate(v, q, qd, qdd), joint_rate(w, q, qd, qdd)
 
 
 class SpatialFinger(Component):
