@@ -16,12 +16,10 @@ import argparse
 import json
 import os
 import statistics
-import subprocess
 import tempfile
-import time
 from pathlib import Path
 
-from .bench_run import COMMAND, wait_for_compile
+from .bench_run import COMMAND, timed as run_timed, wait_for_compile
 from .report import EXIT_CODES
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
@@ -29,14 +27,9 @@ DEFAULT = [SCENARIOS / f"{name}.yaml" for name in ("paper_3d", "paper_3d_card", 
 
 
 def timed(cmd, env) -> float:
-    """Wall seconds of one command; any judged outcome is a measurement (the stiff card may lose
-    contact), bad input (exit 2) ends the bench."""
-    t0 = time.perf_counter()
-    proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
-    wall = time.perf_counter() - t0
-    if proc.returncode not in EXIT_CODES.values():
-        raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr}")
-    return wall
+    """Wall seconds of one command (bench_run.timed); any judged outcome is a measurement (the stiff
+    card may lose contact), bad input (exit 2) ends the bench."""
+    return run_timed(cmd, env, ok=tuple(EXIT_CODES.values()))[0]
 
 
 def measure(scenario: Path, repeat: int, work: Path) -> dict:

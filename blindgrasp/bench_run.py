@@ -37,15 +37,16 @@ MODES = [("cold", [], "cold cache (compiles in background)"), ("warm", [], "warm
          ("plots", ["--plots"], "warm cache, --plots (fig4, joints)")]
 
 
-def timed(cmd, env) -> tuple[float, float]:
+def timed(cmd, env, ok=(0, 1)) -> tuple[float, float]:
     """(wall, CPU) seconds of one command; CPU (user + sys) is what load from others cannot inflate
-    much. A background compile is not the command's child and is in neither."""
+    much. A background compile is not the command's child and is in neither. An exit code not in
+    `ok` (default: 0, or 1 for a judged outcome other than success) ends the bench."""
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
     wall = time.perf_counter() - t0
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    if proc.returncode not in (0, 1):            # 1: a judged outcome other than success
+    if proc.returncode not in ok:
         raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr}")
     return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
