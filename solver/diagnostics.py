@@ -115,13 +115,22 @@ def closed_loop_energy(flat, roles, x0, x, M, g, kf, M_hat, N_hat):
     and P_fingers^ctrl the finger gravity potential that the controller's g_i(q_i) compensates."""
     c = roles.controller
     ctrl = flat.components[c]
-    gM = _par(flat, f"{c}.gamma_M")
-    gN = [_par(flat, f"{c}.gamma_N[1]"), _par(flat, f"{c}.gamma_N[2]")]
     gc = _par(flat, f"{c}.g")
     P_ctrl = 0
     for i, f in enumerate(roles.fingers):
         q = ca.vertcat(*[flat.expr(f"{f}.q[{k + 1}]") for k in range(flat.components[f].n)])
         P_ctrl += kin.gravity_potential(ctrl.geometries[i], ctrl.link_masses[i], gc, q)
     P_ctrl = flat.bind(P_ctrl)         # the controller's finger model, in the DAE's symbols
-    return (flat.energy - P_ctrl + kf / 2 * ca.sumsqr(x0[0] - x0[1]) + gM / 2 * (M_hat - M) ** 2
-            + sum(gN[i] / 2 * N_hat[i] ** 2 for i in range(2)) + M * g / 2 * (x0[0][1] + x0[1][1]))
+    return flat.energy - P_ctrl + controller_storage(flat, c, x0, M, g, kf, M_hat - M, N_hat)
+
+
+def controller_storage(flat, c, x0, M, g, kf, dM, N_hat, N0=None):
+    """The law's share of W (2-D eq. 31, 3-D eq. 30): the virtual spring k_f/2 |x01 - x02|^2, the
+    estimators' gamma_M/2 dM^2 + sum gamma_Ni/2 N^_i^2 (+ gamma_N0/2 N^_0^2 with a base joint's N0),
+    and Mg/2 (y01 + y02), the work of the law's load share."""
+    gN = [_par(flat, f"{c}.gamma_N[{i + 1}]") for i in range(2)]
+    out = (kf / 2 * ca.sumsqr(x0[0] - x0[1]) + _par(flat, f"{c}.gamma_M") / 2 * dM ** 2
+           + sum(gN[i] / 2 * N_hat[i] ** 2 for i in range(2)))
+    if N0 is not None:
+        out += _par(flat, f"{c}.gamma_N0") / 2 * N0 ** 2
+    return out + M * g / 2 * (x0[0][1] + x0[1][1])

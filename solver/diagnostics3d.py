@@ -23,7 +23,7 @@ from blindgrasp.components.errors import ModelError
 from blindgrasp.components.frames3d import E_Y, E_Z, rot_y, unflat
 from blindgrasp.components.system import FlatSystem, System
 
-from .diagnostics import GraspRoles
+from .diagnostics import GraspRoles, controller_storage
 
 CONTROLLER, FINGER, TIP, OBJECT = "BlindGraspController3D", "SpatialFinger", "SoftTip3D", "RigidObject3D"
 
@@ -152,7 +152,4 @@ def closed_loop_energy_3d(flat, roles, x0, M, g, kf, dM, N_hat):
             q = _vec(flat.expr, f"{f}.q", flat.components[f].n)
             P_ctrl += kin3.gravity_potential(ctrl.geometries[i], ctrl.link_masses[i], gc, q)
         P_ctrl = flat.bind(P_ctrl)     # the controller's finger model, in the DAE's symbols
-    N0 = flat.expr(f"{c}.N_hat0")
-    return (flat.energy - P_ctrl + kf / 2 * ca.sumsqr(x0[0] - x0[1]) + par(f"{c}.gamma_M") / 2 * dM ** 2
-            + sum(par(f"{c}.gamma_N[{i + 1}]") / 2 * N_hat[i] ** 2 for i in range(2))
-            + par(f"{c}.gamma_N0") / 2 * N0 ** 2 + M * g / 2 * (x0[0][1] + x0[1][1]))
+    return flat.energy - P_ctrl + controller_storage(flat, c, x0, M, g, kf, dM, N_hat, flat.expr(f"{c}.N_hat0"))
