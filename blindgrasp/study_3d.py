@@ -46,23 +46,17 @@ def yaw_quat(deg):
 
 
 def case(prepared, height_mm=5.0, yaw_deg=10.0, k=None, f_d=None):
-    """Simulate one variant of a prepared base (its initial spec restored afterwards)."""
+    """Simulate one variant of a prepared base (its initial spec with the variant's pose)."""
     ini = prepared.problem.initial
-    saved = dict(ini.values)
-    ini.values["object.x[2]"] = saved["object.x[2]"] - HEIGHT + height_mm * 1e-3
-    for j, v in enumerate(yaw_quat(yaw_deg)):
-        ini.values[f"object.quat[{j + 1}]"] = v
+    values = {**ini.values, "object.x[2]": ini.values["object.x[2]"] - HEIGHT + height_mm * 1e-3}
+    values.update({f"object.quat[{j + 1}]": v for j, v in enumerate(yaw_quat(yaw_deg))})
     p = {}
     if k is not None:
         p.update({"tip1.k": k, "tip2.k": k})
     if f_d is not None:
         p["controller.f_d"] = f_d
     t0 = time.perf_counter()
-    try:
-        r = prepared.simulate(p)
-    finally:
-        ini.values.clear()
-        ini.values.update(saved)
+    r = prepared.simulate(p, initial=replace(ini, values=values))
     return r, time.perf_counter() - t0
 
 

@@ -12,7 +12,7 @@ from blindgrasp.components import FlatSystem, System
 
 from .diagnostics import GraspRoles, grasp_diagnostics
 from .diagnostics3d import CONTROLLER as CONTROLLER_3D, GraspRoles3D, grasp_diagnostics_3d
-from .initialize import consistent_state
+from .initialize import InitialSpec, consistent_state
 from .problem import Problem
 from .simulate import Result, Simulator
 from .units import column_units
@@ -44,7 +44,8 @@ class Prepared:
         captured = {k for idx, _ in self.flat.captures for k in idx}
         return {n: v for k, (n, v) in enumerate(zip(self.flat.p_names, self.flat.p_values)) if k not in captured}
 
-    def simulate(self, p: Mapping[str, float] | np.ndarray | None = None, progress=None) -> Result:
+    def simulate(self, p: Mapping[str, float] | np.ndarray | None = None, progress=None,
+                 initial: InitialSpec | None = None) -> Result:
         """Run from the consistent initial state to the problem's stop time.
 
         p: None (the defaults), a mapping name -> value over FlatSystem.p_names (e.g.
@@ -53,11 +54,12 @@ class Prepared:
         tip1.r; naming a bound controller parameter is an error that says which plant parameter to
         set. Unknown names raise ModelError listing close matches. The result carries the model
         mismatches of this run (own-valued controller knowledge differing from the plant), and what
-        its summary() needs (result.info). progress: callable(t_done, t_end) or None."""
+        its summary() needs (result.info). progress: callable(t_done, t_end) or None. initial: an
+        initial specification to start from instead of the problem's (the same compiled system)."""
         pr = self.problem
         p = self.flat.p_vector(p)
         t0 = _time.perf_counter()
-        x0, z0, p = consistent_state(self.flat, p, pr.initial)
+        x0, z0, p = consistent_state(self.flat, p, pr.initial if initial is None else initial)
         init_time = _time.perf_counter() - t0
         compile_before = self.simulator.setup_time
         result = self.simulator.run(x0, z0, p, pr.stop_time, pr.n_samples, pr.on_contact_loss,
