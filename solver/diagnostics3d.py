@@ -53,6 +53,11 @@ UNITS_3D = {
 }
 
 
+def has_3d_diagnostics(columns) -> bool:
+    """A result's columns hold the 3-D grasp's (grasp_diagnostics_3d), not the 2-D ones."""
+    return "S_Z" in columns
+
+
 @dataclass(frozen=True)
 class GraspRoles3D(GraspRoles):
     """Fingers, tips, object and controller of a 3-D grasp (i = 1 left, planar; 2 right, spatial)."""

@@ -30,6 +30,8 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from .diagnostics3d import has_3d_diagnostics
+
 # The paper's analysis quantities: (column, tends to, default tolerance, unit). Defaults sit two
 # to three orders above what paper_2d reaches at 6 s (1e-6 N, 1e-8 kg, 1e-9 N.m; theta changes
 # by 6e-7 rad over the last 10 %) and one to two below its transients (forces ~1 N, theta ~0.05 rad):
@@ -61,7 +63,7 @@ PAPER_QUANTITIES_3D = {
 
 def quantity_table(columns) -> dict:
     """The paper quantities a run has: the 3-D set if it has the 3-D diagnostics, else the 2-D one."""
-    return PAPER_QUANTITIES_3D if "S_Z" in columns else PAPER_QUANTITIES
+    return PAPER_QUANTITIES_3D if has_3d_diagnostics(columns) else PAPER_QUANTITIES
 
 
 OUTCOMES = ("converged", "not_settled", "friction_exceeded", "contact_lost", "failed")

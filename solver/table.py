@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .diagnostics3d import PANELS_3D, UNITS_3D
+from .diagnostics3d import PANELS_3D, UNITS_3D, has_3d_diagnostics
 from .files import atomic_path, write_text
 from .simulate import Result
 
@@ -27,7 +27,7 @@ CSV_BLOCK = 2000    # rows formatted at once (bounded memory for long runs)
 
 def column_order(result: Result, state_names: list[str]) -> list[str]:
     cols = result.columns
-    diagnostics = DIAGNOSTICS_3D if "delta_lambdaY1" in cols else DIAGNOSTICS
+    diagnostics = DIAGNOSTICS_3D if has_3d_diagnostics(cols) else DIAGNOSTICS
     first = ["time"] + [n for n in state_names if n in cols] + [n for n in diagnostics if n in cols]
     return first + sorted(n for n in cols if n not in first)
 
