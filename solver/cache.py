@@ -146,16 +146,22 @@ def alias_key(name: str, serialized_dae: str, opts: dict) -> str | None:
 
 def load(directory: Path, key: str, names: list[str] | None = None) -> dict[str, ca.Function] | None:
     """The entry's functions (those named, or all), or None if it is missing, incomplete or damaged."""
+    meta = _entry_meta(directory, key)
     try:
-        meta = json.loads((directory / f"{key}.json").read_text())
-        library = directory / meta["library"]
-        if names is not None and meta["functions"] != names:
+        if meta is None or (names is not None and meta["functions"] != names):
             return None
-        if sha256_file(library) != meta["sha256"]:
-            return None
-        importer = ca.Importer(str(library), "dll")
+        importer = ca.Importer(str(directory / meta["library"]), "dll")
         return {n: ca.external(n, importer) for n in meta["functions"]}
     except (OSError, ValueError, KeyError, TypeError, RuntimeError):
+        return None
+
+
+def _entry_meta(directory: Path, key: str) -> dict | None:
+    """The entry's manifest if its library is there and intact, else None."""
+    try:
+        meta = json.loads((directory / f"{key}.json").read_text())
+        return meta if sha256_file(directory / meta["library"]) == meta["sha256"] else None
+    except (OSError, ValueError, KeyError, TypeError):
         return None
 
 
@@ -256,22 +262,18 @@ def library(source: str) -> Path:
         raise RuntimeError(f"no C compiler found (CC={os.environ.get('CC', 'cc')!r})")
     directory = cache_dir()
     key = entry_key(source, cc)
-    for attempt in (0, 1):
-        try:
-            meta = json.loads((directory / f"{key}.json").read_text())
-            path = directory / meta["library"]
-            if sha256_file(path) == meta["sha256"]:
-                return path
-        except (OSError, ValueError, KeyError, TypeError):
-            pass
-        if attempt == 0:
-            stats["compiles"] += 1
-            directory.mkdir(parents=True, exist_ok=True)
-            error = compile_entry(directory, key, source, cc[0], FLAGS, [])
-            if error:
-                stats["failures"] += 1
-                raise RuntimeError(error)
-    raise RuntimeError(f"the library compiled for entry {key} does not load")
+    meta = _entry_meta(directory, key)
+    if meta is None:
+        stats["compiles"] += 1
+        directory.mkdir(parents=True, exist_ok=True)
+        error = compile_entry(directory, key, source, cc[0], FLAGS, [])
+        if error:
+            stats["failures"] += 1
+            raise RuntimeError(error)
+        meta = _entry_meta(directory, key)
+        if meta is None:
+            raise RuntimeError(f"the library compiled for entry {key} does not load")
+    return directory / meta["library"]
 
 
 def _write_quietly(path: Path, text: str):
