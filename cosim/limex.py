@@ -44,6 +44,16 @@ def ode_form(x: ca.SX, z: ca.SX, p: ca.SX, ode: ca.SX, alg: ca.SX) -> tuple[ca.S
     return ca.substitute(ode, z, z_of_x), z_of_x
 
 
+def normalised(xdot: ca.SX, z: ca.SX, zsym: ca.SX, tau: ca.SX, extra: ca.SX | None):
+    """(h, f, z1, extra1): the step length symbol h, f = h x' (d x / d tau, normalised time), and z,
+    extra (extra's zsym replaced by z) at the end of the step, tau = 1. Shared by LimexStep and
+    cosim/limex_c.py's CompiledLimex."""
+    h = ca.SX.sym("h")
+    extra = ca.SX.zeros(0) if extra is None else ca.substitute(extra, zsym, z)
+    z1, extra1 = ca.substitute([z, extra], [tau], [ca.SX(1)])
+    return h, h * xdot, z1, extra1
+
+
 class LimexStep:
     """Builds (x, p, h) -> (x(t + h), z(t + h), extra(t + h)) for a given number of basic steps.
 
@@ -58,11 +68,9 @@ class LimexStep:
     def __init__(self, x: ca.SX, p: ca.SX, xdot: ca.SX, z: ca.SX, zsym: ca.SX, tau: ca.SX,
                  extra: ca.SX | None = None, order: int = 4, jit: bool = True, name: str = "plant_step"):
         self.nx, self.np, self.order, self.jit, self.name = x.numel(), p.numel(), int(order), jit, name
-        h = ca.SX.sym("h")
+        h, f, z1, extra1 = normalised(xdot, z, zsym, tau, extra)
         w = ca.vertcat(x, tau)
-        Fw = ca.vertcat(h * xdot, 1)
-        extra = ca.SX.zeros(0) if extra is None else ca.substitute(extra, zsym, z)
-        z1, extra1 = ca.substitute([z, extra], [tau], [ca.SX(1)])
+        Fw = ca.vertcat(f, 1)
         opts = jit_opts() if jit else {}
         with jit_workdir() if jit else nullcontext():
             self.basic = self._basic(w, p, h, Fw, opts)

@@ -19,6 +19,8 @@ import numpy as np
 
 from blindgrasp.solver import cache
 
+from .limex import normalised
+
 TEMPLATE = "limex_step.c"
 
 
@@ -59,10 +61,7 @@ class CompiledLimex:
     def __init__(self, x: ca.SX, p: ca.SX, xdot: ca.SX, z: ca.SX, zsym: ca.SX, tau: ca.SX,
                  extra: ca.SX | None = None, order: int = 6):
         self.nx, self.np, self.order = x.numel(), p.numel(), int(order)
-        h = ca.SX.sym("h")
-        f = h * xdot                               # normalised time: d x / d tau
-        extra = ca.SX.zeros(0) if extra is None else ca.substitute(extra, zsym, z)
-        z1, extra1 = ca.substitute([z, extra], [tau], [ca.SX(1)])
+        h, f, z1, extra1 = normalised(xdot, z, zsym, tau, extra)     # f = d x / d tau
         dyn, kin, zero = rows(x, xdot)
         fd = f[dyn]
         jac = ca.horzcat(ca.jacobian(fd, x), ca.jacobian(fd, tau))
