@@ -89,8 +89,6 @@ class CompiledLimex:
         lib = self._lib = ctypes.CDLL(str(self.library))
         self._step = lib.bg_limex_step
         self._step.restype = ctypes.c_int
-        vp = ctypes.c_void_p
-        self._step.argtypes = [vp, vp, ctypes.c_double, ctypes.c_int, ctypes.c_int, ctypes.c_int, vp, vp, vp, vp, vp]
         self._jac_of = None                  # (h, n_basic) of the Jacobian left in the work array
         self.x0, self.P = np.zeros(self.nx), np.zeros(self.np)
         self.xf, self.zf, self.extra = np.zeros(self.nx), np.zeros(self.nz), np.zeros(max(self.nm, 1))
