@@ -142,7 +142,7 @@ class PlantSlave(Slave):
         self._step_fn: dict = {}
         self._by_h: dict = {}                 # communication step -> its step function
         self._checked_steps: set = set()      # step functions that refuse a non-finite state themselves
-        self._P_views: dict = {}              # id(buffer) -> (buffer, its pieces) for _full_p(out=)
+        self._P_views: tuple = (None,)        # (buffer, its pieces) of the last _full_p(out=)
         self._P_ready = False                 # the C step's P already holds this step's parameters
         self._plans: dict[tuple, tuple] = {}
         self.t = float("nan")
@@ -199,11 +199,11 @@ class PlantSlave(Slave):
         x_ref = self.x if self.x_ref is None else self.x_ref
         if out is None:
             return np.concatenate([self.p, self.D.ravel(order="F"), x_ref, self.r])
-        views = self._P_views.get(id(out))
-        if views is None:       # out's pieces, vec(D) as the (inputs x states) matrix it stores
+        views = self._P_views
+        if views[0] is not out:     # out's pieces, vec(D) as the (inputs x states) matrix it stores
             n_p, (nu, nx) = len(self.p), self.D.shape
-            views = self._P_views[id(out)] = (out, out[:n_p], out[n_p: n_p + nu * nx].reshape((nu, nx), order="F"),
-                                              out[n_p + nu * nx: n_p + nu * nx + nx], out[n_p + nu * nx + nx:])
+            views = self._P_views = (out, out[:n_p], out[n_p: n_p + nu * nx].reshape((nu, nx), order="F"),
+                                     out[n_p + nu * nx: n_p + nu * nx + nx], out[n_p + nu * nx + nx:])
         _, p, D, xr, r = views
         p[:], D[:], xr[:], r[:] = self.p, self.D, x_ref, self.r
         return out
