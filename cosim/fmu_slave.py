@@ -301,11 +301,7 @@ class FmuSlave(Slave):
             given = list(values.values())
             if math.isfinite(sum(given)):
                 plan.values[:] = given
-                try:
-                    plan()
-                except FMICallException as err:
-                    raise SlaveError(f"{self.name}: set inputs " + ", ".join(f"{n} = {v}" for n, v in values.items())
-                                     + f": {err}" + self._last_message(), slave=self.name) from None
+                self._call(lambda: "set inputs " + ", ".join(f"{n} = {v}" for n, v in values.items()), plan)
                 self._set_since_step = self._step_mode
                 return
         self._require()
