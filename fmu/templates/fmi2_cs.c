@@ -16,7 +16,7 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
     (void)fmuResourceLocation; /* no resources */
     (void)visible;
     if (!bg_instantiate_ok(&host, instanceName, fmuGUID, functions, refused)) return NULL;
-    return bg_create(&host, instanceName, loggingOn);
+    return bg_create(&host, instanceName, loggingOn, 0);
 }
 
 FMI2_Export fmi2Status fmi2Terminate(fmi2Component c) {

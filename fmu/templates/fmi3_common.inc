@@ -1,8 +1,9 @@
 /* FMI 3.0 entry points shared by fmi3_cs.c and fmi3_plant.c, identical for both FMUs: logging,
  * mode changes, Float64 get/set, the types, clocks and capabilities declared absent.
  * #included after the core (model_core.inc or plant_core.inc), which provides bg_instance and the
- * checked bg_* helpers; each wrapper defines the rest (instantiation, terminate, event mode,
- * Model Exchange, stepping, ...), so that together they define every function of fmi3Functions.h. */
+ * checked bg_* helpers (bg_create(host, name, logging_on, model_exchange) among them); each wrapper
+ * defines the rest (fmi3InstantiateModelExchange, terminate, event mode, Model Exchange,
+ * stepping, ...), so that together they define every function of fmi3Functions.h. */
 
 #define INST ((bg_instance *)instance)
 #define CHECK() \
@@ -48,6 +49,29 @@ static int bg_instantiate_ok(struct bg_host *host, const char *fn, fmi3String in
     host->log = logMessage;
     host->env = instanceEnvironment;
     return 1;
+}
+
+fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken,
+                                         fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
+                                         fmi3Boolean eventModeUsed, fmi3Boolean earlyReturnAllowed,
+                                         const fmi3ValueReference requiredIntermediateVariables[],
+                                         size_t nRequiredIntermediateVariables,
+                                         fmi3InstanceEnvironment instanceEnvironment,
+                                         fmi3LogMessageCallback logMessage,
+                                         fmi3IntermediateUpdateCallback intermediateUpdate) {
+    struct bg_host host;
+    /* never returns early and has no intermediate variables: these are harmless to ignore */
+    (void)resourcePath, (void)visible, (void)earlyReturnAllowed, (void)requiredIntermediateVariables;
+    (void)nRequiredIntermediateVariables, (void)intermediateUpdate;
+#if !defined(BG_HAS_CS) || BG_HAS_CS /* a plant may be Model Exchange only */
+    const char *refused = NULL;
+#else
+    const char *refused = "this " BG_MODEL_IDENTIFIER " FMU was built for Model Exchange only";
+#endif
+    if (!bg_instantiate_ok(&host, "fmi3InstantiateCoSimulation", instanceName, instantiationToken, eventModeUsed,
+                           refused, instanceEnvironment, logMessage))
+        return NULL;
+    return bg_create(&host, instanceName, loggingOn, 0);
 }
 
 fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken,

@@ -26,25 +26,6 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String in
     return bg_create(&host, instanceName, loggingOn, 1);
 }
 
-fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken,
-                                         fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
-                                         fmi3Boolean eventModeUsed, fmi3Boolean earlyReturnAllowed,
-                                         const fmi3ValueReference requiredIntermediateVariables[],
-                                         size_t nRequiredIntermediateVariables,
-                                         fmi3InstanceEnvironment instanceEnvironment,
-                                         fmi3LogMessageCallback logMessage,
-                                         fmi3IntermediateUpdateCallback intermediateUpdate) {
-    struct bg_host host;
-    /* never returns early and has no intermediate variables: these are harmless to ignore */
-    (void)resourcePath, (void)visible, (void)earlyReturnAllowed, (void)requiredIntermediateVariables;
-    (void)nRequiredIntermediateVariables, (void)intermediateUpdate;
-    if (!bg_instantiate_ok(&host, "fmi3InstantiateCoSimulation", instanceName, instantiationToken, eventModeUsed,
-                           BG_HAS_CS ? NULL : "this " BG_MODEL_IDENTIFIER " FMU was built for Model Exchange only",
-                           instanceEnvironment, logMessage))
-        return NULL;
-    return bg_create(&host, instanceName, loggingOn, 0);
-}
-
 /* ---- modes ---- */
 
 fmi3Status fmi3EnterEventMode(fmi3Instance instance) {

@@ -188,10 +188,12 @@ static void bg_free_instance(void *p) {
     if (bg_unregister(p)) bg_destroy((bg_instance *)p);
 }
 
-static bg_instance *bg_create(const struct bg_host *host, const char *name, int logging_on) {
+/* model_exchange: always 0 (Co-Simulation only), the plant core's signature */
+static bg_instance *bg_create(const struct bg_host *host, const char *name, int logging_on, int model_exchange) {
     casadi_int n_arg = 0, n_res = 0, n_iw = 0, n_w = 0, j_arg = 0, j_res = 0, j_iw = 0, j_w = 0;
     size_t len = strlen(name);
     bg_instance *inst = (bg_instance *)bg_host_alloc(host, 1, sizeof(bg_instance));
+    (void)model_exchange;
     if (!inst) {
         bg_host_log(host, name, BG_ERROR, "logStatusError", "instantiate: out of memory");
         return NULL;
