@@ -19,6 +19,8 @@ import numpy as np
 
 from blindgrasp.solver import cache
 
+from .limex import normalised
+
 TEMPLATE = "limex_step.c"
 
 
@@ -59,10 +61,7 @@ class CompiledLimex:
     def __init__(self, x: ca.SX, p: ca.SX, xdot: ca.SX, z: ca.SX, zsym: ca.SX, tau: ca.SX,
                  extra: ca.SX | None = None, order: int = 6):
         self.nx, self.np, self.order = x.numel(), p.numel(), int(order)
-        h = ca.SX.sym("h")
-        f = h * xdot                               # normalised time: d x / d tau
-        extra = ca.SX.zeros(0) if extra is None else ca.substitute(extra, zsym, z)
-        z1, extra1 = ca.substitute([z, extra], [tau], [ca.SX(1)])
+        h, f, z1, extra1 = normalised(xdot, z, zsym, tau, extra)     # f = d x / d tau
         dyn, kin, zero = rows(x, xdot)
         fd = f[dyn]
         jac = ca.horzcat(ca.jacobian(fd, x), ca.jacobian(fd, tau))
@@ -90,8 +89,6 @@ class CompiledLimex:
         lib = self._lib = ctypes.CDLL(str(self.library))
         self._step = lib.bg_limex_step
         self._step.restype = ctypes.c_int
-        vp = ctypes.c_void_p
-        self._step.argtypes = [vp, vp, ctypes.c_double, ctypes.c_int, ctypes.c_int, ctypes.c_int, vp, vp, vp, vp, vp]
         self._jac_of = None                  # (h, n_basic) of the Jacobian left in the work array
         self.x0, self.P = np.zeros(self.nx), np.zeros(self.np)
         self.xf, self.zf, self.extra = np.zeros(self.nx), np.zeros(self.nz), np.zeros(max(self.nm, 1))
