@@ -60,6 +60,8 @@ class SimulationModel(_Strict):
     output_interval: Number = Field(0.005, gt=0, description="time between output samples [s]")
     on_contact_loss: Literal["stop", "continue"] = Field(
         "stop", description="when a tip's normal force reaches 0: stop the run, or continue it")
+    max_wall_time: Number | None = Field(3600.0, gt=0, description="[s] wall-clock budget of one run: a run "
+                                         "that takes longer ends as failed, keeping its samples; null: no limit")
 
 
 class SolverModel(_Strict):
@@ -464,7 +466,7 @@ class Scenario:
         """The scenario as the solver layer sees it (no YAML, no file)."""
         sim = self.model.simulation
         return Problem(self.model.name, self.build, self.initial_spec(), self.solver_options(),
-                       sim.stop_time, sim.output_interval, sim.on_contact_loss, self.source,
+                       sim.stop_time, sim.output_interval, sim.on_contact_loss, sim.max_wall_time, self.source,
                        self.model.description, JudgementSettings(**self.model.judgement.model_dump()),
                        self.to_yaml())
 

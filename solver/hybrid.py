@@ -3,13 +3,13 @@
 A component declares discrete states, indicators (> 0 while its mode is valid) and its rule for the
 next mode (Component.initial_modes / switch). This module gives the component a view of the state
 (ModeContext), applies the rule with a consistent re-initialisation of the algebraic variables, logs
-every switch, and locates a crossing between two states (`locate`, Illinois' regula falsi on an
-integrator restarted from the left end of the bracket).
+every switch. Runs locate crossings with IDA's own root finding on every internal step
+(solver/ida.py, solver/segments.py); `locate` (a safeguarded regula falsi on an integrator restarted
+from the left end of a bracket) is the fallback where that driver is unavailable.
 
-CasADi 3.8's own IDAS events (DAE "zero" + option "transition") are not used: they locate a crossing
-only inside the last internal step of an output interval (otherwise IDA_ILL_INPUT "Trouble
-interpolating at tout ... too far back") and miss a crossing that falls on an output time
-(docs/contact-modes.md).
+CasADi 3.8's own IDAS events (DAE "zero" + option "transition") are not used: IDAS ignores the
+zero crossings silently (casadi#4393), and an earlier release located a crossing only inside the
+last internal step of an output interval (docs/contact-modes.md).
 """
 from __future__ import annotations
 
@@ -25,6 +25,7 @@ from .initialize import algebraic_state
 
 EVENT_TIME_TOL = 1e-10       # [s] width of the final bracket of a located crossing (tests: <= 1e-9 s)
 ZENO_LIMIT = 6               # switches of one component at one instant before the run gives up
+LOCATE_ITERATIONS = 200      # trials of `locate` at most (bisection alone halves 1 s to 1e-10 s in 34)
 
 
 class ModeContext:
@@ -131,12 +132,16 @@ class Point:
     q: np.ndarray
 
 
-def locate(g, advance, left: Point, right: Point, g_left: float, g_right: float, tol=EVENT_TIME_TOL):
-    """The first time in (left.t, right.t] at which g turns negative, g_right < 0.
+def locate(g, advance, left: Point, right: Point, g_left: float, g_right: float, tol=EVENT_TIME_TOL,
+           max_iter: int = LOCATE_ITERATIONS):
+    """The first time in (left.t, right.t] at which g turns negative, g_right < 0 (the fallback
+    search of runs without IDA's root finding; solver/segments.py is the main one).
 
     advance(point, tau) integrates from `point` over tau; g(point) is the indicator. Illinois' regula
-    falsi (once the estimate stops moving, a trial just across it closes the bracket); every trial
-    integrates from the current left end, so the spans shrink with the bracket.
+    falsi, safeguarded: a trial is kept strictly inside the bracket (or bisects it where the bracket
+    is a few ulp of t wide), the third of every three trials bisects unless they halved it, and the
+    search stops at max_iter trials or once the bracket is tol or 8 ulp of t wide: it terminates by
+    construction, whatever g is (steps, kinks, double roots, NaN: not > 0 counts as crossed).
     An indicator that is not positive at `left` (a mode entered with the indicator at 0) is probed
     at left.t + 2^-k (right.t - left.t) for a positive value first; none: the crossing is at left.t.
     -> (the point just past the crossing, its indicator value)."""
@@ -150,28 +155,35 @@ def locate(g, advance, left: Point, right: Point, g_left: float, g_right: float,
                 break
         else:                                 # never positive: the mode cannot hold at all
             return left, g_left
-    side, estimate = 0, None
-    while right.t - left.t > tol:
-        w = g_left / (g_left - g_right)
-        tau = (right.t - left.t) * min(max(w, 0.01), 0.99)     # keep away from the ends
-        if estimate is not None and abs(left.t + tau - estimate) < tol:
-            # converged from one side: close the bracket with a trial just across the estimate
-            tau = min(max(tau + (tol / 2 if side == 1 else -tol / 2), 0.0), right.t - left.t)
-        estimate = left.t + tau
+    floor = max(tol, 8 * math.ulp(max(abs(left.t), abs(right.t), 1e-300)))
+    side, checked = 0, right.t - left.t
+    for it in range(max_iter):
+        span = right.t - left.t
+        if span <= floor:
+            break
+        if it % 3 == 0:
+            checked = span
+        bisect = it % 3 == 2 and span > checked / 2   # the bracket must halve every three trials
+        w = 0.5 if bisect or not math.isfinite(g_left / (g_left - g_right)) else g_left / (g_left - g_right)
+        tau = span * min(max(w, 0.01), 0.99)
+        if not left.t < left.t + tau < right.t:
+            tau = span / 2
+            if not left.t < left.t + tau < right.t:
+                break                         # no float between the ends
         mid = advance(left, tau)
         gm = g(mid)
-        if gm < 0:
-            right, g_right = mid, gm
+        if gm == 0:
+            return mid, gm
+        if not gm > 0:                        # negative (or NaN): the crossing is at or before mid
+            right, g_right = mid, gm if math.isfinite(gm) else -abs(g_left)
             if side == -1:
-                g_left /= 2          # Illinois: the stagnant end's value is halved
+                g_left /= 2                   # Illinois: the stagnant end's value is halved
             side = -1
         else:
             left, g_left = mid, gm
             if side == 1:
                 g_right /= 2
             side = 1
-        if gm == 0:
-            return mid, gm
     return right, g_right
 
 

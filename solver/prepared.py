@@ -63,7 +63,7 @@ class Prepared:
         init_time = _time.perf_counter() - t0
         compile_before = self.simulator.setup_time
         result = self.simulator.run(x0, z0, p, pr.stop_time, pr.n_samples, pr.on_contact_loss,
-                                    progress=progress)
+                                    progress=progress, max_wall_time=pr.max_wall_time)
         result.mismatches = self.flat.mismatches(p)
         add_balances(result)
         result.stats.update(init_time=init_time, prepare_time=self.prepare_time,

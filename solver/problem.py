@@ -26,6 +26,7 @@ class Problem:
     stop_time: float = 5.0                 # [s]
     output_interval: float = 0.005         # [s]
     on_contact_loss: str = "stop"          # "stop" | "continue"
+    max_wall_time: float | None = 3600.0   # [s] a run that takes longer ends as failed (None: no limit)
     source: str = "<python>"               # where it came from, for messages
     description: str = ""
     judgement: JudgementSettings = field(default_factory=JudgementSettings)   # when a run counts as converged
@@ -47,7 +48,7 @@ class Problem:
                           "free": {k: float(v) for k, v in ini.free.items()},
                           "conditions": list(ini.conditions)}
         doc["simulation"] = {"stop_time": float(self.stop_time), "output_interval": float(self.output_interval),
-                             "on_contact_loss": self.on_contact_loss}
+                             "on_contact_loss": self.on_contact_loss, "max_wall_time": self.max_wall_time}
         doc["solver"] = asdict(self.solver)
         doc["judgement"] = asdict(self.judgement)
         return doc

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import time as _time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -22,6 +23,8 @@ import numpy as np
 from blindgrasp.components.system import FlatSystem
 from blindgrasp.solver.cache import build_integrator, is_compiled, upgrade
 from blindgrasp.solver.hybrid import ZENO_LIMIT, Hybrid, Point, contact_stats, locate
+from blindgrasp.solver.ida import IdaDriver, Unavailable
+from blindgrasp.solver.segments import SegmentRun
 
 
 @dataclass
@@ -103,6 +106,7 @@ class Simulator:
         outputs = dict(outputs or {})
         self.output_names = list(outputs)
         self._outputs = flat.function("outputs", list(outputs.values())) if outputs else None
+        self._output_exprs = list(outputs.values())
         self._integrators: dict[tuple[float, int, bool, bool], ca.Function] = {}
         self.compiled = False             # whether the last integrator runs compiled code (solver/cache.py)
         self.setup_time = 0.0
@@ -112,6 +116,33 @@ class Simulator:
         # a component with events reports its own contact loss, located in time; others by monitors
         self._monitors = [m for m in flat.monitors if m[0].split(".")[0] not in owners]
         self._monitor = flat.function("monitors", [e for _, e, _ in self._monitors]) if self._monitors else None
+        self._quad = quad
+        self._driver: IdaDriver | None | bool = False      # False: not tried yet; None: unavailable
+        self.engine = "casadi"            # what the last run integrated with: casadi (IDAS) | ida (roots)
+        self.driver_note = ""             # why the root-finding engine is not used, if it is not
+
+    def driver(self) -> IdaDriver | None:
+        """IDA with root finding on every internal step (solver/ida.py), for a system with events:
+        built and compiled (cached) on first use; None where SUNDIALS or a C compiler is missing
+        (the run then checks its indicators at the output samples, saying so)."""
+        if self._driver is False:
+            t0 = _time.perf_counter()
+            f = self.flat
+            g = ca.vertcat(*[e for _, e, _ in f.zero_crossings])
+            try:
+                outs = ca.vertcat(*self._output_exprs) if self._output_exprs else None
+                self._driver = IdaDriver(f.x, f.z, f.p, f.ode, f.alg, self._quad, g, outs)
+            except Unavailable as err:
+                self._driver, self.driver_note = None, str(err)
+                warnings.warn(f"{err}: contact events are checked at the output samples only", RuntimeWarning,
+                              stacklevel=3)
+            self.setup_time += _time.perf_counter() - t0
+        return self._driver
+
+    def uses_driver(self) -> bool:
+        """Whether runs locate events with IDA's root finding: systems with events that compile
+        (jit), and every system whose modes switch routinely (Coulomb friction), jit or not."""
+        return self.hybrid is not None and (self.options.jit or self.hybrid.frequent) and self.driver() is not None
 
     def _opts(self, **extra):
         o = self.options
@@ -144,15 +175,20 @@ class Simulator:
         return self._integrators[key]
 
     def run(self, x0, z0, p, t_end: float, n_out: int, on_contact_loss: str = "stop",
-            progress=None) -> Result:
+            progress=None, max_wall_time: float | None = None) -> Result:
         """Integrate from t = 0 to t_end with n_out samples (t = 0 included).
 
         Without `progress` one IDAS call covers the whole horizon; with it, segments of at most 1/50
         of the horizon, after each of which progress(t_done, t_end) is called. If IDAS fails, the
-        rest is repeated in chunks to keep everything computed before the failure."""
+        rest is repeated in chunks to keep everything computed before the failure. A system with
+        events runs on IDA with root finding (`driver`) where it can. max_wall_time [s]: the run
+        ends as failed once it has used this much wall-clock time."""
+        p = np.asarray(p, float)
+        if self.uses_driver():
+            return self._run_driver(x0, z0, p, t_end, n_out, on_contact_loss, progress, max_wall_time)
+        self.engine = "casadi"
         dt = t_end / (n_out - 1)
         M = n_out - 1
-        p = np.asarray(p, float)
         segment = max(1, math.ceil(M / 50))
         # one call for the horizon, unless progress is reported or modes switch routinely (friction):
         # then segments (see _Run). A hybrid system's integrators all restart mid-run (restart=True)
@@ -184,6 +220,29 @@ class Simulator:
             result.stats["contacts"] = contact_stats(self.hybrid, start, events, run.t_reached, last)
         return result
 
+    def _run_driver(self, x0, z0, p, t_end, n_out, on_contact_loss, progress, max_wall_time) -> Result:
+        self.engine = "ida"
+        setup_before = self.setup_time
+        wall = _time.perf_counter()
+        x0, z0, start = self.hybrid.initial(np.asarray(x0, float), np.asarray(z0, float), p)
+        run = SegmentRun(self._driver, self.hybrid, self.options, p, t_end, n_out, on_contact_loss, progress,
+                         max_wall_time)
+        run.go(x0, z0)
+        X, Z, Q = run.samples()
+        dt = t_end / (n_out - 1)
+        status, message = run.status, run.message
+        if self._monitor is not None:
+            status, message, X, Z, Q = self._check_monitors(X, Z, Q, p, dt, status, message, on_contact_loss)
+        for key, v in self._driver.read_counters().items():
+            self._totals[key] = self._totals.get(key, 0) + v
+        self.compiled = True
+        wall = _time.perf_counter() - wall - (self.setup_time - setup_before)
+        result = self._result(X, Z, Q, p, dt, status, message, wall, self._driver.outputs)
+        result.events = run.events
+        last = {k: v[-1] for k, v in result.columns.items()} if len(result.time) else {}
+        result.stats["contacts"] = contact_stats(self.hybrid, start, run.events, run.t_reached, last)
+        return result
+
     def _check_monitors(self, X, Z, Q, p, dt, status, message, on_contact_loss):
         event = self._first_event(X[1:], Z[1:], p)
         if event is not None:
@@ -207,7 +266,8 @@ class Simulator:
         i, j = bad[np.argmin(bad[:, 1])]
         return j, self._monitors[i], V[i, j]
 
-    def _result(self, X, Z, Q, p, dt, status, message, wall):
+    def _result(self, X, Z, Q, p, dt, status, message, wall, evaluate=None):
+        """The Result of samples X, Z, Q; evaluate(X, Z, p) -> (outputs, rows) (default: CasADi's map)."""
         n = X.shape[0]
         t = dt * np.arange(n)
         cols = {"time": t}
@@ -218,7 +278,8 @@ class Simulator:
         for k, name in enumerate(self.quad_names):
             cols[name] = Q[:, k]
         if self._outputs is not None and n:
-            out = np.array(self._outputs.map(n)(X.T, Z.T, p)).reshape(len(self.output_names), n)
+            out = (evaluate(X, Z, p) if evaluate is not None
+                   else np.array(self._outputs.map(n)(X.T, Z.T, p)).reshape(len(self.output_names), n))
             for k, name in enumerate(self.output_names):
                 cols[name] = out[k]
         return Result(t, cols, status, message, {"wall_time": wall, "setup_time": self.setup_time,
@@ -244,7 +305,8 @@ class Simulator:
         o = self.options
         totals, self._totals = self._totals, {}
         return {**{k: totals.get(k, 0) for k in self._COUNTERS}, "reltol": o.reltol, "abstol": o.abstol,
-                "max_num_steps": o.max_num_steps, "jit": o.jit, "compiled": self.compiled}
+                "max_num_steps": o.max_num_steps, "jit": o.jit, "compiled": self.compiled,
+                "engine": self.engine}
 
 
 CAREFUL_STEPS = 16   # sub-steps per output interval before careful stepping gives up

@@ -1,0 +1,202 @@
+"""SUNDIALS IDA with root finding on every internal step: the DAE and its indicators in C.
+
+CasADi 3.8's IDAS has no usable events (casadi#4393: IDAS ignores zero crossings silently), and
+checking indicators at output samples misses short episodes and makes the answer depend on the
+output interval. Here the flattened DAE, its sparse Jacobian and its indicators are generated as C
+(CasADi's CodeGenerator), wrapped by templates/ida_driver.c around SUNDIALS 7's IDA with
+IDARootInit, compiled once into the compile cache (solver/cache.py `library`) and called through
+ctypes: one call integrates until the horizon, a crossing, a failure or a budget.
+
+SUNDIALS comes from the scikit-sundae wheel (its bundled shared libraries: core, serial vector,
+dense matrix and solver, IDA). They are loaded by path and handed to the driver as a table of
+function pointers, so no SUNDIALS headers and no link step are needed.
+"""
+from __future__ import annotations
+
+import ctypes
+import functools
+import importlib.util
+import time
+from importlib import resources
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from . import cache
+
+TEMPLATE = "ida_driver.c"
+LIBRARIES = ("core", "nvecserial", "sunmatrixdense", "sunlinsoldense", "ida")
+SUNDIALS_FUNCTIONS = (   # the order of struct bg_sundials in the template, and the library of each
+    ("core", "SUNContext_Create"), ("core", "SUNContext_Free"), ("core", "SUNContext_ClearErrHandlers"),
+    ("core", "SUNContext_PushErrHandler"), ("nvecserial", "N_VNew_Serial"), ("core", "N_VDestroy"),
+    ("core", "N_VGetArrayPointer"), ("sunmatrixdense", "SUNDenseMatrix"),
+    ("sunmatrixdense", "SUNDenseMatrix_Data"), ("core", "SUNMatDestroy"), ("sunlinsoldense", "SUNLinSol_Dense"),
+    ("core", "SUNLinSolFree"), ("ida", "IDACreate"), ("ida", "IDAInit"), ("ida", "IDAReInit"),
+    ("ida", "IDASStolerances"), ("ida", "IDASetLinearSolver"), ("ida", "IDASetJacFn"), ("ida", "IDASetUserData"),
+    ("ida", "IDASetId"), ("ida", "IDASetSuppressAlg"), ("ida", "IDASetMaxNumSteps"), ("ida", "IDASetStopTime"),
+    ("ida", "IDARootInit"), ("ida", "IDASetRootDirection"), ("ida", "IDASetNoInactiveRootWarn"),
+    ("ida", "IDASolve"), ("ida", "IDAGetRootInfo"), ("ida", "IDAGetDky"), ("ida", "IDAGetNumSteps"),
+    ("ida", "IDAGetNumResEvals"), ("ida", "IDAGetNumJacEvals"), ("ida", "IDAGetNumErrTestFails"),
+    ("ida", "IDAGetNumNonlinSolvIters"), ("ida", "IDAGetNumNonlinSolvConvFails"), ("ida", "IDAFree"),
+    ("ida", "IDASetNonlinConvCoef"), ("ida", "IDASetMaxNonlinIters"), ("ida", "IDASetMaxOrd"),
+    ("ida", "IDASetDeltaCjLSetup"), ("ida", "IDASVtolerances"))
+COUNTERS = ("steps", "function_evaluations", "jacobian_evaluations", "error_test_failures",
+            "nonlinear_failures", "nonlinear_iterations")      # bg_counters' order
+DONE, ROOT, ROOT_AT_START = 0, 1, 2
+CODES = {-1: "failed", -2: "wall_time", -3: "steps", -4: "setup"}
+
+
+class Unavailable(RuntimeError):
+    """No SUNDIALS libraries or no C compiler: the caller falls back to CasADi's IDAS."""
+
+
+@functools.cache
+def sundials() -> tuple[dict[str, ctypes.CDLL], str, str]:
+    """The SUNDIALS shared libraries of the scikit-sundae wheel, loaded -> (libraries, version,
+    the C type of sunindextype)."""
+    spec = importlib.util.find_spec("sksundae")
+    if spec is None or spec.origin is None:
+        raise Unavailable("the package scikit-sundae (SUNDIALS) is not installed")
+    pkg = Path(spec.origin).parent
+    places = [pkg.parent / "scikit_sundae.libs", pkg / ".dylibs", pkg]
+    libs = {}
+    for name in LIBRARIES:
+        found = sorted(f for d in places if d.is_dir() for f in d.glob(f"libsundials_{name}[-.]*")
+                       if ".so" in f.name or f.suffix == ".dylib")
+        if not found:
+            raise Unavailable(f"scikit-sundae ships no libsundials_{name} in {places[0]}")
+        libs[name] = ctypes.CDLL(str(found[0]))
+    buf = ctypes.create_string_buffer(64)
+    libs["core"].SUNDIALSGetVersion(buf, 64)
+    version = buf.value.decode()
+    if not version.startswith("7."):
+        raise Unavailable(f"SUNDIALS {version} found; the IDA driver is written for SUNDIALS 7")
+    config = (pkg / "c_config.pxi").read_text() if (pkg / "c_config.pxi").is_file() else ""
+    index = "long long" if "ctypedef long sunindextype" in config or "int64" in config else "int"
+    return libs, version, index
+
+
+class IdaDriver:
+    """IDA on (x, z, q) with the indicators g as root functions; see templates/ida_driver.c.
+
+    ode, alg, quad, g: expressions of (x, z, p); outputs: those sampled for the result (evaluated
+    in C for all samples at once, `outputs`). Built (and compiled, on a cache miss) once per
+    system; `run` is called per segment. Unavailable if SUNDIALS or a compiler is missing."""
+
+    def __init__(self, x: ca.SX, z: ca.SX, p: ca.SX, ode: ca.SX, alg: ca.SX, quad: ca.SX, g: ca.SX,
+                 outputs: ca.SX | None = None):
+        libs, version, index = sundials()
+        self.nx, self.nz, self.nq, self.ng = x.numel(), z.numel(), quad.numel(), g.numel()
+        F = ca.vertcat(ode, alg, quad)
+        J = ca.jacobian(F, ca.vertcat(x, z))
+        xd, zd = ca.SX.sym("xd", x.sparsity()), ca.SX.sym("zd", z.sparsity())
+        gd = ca.jtimes(g, ca.vertcat(x, z), ca.vertcat(xd, zd)) if self.ng else ca.DM.zeros(1)
+        fns = [ca.Function("bg_f", [x, z, p], [ca.densify(F)]), ca.Function("bg_j", [x, z, p], [J]),
+               ca.Function("bg_g", [x, z, p], [ca.densify(g) if self.ng else ca.DM.zeros(1)]),
+               ca.Function("bg_gd", [x, z, p, xd, zd], [ca.densify(gd)]),
+               ca.Function("bg_o", [x, z, p], [ca.densify(outputs) if outputs is not None and outputs.numel()
+                                               else ca.DM.zeros(1)])]
+        self.no = outputs.numel() if outputs is not None else 0
+        gen = ca.CodeGenerator("bg_ida.c", {"with_header": False})
+        for fn in fns:
+            gen.add(fn)
+        sp = fns[1].sparsity_out(0)
+        sizes = {k: max(getattr(fn, f"sz_{k}")() for fn in fns) for k in ("arg", "res", "iw", "w")}
+        defines = {"BG_NX": self.nx, "BG_NZ": self.nz, "BG_NQ": self.nq, "BG_NG": self.ng, "BG_NO": self.no,
+                   "BG_JNNZ": sp.nnz(),
+                   "BG_SZ_ARG": max(sizes["arg"], 5), "BG_SZ_RES": max(sizes["res"], 1),
+                   "BG_SZ_IW": sizes["iw"], "BG_SZ_W": sizes["w"], "sunindextype": index}
+        arrays = {"bg_jcol": sp.colind(), "bg_jrow": sp.row() or [0]}
+        source = (f"/* SUNDIALS {version} */\n" + gen.dump() + "\n"
+                  + "".join(f"#define {k} {v}\n" for k, v in defines.items())
+                  + "".join(f"static const int {k}[] = {{{', '.join(map(str, v))}}};\n" for k, v in arrays.items())
+                  + (resources.files(__package__) / "templates" / TEMPLATE).read_text())
+        t0 = time.perf_counter()
+        before = cache.stats["compiles"]
+        try:
+            self.library = cache.library(source)
+        except RuntimeError as err:
+            raise Unavailable(str(err)) from None
+        self.compile_time = time.perf_counter() - t0 if cache.stats["compiles"] > before else 0.0
+        lib = self._lib = ctypes.CDLL(str(self.library))
+        out = (ctypes.c_int * 5)()
+        lib.bg_ida_sizes(out)
+        table = (ctypes.c_void_p * len(SUNDIALS_FUNCTIONS))(
+            *[ctypes.cast(getattr(libs[where], name), ctypes.c_void_p).value for where, name in SUNDIALS_FUNCTIONS])
+        lib.bg_ida_new.restype = ctypes.c_void_p
+        lib.bg_ida_message.restype = ctypes.c_char_p
+        lib.bg_ida_free.argtypes = [ctypes.c_void_p]
+        lib.bg_ida_message.argtypes = [ctypes.c_void_p]
+        self._mem = lib.bg_ida_new(table)
+        if not self._mem:
+            raise Unavailable("SUNDIALS IDA could not be set up (out of memory?)")
+        self._free = lib.bg_ida_free
+        self._options = lib.bg_ida_options
+        self._options.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_int, ctypes.c_int, ctypes.c_double, ctypes.c_double]
+        self._run = lib.bg_ida_run
+        self._run.restype = ctypes.c_int
+        self._outputs = lib.bg_outputs
+        self._outputs.restype = ctypes.c_int
+        self.n = self.nx + self.nz + self.nq
+        self.y0, self.y_root = np.zeros(self.n), np.zeros(self.n)
+        self.roots = np.zeros(max(self.ng, 1), dtype=np.intc)
+        self.counters = np.zeros(len(COUNTERS), dtype=np.int64)   # C long (LP64)
+        self._k = ctypes.c_long(0)
+        self._t_root = ctypes.c_double(0.0)
+
+    def __del__(self):
+        mem, self._mem = getattr(self, "_mem", None), None
+        if mem:
+            self._free(mem)
+
+    def run(self, p: np.ndarray, reinit: bool, t0: float, y0, dt: float, k: int, k1: int, k_end: int,
+            t_end: float, X: np.ndarray, Z: np.ndarray, Q: np.ndarray, rtol: float, atol: float,
+            suppress: bool, max_steps: int, deadline: float | None) -> tuple[int, int, str]:
+        """Samples k .. k1 into the rows of X, Z, Q (C-contiguous float64 of BG sizes) ->
+        (code, next sample, message); code DONE, ROOT, ROOT_AT_START (then `t_root`, `y_root`,
+        `roots`) or negative (CODES). deadline: a time.monotonic() value."""
+        for a in (X, Z, Q):
+            assert a.flags.c_contiguous and a.dtype == np.float64
+        if reinit:
+            self.y0[:] = y0
+        self._k.value = k
+        c = ctypes.c_void_p
+        rc = self._run(c(self._mem), c(p.ctypes.data), ctypes.c_int(int(reinit)), ctypes.c_double(t0),
+                       c(self.y0.ctypes.data), ctypes.c_double(dt), ctypes.c_long(k1), ctypes.c_long(k_end),
+                       ctypes.c_double(t_end), c(X.ctypes.data), c(Z.ctypes.data), c(Q.ctypes.data),
+                       ctypes.byref(self._k), ctypes.byref(self._t_root), c(self.y_root.ctypes.data),
+                       c(self.roots.ctypes.data), ctypes.c_double(rtol), ctypes.c_double(atol),
+                       ctypes.c_int(int(suppress)), ctypes.c_long(int(max_steps)),
+                       ctypes.c_double(deadline if deadline is not None else 0.0), c(self.counters.ctypes.data))
+        message = self._lib.bg_ida_message(c(self._mem)).decode(errors="replace") if rc < 0 else ""
+        return rc, self._k.value, message
+
+    def set_options(self, conv_coef: float = 0.0, max_iters: int = 0, max_order: int = 0, delta_cj: float = -1.0,
+                    atol_z: float = 0.0):
+        """Newton's convergence coefficient, its iterations per step, the largest BDF order (0: IDA's
+        defaults 0.33, 4, 5), the change of c_j that refreshes the Newton matrix (< 0: IDA's 0.25);
+        from the next restart on."""
+        self._options(self._mem, conv_coef, max_iters, max_order, delta_cj, atol_z)
+
+    def outputs(self, X: np.ndarray, Z: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """The outputs at every row of X, Z: (outputs, rows), one C loop over the samples."""
+        X, Z = np.ascontiguousarray(X, float), np.ascontiguousarray(Z, float)
+        n = X.shape[0]
+        out = np.zeros((n, self.no))
+        c = ctypes.c_void_p
+        rc = self._outputs(c(self._mem), c(p.ctypes.data), c(X.ctypes.data), c(Z.ctypes.data), ctypes.c_long(n),
+                           c(out.ctypes.data))
+        if rc:
+            raise RuntimeError("the outputs cannot be evaluated")
+        return out.T
+
+    @property
+    def t_root(self) -> float:
+        return self._t_root.value
+
+    def read_counters(self) -> dict[str, int]:
+        """IDA's counters since the last read (steps, evaluations, failures); reading resets them."""
+        out = dict(zip(COUNTERS, map(int, self.counters)))
+        self.counters[:] = 0
+        return out

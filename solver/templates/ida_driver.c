@@ -1,0 +1,580 @@
+/* SUNDIALS IDA on the flattened DAE, with root finding on every internal step (solver/ida.py).
+ *
+ * The unknowns are y = [x; z; q]: the differential states, the algebraic variables and the
+ * quadratures (integrated alongside as y_q' = quad, excluded from the error test as CasADi's IDAS
+ * excludes its quadratures). The residual is
+ *     r_x = x' - ode(x, z, p),   r_z = alg(x, z, p),   r_q = q' - quad(x, z, p)
+ * with its Jacobian dr/dy + c_j dr/dy' from the generated sparse Jacobian of [ode; alg; quad].
+ * The indicators g(x, z, p) (> 0 while every mode holds) are checked on every internal step, as
+ * SUNDIALS' root finding does, but at BG_SUBSTEPS points of the step's interpolant rather than at
+ * its end only: two crossings inside one step (a slip episode shorter than the step) are seen
+ * unless they are closer than a quarter step. An indicator crosses when it is no longer > 0 after
+ * having been > 0; the crossing is refined on the interpolant by Illinois' regula falsi with a
+ * bisection as the third of three trials that did not halve the bracket, to SUNDIALS' width 100 ulp (|t| + |h|),
+ * at most BG_ROOT_ITER trials: it terminates by construction. The earliest crossing ends the
+ * segment (code BG_ROOT, every indicator crossing within the width of it reported with it).
+ *
+ * An indicator that is not positive at the start of a segment (a mode entered at its boundary,
+ * or a second indicator crossing at the same instant) is watched step by step until it turns
+ * positive: if it falls below its start value first, the mode never held and the segment ends
+ * with that root at its start (code BG_ROOT_AT_START), its samples discarded.
+ *
+ * One call integrates from t0 over the output grid t_k = k dt, k = k0 .. k1 (t_k1 <= t_end, the
+ * stop time), one internal step at a time (IDA_ONE_STEP), writing the samples interpolated on
+ * each step, and returns at the end, at a root, at a failure, or when a budget is spent (the wall
+ * clock deadline, the steps per output interval). It can continue without a restart (reinit = 0),
+ * so that chunks of the horizon (progress reports) give the same numbers as one call.
+ *
+ * SUNDIALS is called through a table of function pointers filled from the shared libraries by
+ * Python (no SUNDIALS headers or link step needed); the generated CasADi code is prepended.
+ * Preamble #defines: BG_NX, BG_NZ, BG_NQ, BG_NG, BG_NO (outputs), BG_JNNZ, BG_SZ_ARG, BG_SZ_RES, BG_SZ_IW, BG_SZ_W,
+ * sunindextype; arrays bg_jcol[BG_NX + BG_NZ + 1], bg_jrow[BG_JNNZ] (CCS of the Jacobian). */
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#define BG_EXPORT __attribute__((visibility("default")))
+#define BG_N (BG_NX + BG_NZ + BG_NQ)
+
+typedef void *N_Vector;
+typedef void *SUNMatrix;
+typedef void *SUNLinearSolver;
+typedef void *SUNContext;
+typedef int (*bg_res_fn)(double, N_Vector, N_Vector, N_Vector, void *);
+typedef int (*bg_jac_fn)(double, double, N_Vector, N_Vector, N_Vector, SUNMatrix, void *, N_Vector, N_Vector,
+                         N_Vector);
+typedef void (*bg_err_fn)(int, const char *, const char *, const char *, int, void *, SUNContext);
+
+/* The SUNDIALS 7 functions used, in the order solver/ida.py fills them. */
+struct bg_sundials {
+    int (*SUNContext_Create)(int, SUNContext *);
+    int (*SUNContext_Free)(SUNContext *);
+    int (*SUNContext_ClearErrHandlers)(SUNContext);
+    int (*SUNContext_PushErrHandler)(SUNContext, bg_err_fn, void *);
+    N_Vector (*N_VNew_Serial)(sunindextype, SUNContext);
+    void (*N_VDestroy)(N_Vector);
+    double *(*N_VGetArrayPointer)(N_Vector);
+    SUNMatrix (*SUNDenseMatrix)(sunindextype, sunindextype, SUNContext);
+    double *(*SUNDenseMatrix_Data)(SUNMatrix);
+    void (*SUNMatDestroy)(SUNMatrix);
+    SUNLinearSolver (*SUNLinSol_Dense)(N_Vector, SUNMatrix, SUNContext);
+    int (*SUNLinSolFree)(SUNLinearSolver);
+    void *(*IDACreate)(SUNContext);
+    int (*IDAInit)(void *, bg_res_fn, double, N_Vector, N_Vector);
+    int (*IDAReInit)(void *, double, N_Vector, N_Vector);
+    int (*IDASStolerances)(void *, double, double);
+    int (*IDASetLinearSolver)(void *, SUNLinearSolver, SUNMatrix);
+    int (*IDASetJacFn)(void *, bg_jac_fn);
+    int (*IDASetUserData)(void *, void *);
+    int (*IDASetId)(void *, N_Vector);
+    int (*IDASetSuppressAlg)(void *, int);
+    int (*IDASetMaxNumSteps)(void *, long);
+    int (*IDASetStopTime)(void *, double);
+    void *IDARootInit;        /* unused: the indicators are checked here (bg_check) */
+    int (*IDASetRootDirection)(void *, int *);
+    int (*IDASetNoInactiveRootWarn)(void *);
+    int (*IDASolve)(void *, double, double *, N_Vector, N_Vector, int);
+    int (*IDAGetRootInfo)(void *, int *);
+    int (*IDAGetDky)(void *, double, int, N_Vector);
+    int (*IDAGetNumSteps)(void *, long *);
+    int (*IDAGetNumResEvals)(void *, long *);
+    int (*IDAGetNumJacEvals)(void *, long *);
+    int (*IDAGetNumErrTestFails)(void *, long *);
+    int (*IDAGetNumNonlinSolvIters)(void *, long *);
+    int (*IDAGetNumNonlinSolvConvFails)(void *, long *);
+    void (*IDAFree)(void **);
+    int (*IDASetNonlinConvCoef)(void *, double);
+    int (*IDASetMaxNonlinIters)(void *, int);
+    int (*IDASetMaxOrd)(void *, int);
+    int (*IDASetDeltaCjLSetup)(void *, double);
+    int (*IDASVtolerances)(void *, double, N_Vector);
+};
+
+enum { BG_DONE = 0, BG_ROOT = 1, BG_ROOT_AT_START = 2 };
+enum { BG_FAILED = -1, BG_WALL = -2, BG_STEPS = -3, BG_SETUP = -4 };
+enum { IDA_ONE_STEP_ = 2 };
+#define BG_NCOUNT 6
+#define BG_NG1 (BG_NG > 0 ? BG_NG : 1)
+/* an indicator not positive at the start has left its mode once it falls this far below its start
+ * value (round-off of a just-touching dx is ~1e-18 m; a mode that cannot hold moves at once) */
+#define BG_STUCK_ABS 1e-15
+#define BG_STUCK_REL 1e-9
+#define BG_SUBSTEPS 4         /* points of each step's interpolant at which the indicators are checked */
+#define BG_ROOT_ITER 100      /* trials of the refinement at most */
+#define BG_DIP_ITER 40        /* trials of the search for a dip below 0 at most */
+
+typedef struct {
+    struct bg_sundials S;
+    SUNContext ctx;
+    void *mem;
+    N_Vector y, yp, id, tmp, tmpd, atolv;
+    SUNMatrix A;
+    SUNLinearSolver LS;
+    const double *p;
+    const casadi_real *arg[BG_SZ_ARG];
+    casadi_real *res[BG_SZ_RES];
+    casadi_int iw[BG_SZ_IW > 0 ? BG_SZ_IW : 1];
+    casadi_real w[BG_SZ_W > 0 ? BG_SZ_W : 1];
+    double F[BG_N > 0 ? BG_N : 1];
+    double jnz[BG_JNNZ > 0 ? BG_JNNZ : 1];
+    double g0[BG_NG1], g[BG_NG1], glo[BG_NG1], gdlo[BG_NG1], tlo;   /* at the start; the last point
+                                                                    checked: g, dg/dt, t */
+    int pending[BG_NG1];      /* not positive at the segment's start, not positive since */
+    int npending;
+    double conv_coef, delta_cj, atol_z;
+    int max_iters, max_order;
+    long k_seg;               /* the first sample of the segment (since the last restart) */
+    int started;
+    double tcur;              /* IDA's time after the last step */
+    int failed_eval;
+    long nonfinite, ngevals;
+    char msg[1024];
+} bg_ida;
+
+static int bg_eval(bg_ida *m, int which, const double *y, double *out) {
+    m->arg[0] = y;
+    m->arg[1] = y + BG_NX;
+    m->arg[2] = m->p;
+    m->res[0] = out;
+    int rc = which == 0 ? bg_f(m->arg, m->res, m->iw, m->w, 0)
+           : which == 1 ? bg_j(m->arg, m->res, m->iw, m->w, 0)
+                        : bg_g(m->arg, m->res, m->iw, m->w, 0);
+    if (rc) m->failed_eval = 1;
+    return rc;
+}
+
+/* dg/dt along the trajectory at (y, y'). */
+static int bg_eval_rate(bg_ida *m, const double *y, const double *yd, double *out) {
+    m->arg[0] = y, m->arg[1] = y + BG_NX, m->arg[2] = m->p, m->arg[3] = yd, m->arg[4] = yd + BG_NX;
+    m->res[0] = out;
+    int rc = bg_gd(m->arg, m->res, m->iw, m->w, 0);
+    if (rc) m->failed_eval = 1;
+    return rc;
+}
+
+static int bg_finite(const double *v, int n) {
+    for (int i = 0; i < n; i++)
+        if (!isfinite(v[i])) return 0;
+    return 1;
+}
+
+static int bg_residual(double t, N_Vector yy, N_Vector yp, N_Vector rr, void *ud) {
+    bg_ida *m = (bg_ida *)ud;
+    const double *y = m->S.N_VGetArrayPointer(yy), *d = m->S.N_VGetArrayPointer(yp);
+    double *r = m->S.N_VGetArrayPointer(rr);
+    (void)t;
+    if (bg_eval(m, 0, y, m->F)) return -1;
+    if (!bg_finite(m->F, BG_N)) { m->nonfinite++; return 1; }   /* recoverable: IDA tries a smaller step */
+    for (int i = 0; i < BG_NX; i++) r[i] = d[i] - m->F[i];
+    for (int i = BG_NX; i < BG_NX + BG_NZ; i++) r[i] = m->F[i];
+    for (int i = BG_NX + BG_NZ; i < BG_N; i++) r[i] = d[i] - m->F[i];
+    return 0;
+}
+
+static int bg_jacobian(double t, double cj, N_Vector yy, N_Vector yp, N_Vector rr, SUNMatrix J, void *ud,
+                       N_Vector t1, N_Vector t2, N_Vector t3) {
+    bg_ida *m = (bg_ida *)ud;
+    double *A = m->S.SUNDenseMatrix_Data(J);               /* column-major, BG_N x BG_N */
+    (void)t, (void)yp, (void)rr, (void)t1, (void)t2, (void)t3;
+    if (bg_eval(m, 1, m->S.N_VGetArrayPointer(yy), m->jnz)) return -1;
+    if (!bg_finite(m->jnz, BG_JNNZ)) return 1;
+    memset(A, 0, sizeof(double) * BG_N * BG_N);
+    for (int j = 0; j < BG_NX + BG_NZ; j++)
+        for (int k = bg_jcol[j]; k < bg_jcol[j + 1]; k++) {
+            int i = bg_jrow[k];
+            int alg = i >= BG_NX && i < BG_NX + BG_NZ;
+            A[i + j * BG_N] = alg ? m->jnz[k] : -m->jnz[k];
+        }
+    for (int i = 0; i < BG_NX; i++) A[i + i * BG_N] += cj;
+    for (int i = BG_NX + BG_NZ; i < BG_N; i++) A[i + i * BG_N] += cj;
+    return 0;
+}
+
+static void bg_error(int line, const char *func, const char *file, const char *msg, int code, void *ud,
+                     SUNContext ctx) {
+    bg_ida *m = (bg_ida *)ud;
+    (void)line, (void)file, (void)ctx;
+    if (code < 0)            /* errors only: a warning does not end the run */
+        snprintf(m->msg, sizeof m->msg, "%s: %s", func ? func : "IDA", msg ? msg : "error");
+}
+
+static double bg_now(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+BG_EXPORT int bg_ida_sizes(int *out) {
+    out[0] = BG_NX, out[1] = BG_NZ, out[2] = BG_NQ, out[3] = BG_NG, out[4] = BG_NCOUNT;
+    return (int)sizeof(sunindextype);
+}
+
+BG_EXPORT void bg_ida_free(bg_ida *m) {
+    if (!m) return;
+    if (m->mem) m->S.IDAFree(&m->mem);
+    if (m->LS) m->S.SUNLinSolFree(m->LS);
+    if (m->A) m->S.SUNMatDestroy(m->A);
+    N_Vector *v[] = {&m->y, &m->yp, &m->id, &m->tmp, &m->tmpd, &m->atolv};
+    for (int i = 0; i < 6; i++)
+        if (*v[i]) m->S.N_VDestroy(*v[i]);
+    if (m->ctx) m->S.SUNContext_Free(&m->ctx);
+    free(m);
+}
+
+/* A new solver (NULL on failure); `S` is the function table. */
+BG_EXPORT bg_ida *bg_ida_new(const struct bg_sundials *S) {
+    bg_ida *m = (bg_ida *)calloc(1, sizeof(bg_ida));
+    if (!m) return NULL;
+    m->S = *S;
+    if (m->S.SUNContext_Create(0, &m->ctx)) goto fail;
+    m->S.SUNContext_ClearErrHandlers(m->ctx);              /* no printing: messages go to m->msg */
+    m->S.SUNContext_PushErrHandler(m->ctx, bg_error, m);
+    m->y = m->S.N_VNew_Serial(BG_N, m->ctx);
+    m->yp = m->S.N_VNew_Serial(BG_N, m->ctx);
+    m->id = m->S.N_VNew_Serial(BG_N, m->ctx);
+    m->tmp = m->S.N_VNew_Serial(BG_N, m->ctx);
+    m->tmpd = m->S.N_VNew_Serial(BG_N, m->ctx);
+    m->atolv = m->S.N_VNew_Serial(BG_N, m->ctx);
+    m->A = m->S.SUNDenseMatrix(BG_N, BG_N, m->ctx);
+    if (!m->y || !m->yp || !m->id || !m->tmp || !m->tmpd || !m->atolv || !m->A) goto fail;
+    m->LS = m->S.SUNLinSol_Dense(m->y, m->A, m->ctx);
+    m->mem = m->S.IDACreate(m->ctx);
+    if (!m->LS || !m->mem) goto fail;
+    return m;
+fail:
+    bg_ida_free(m);
+    return NULL;
+}
+
+/* Newton's convergence coefficient (<= 0: IDA's 0.33), its iterations (<= 0: 4), the BDF order (<= 0: 5);
+ * applied at the next (re)start. */
+BG_EXPORT void bg_ida_options(bg_ida *m, double conv_coef, int max_iters, int max_order, double delta_cj,
+                              double atol_z) {
+    m->conv_coef = conv_coef, m->max_iters = max_iters, m->max_order = max_order, m->delta_cj = delta_cj;
+    m->atol_z = atol_z;
+}
+
+BG_EXPORT long bg_ida_nonfinite(bg_ida *m) { return m->nonfinite; }
+BG_EXPORT long bg_ida_ngevals(bg_ida *m) { return m->ngevals; }
+
+/* The outputs at n samples: OUT[k, :] = bg_o(X[k, :], Z[k, :], p). */
+BG_EXPORT int bg_outputs(bg_ida *m, const double *p, const double *X, const double *Z, long n, double *OUT) {
+    for (long k = 0; k < n && BG_NO > 0; k++) {
+        m->arg[0] = X + k * BG_NX, m->arg[1] = Z + k * BG_NZ, m->arg[2] = p;
+        m->res[0] = OUT + k * BG_NO;
+        if (bg_o(m->arg, m->res, m->iw, m->w, 0)) return -1;
+    }
+    return 0;
+}
+
+BG_EXPORT const char *bg_ida_message(bg_ida *m) { return m->msg; }
+
+static void bg_counters(bg_ida *m, long *c) {
+    long v;
+    int (*get[BG_NCOUNT])(void *, long *) = {m->S.IDAGetNumSteps, m->S.IDAGetNumResEvals, m->S.IDAGetNumJacEvals,
+                                             m->S.IDAGetNumErrTestFails, m->S.IDAGetNumNonlinSolvConvFails,
+                                             m->S.IDAGetNumNonlinSolvIters};
+    for (int i = 0; i < BG_NCOUNT; i++) {
+        v = 0;
+        get[i](m->mem, &v);
+        c[i] += v;
+    }
+}
+
+/* (Re)start at t0 from y0 = [x; z; q] (z consistent): y' = [ode; 0; quad]. */
+static int bg_start(bg_ida *m, double t0, const double *y0, double rtol, double atol, int suppress, long max_steps) {
+    double *y = m->S.N_VGetArrayPointer(m->y), *yp = m->S.N_VGetArrayPointer(m->yp);
+    double *id = m->S.N_VGetArrayPointer(m->id);
+    memcpy(y, y0, sizeof(double) * BG_N);
+    if (bg_eval(m, 0, y, m->F) || !bg_finite(m->F, BG_N)) {
+        snprintf(m->msg, sizeof m->msg, "the DAE cannot be evaluated at the start (t = %.9g s)", t0);
+        return BG_SETUP;
+    }
+    for (int i = 0; i < BG_N; i++) {
+        int diff = i < BG_NX;
+        yp[i] = diff || i >= BG_NX + BG_NZ ? m->F[i] : 0.0;
+        id[i] = diff ? 1.0 : 0.0;    /* 0: algebraic, and the quadratures: out of the error test */
+    }
+    int rc;
+    if (!m->started) {
+        rc = m->S.IDAInit(m->mem, bg_residual, t0, m->y, m->yp);
+        rc = rc ? rc : m->S.IDASetUserData(m->mem, m);
+        rc = rc ? rc : m->S.IDASetLinearSolver(m->mem, m->LS, m->A);
+        rc = rc ? rc : m->S.IDASetJacFn(m->mem, bg_jacobian);
+        m->started = rc == 0;
+    } else {
+        rc = m->S.IDAReInit(m->mem, t0, m->y, m->yp);
+    }
+    double *av = m->S.N_VGetArrayPointer(m->atolv);
+    for (int i = 0; i < BG_N; i++) av[i] = i >= BG_NX && i < BG_NX + BG_NZ && m->atol_z > 0 ? m->atol_z : atol;
+    rc = rc ? rc : m->S.IDASVtolerances(m->mem, rtol, m->atolv);
+    rc = rc ? rc : m->S.IDASetId(m->mem, m->id);
+    rc = rc ? rc : m->S.IDASetSuppressAlg(m->mem, suppress);
+    rc = rc ? rc : m->S.IDASetMaxNumSteps(m->mem, max_steps + 1);
+    if (m->conv_coef > 0) rc = rc ? rc : m->S.IDASetNonlinConvCoef(m->mem, m->conv_coef);
+    if (m->max_iters > 0) rc = rc ? rc : m->S.IDASetMaxNonlinIters(m->mem, m->max_iters);
+    if (m->max_order > 0) rc = rc ? rc : m->S.IDASetMaxOrd(m->mem, m->max_order);
+    if (m->delta_cj >= 0) rc = rc ? rc : m->S.IDASetDeltaCjLSetup(m->mem, m->delta_cj);
+    if (rc) {
+        if (!m->msg[0]) snprintf(m->msg, sizeof m->msg, "IDA set-up failed (code %d)", rc);
+        return BG_SETUP;
+    }
+    if (BG_NG > 0) {
+        bg_eval(m, 2, y, m->g0);
+        memcpy(m->glo, m->g0, sizeof(double) * BG_NG);
+        bg_eval_rate(m, y, yp, m->gdlo);
+    }
+    m->tlo = t0;
+    return 0;
+}
+
+/* The indicators at t on the last step's interpolant (y there in m->tmp); 0 or -1. */
+static int bg_g_at(bg_ida *m, double t, double *g) {
+    if (m->S.IDAGetDky(m->mem, t, 0, m->tmp)) return -1;
+    return bg_eval(m, 2, m->S.N_VGetArrayPointer(m->tmp), g);
+}
+
+/* ... and their rates dg/dt there. */
+static int bg_g_rate_at(bg_ida *m, double t, double *g, double *gd) {
+    if (bg_g_at(m, t, g) || m->S.IDAGetDky(m->mem, t, 1, m->tmpd)) return -1;
+    return bg_eval_rate(m, m->S.N_VGetArrayPointer(m->tmp), m->S.N_VGetArrayPointer(m->tmpd), gd);
+}
+
+/* An indicator positive at both ends of [a, b] may dip below 0 between (two crossings inside one
+ * check interval). Where the cubic through g and dg/dt at the ends has a minimum inside that falls
+ * below both end values, the minimum is searched on the interpolant (golden
+ * section, at most BG_DIP_ITER trials) -> a time in (a, b) where g_i is not > 0, or b if none. */
+static double bg_dip(bg_ida *m, int i, double a, double ga, double da, double b, double gb, double db) {
+    double L = b - a, g[BG_NG1];
+    if (!(da < 0 && db > 0) || !(L > 0)) return b;
+    /* Hermite cubic on s in [0, 1]: p'(s) = A s^2 + B s + C */
+    double A = 6 * ga + 3 * L * da - 6 * gb + 3 * L * db, B = -6 * ga - 4 * L * da + 6 * gb - 2 * L * db, C = L * da;
+    double s = 0.5;
+    if (fabs(A) > 1e-300) {
+        double disc = B * B - 4 * A * C;
+        if (disc < 0) return b;
+        double r1 = (-B + sqrt(disc)) / (2 * A), r2 = (-B - sqrt(disc)) / (2 * A);
+        s = (r1 > 0 && r1 < 1 && 2 * A * r1 + B > 0) ? r1 : r2;
+    } else if (fabs(B) > 1e-300) {
+        s = -C / B;
+    }
+    if (!(s > 0 && s < 1)) return b;
+    double s2 = s * s, s3 = s2 * s;
+    double pm = (2 * s3 - 3 * s2 + 1) * ga + (s3 - 2 * s2 + s) * L * da + (-2 * s3 + 3 * s2) * gb + (s3 - s2) * L * db;
+    double lo = ga < gb ? ga : gb;
+    if (!(pm < lo)) return b;
+    const double phi = 0.6180339887498949;
+    double x1 = b - phi * L, x2 = a + phi * L, f1, f2;
+    if (bg_g_at(m, a + s * L, g)) return b;
+    if (!(g[i] > 0)) return a + s * L;
+    if (bg_g_at(m, x1, g)) return b;
+    f1 = g[i];
+    if (!(f1 > 0)) return x1;
+    if (bg_g_at(m, x2, g)) return b;
+    f2 = g[i];
+    if (!(f2 > 0)) return x2;
+    for (int it = 0; it < BG_DIP_ITER; it++) {
+        if (f1 < f2) {
+            b = x2, x2 = x1, f2 = f1, x1 = b - phi * (b - a);
+            if (bg_g_at(m, x1, g)) return b;
+            f1 = g[i];
+            if (!(f1 > 0)) return x1;
+        } else {
+            a = x1, x1 = x2, f1 = f2, x2 = a + phi * (b - a);
+            if (bg_g_at(m, x2, g)) return b;
+            f2 = g[i];
+            if (!(f2 > 0)) return x2;
+        }
+    }
+    return b;
+}
+
+/* Refine indicator i's crossing in (a, b], g_i(a) > 0 >= g_i(b), on the interpolant -> the point
+ * just past it (g_i not > 0 there). */
+static double bg_refine(bg_ida *m, int i, double a, double ga, double b, double gb, double width) {
+    double g[BG_NG1], checked = b - a;
+    int side = 0;
+    for (int it = 0; it < BG_ROOT_ITER && b - a > width; it++) {
+        double span = b - a, w = ga / (ga - gb);
+        int bisect = 0;
+        if (it % 3 == 0) checked = span;
+        if (it % 3 == 2) bisect = span > checked / 2;   /* the bracket halves every three trials */
+        if (bisect || !isfinite(w)) w = 0.5;
+        w = w < 0.01 ? 0.01 : w > 0.99 ? 0.99 : w;
+        double t = a + span * w;
+        if (!(a < t && t < b)) t = a + span / 2;
+        if (!(a < t && t < b)) break;
+        if (bg_g_at(m, t, g)) break;
+        if (g[i] > 0) {
+            a = t, ga = g[i];
+            if (side == 1) gb /= 2;             /* Illinois: the stagnant end's value is halved */
+            side = 1;
+        } else {
+            b = t, gb = isfinite(g[i]) ? g[i] : -ga;
+            if (side == -1) ga /= 2;
+            side = -1;
+        }
+    }
+    return b;
+}
+
+/* Check the step (m->tlo, t] -> 0 (no crossing), BG_ROOT (t_root, roots set) or BG_ROOT_AT_START. */
+static int bg_check(bg_ida *m, double t, double h, double *t_root, int *roots) {
+    double g[BG_NG1], gd[BG_NG1], tcross[BG_NG1], width = 100 * 2.220446049250313e-16 * (fabs(t) + fabs(h));
+    double t_start = m->tlo;
+    for (int j = 1; j <= BG_SUBSTEPS; j++) {
+        double tj = j == BG_SUBSTEPS ? t : t_start + (t - t_start) * j / BG_SUBSTEPS;
+        if (bg_g_rate_at(m, tj, g, gd)) return -1;
+        double first = tj;
+        int found = 0;
+        for (int i = 0; i < BG_NG; i++) {
+            if (m->pending[i]) {          /* a mode entered at its boundary must move into it */
+                if (g[i] > 0) m->pending[i] = 0, m->npending--;
+                else if (g[i] < m->g0[i] - (BG_STUCK_ABS + BG_STUCK_REL * fabs(m->g0[i]))) {
+                    memset(roots, 0, sizeof(int) * BG_NG);
+                    roots[i] = -1;
+                    return BG_ROOT_AT_START;
+                }
+            } else {
+                double end = tj, g_end = g[i];
+                if (g[i] > 0) {               /* no sign change at the ends: a dip between? */
+                    end = bg_dip(m, i, m->tlo, m->glo[i], m->gdlo[i], tj, g[i], gd[i]);
+                    if (end < tj) {
+                        double gi[BG_NG1];
+                        if (bg_g_at(m, end, gi)) return -1;
+                        g_end = gi[i];
+                    }
+                }
+                if (!(g_end > 0)) {
+                    roots[i] = 1;
+                    tcross[i] = bg_refine(m, i, m->tlo, m->glo[i], end, g_end, width);
+                    if (tcross[i] < first) first = tcross[i];
+                    found = 1;
+                }
+            }
+        }
+        if (found) {
+            for (int i = 0; i < BG_NG; i++)          /* the earliest, and any within the width of it */
+                roots[i] = roots[i] && tcross[i] <= first + width ? -1 : 0;
+            *t_root = first;
+            return BG_ROOT;
+        }
+        memcpy(m->glo, g, sizeof(double) * BG_NG);
+        memcpy(m->gdlo, gd, sizeof(double) * BG_NG);
+        m->tlo = tj;
+    }
+    return 0;
+}
+
+/* Write the samples k .. k1 with t_k <= t (interpolated on the last step); 0 or -1. */
+static int bg_write(bg_ida *m, long *k, long k1, long k_end, double dt, double t_end, double t, double *X,
+                    double *Z, double *Q, long *steps) {
+    for (; *k <= k1; (*k)++) {
+        double tk = *k == k_end ? t_end : *k * dt;
+        if (tk > t) break;
+        if (m->S.IDAGetDky(m->mem, tk, 0, m->tmp)) {
+            snprintf(m->msg, sizeof m->msg, "IDA could not interpolate at t = %.9g s", tk);
+            return -1;
+        }
+        const double *v = m->S.N_VGetArrayPointer(m->tmp);
+        memcpy(X + *k * BG_NX, v, sizeof(double) * BG_NX);
+        memcpy(Z + *k * BG_NZ, v + BG_NX, sizeof(double) * BG_NZ);
+        memcpy(Q + *k * BG_NQ, v + BG_NX + BG_NZ, sizeof(double) * BG_NQ);
+        *steps = 0;
+    }
+    return 0;
+}
+
+/* Integrate, writing samples k = *k_next .. k1 at t_k = k dt (t_end for k = k_end). Returns
+ * BG_DONE (k1 written), BG_ROOT (t_root, y_root and roots[] set: roots[i] != 0 for each indicator
+ * that crossed), BG_ROOT_AT_START (an indicator not positive at the segment's start fell below its
+ * start value: t_root = t0, y_root = y0, *k_next back to the segment's first sample), or a negative code with bg_ida_message. *k_next is the next
+ * sample to write. reinit = 0 continues from where the last call stopped (t0, y0 unused).
+ * `deadline` is a CLOCK_MONOTONIC time (<= 0: none), max_steps the steps allowed per output
+ * interval. counters[BG_NCOUNT] are incremented. */
+BG_EXPORT int bg_ida_run(bg_ida *m, const double *p, int reinit, double t0, const double *y0, double dt, long k1,
+                         long k_end, double t_end, double *X, double *Z, double *Q, long *k_next,
+                         double *t_root, double *y_root, int *roots, double rtol, double atol, int suppress,
+                         long max_steps, double deadline, long *counters) {
+    long k = *k_next, steps = 0, total = 0;
+    int rc = BG_DONE;
+    double t;
+    m->p = p;
+    m->msg[0] = 0;
+    m->failed_eval = 0;
+    if (BG_NG > 0) memset(roots, 0, sizeof(int) * BG_NG);
+    if (reinit || !m->started) {
+        rc = bg_start(m, t0, y0, rtol, atol, suppress, max_steps);
+        if (rc) return rc;
+        t = m->tcur = t0;
+        m->k_seg = k;
+        m->npending = 0;
+        for (int i = 0; i < BG_NG; i++) m->npending += m->pending[i] = !(m->g0[i] > 0);
+    } else {
+        long before[BG_NCOUNT] = {0};
+        bg_counters(m, before);           /* counters are cumulative since the last (re)start */
+        for (int i = 0; i < BG_NCOUNT; i++) counters[i] -= before[i];
+        t = m->tcur;
+        if (bg_write(m, &k, k1, k_end, dt, t_end, t, X, Z, Q, &steps)) rc = BG_FAILED;
+    }
+    m->S.IDASetStopTime(m->mem, t_end);
+    while (!rc && k <= k1) {
+        int flag = m->S.IDASolve(m->mem, t_end, &t, m->y, m->yp, IDA_ONE_STEP_);
+        steps++, total++;
+        if (flag < 0) {
+            if (!m->msg[0] || m->failed_eval)
+                snprintf(m->msg, sizeof m->msg, m->failed_eval ? "an evaluation of the DAE failed (code %d)"
+                                                              : "IDA failed (code %d)", flag);
+            rc = BG_FAILED;
+            break;
+        }
+        m->tcur = t;
+        double h = t - m->tlo, t_write = t;
+        int found = BG_NG > 0 ? bg_check(m, t, h, t_root, roots) : 0;
+        if (found < 0) {
+            snprintf(m->msg, sizeof m->msg, "the indicators cannot be evaluated at t = %.9g s", t);
+            rc = BG_FAILED;
+            break;
+        }
+        if (found == BG_ROOT_AT_START) {
+            *t_root = t0;
+            memcpy(y_root, y0, sizeof(double) * BG_N);
+            k = m->k_seg;                /* the samples since t0 belong to a mode that never held */
+            rc = BG_ROOT_AT_START;
+            break;
+        }
+        if (found == BG_ROOT) t_write = *t_root;
+        if (bg_write(m, &k, k1, k_end, dt, t_end, t_write, X, Z, Q, &steps)) {
+            rc = BG_FAILED;
+            break;
+        }
+        if (found == BG_ROOT) {
+            if (m->S.IDAGetDky(m->mem, *t_root, 0, m->tmp)) {
+                snprintf(m->msg, sizeof m->msg, "IDA could not interpolate at t = %.9g s", *t_root);
+                rc = BG_FAILED;
+                break;
+            }
+            memcpy(y_root, m->S.N_VGetArrayPointer(m->tmp), sizeof(double) * BG_N);
+            rc = BG_ROOT;
+            break;
+        }
+        if (k > k1) break;
+        if (steps > max_steps) {
+            snprintf(m->msg, sizeof m->msg, "more than max_num_steps = %ld steps in one output interval at "
+                     "t = %.9g s (IDA_TOO_MUCH_WORK)", max_steps, t);
+            rc = BG_STEPS;
+            break;
+        }
+        if (deadline > 0 && (total & 63) == 0 && bg_now() > deadline) {
+            snprintf(m->msg, sizeof m->msg, "the wall-clock budget ran out at t = %.9g s", t);
+            rc = BG_WALL;
+            break;
+        }
+    }
+    *k_next = k;
+    bg_counters(m, counters);
+    return rc;
+}
