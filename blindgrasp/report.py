@@ -118,6 +118,15 @@ def write_outputs(prepared, scenario, result, out: Path, plots=False, animate=Fa
     return summary, written
 
 
+def _steps(s: dict) -> str:
+    """'4919 IDA steps, 6 events located on every step' (the engine: solver/ida.py) or 'N IDAS steps'."""
+    steps = s["solver"].get("steps")
+    if s["solver"].get("engine") != "ida":
+        return f"{steps} IDAS steps"
+    n = len(s.get("events") or [])
+    return f"{steps} IDA steps, {n} event{'s' * (n != 1)} (indicators checked on every step)"
+
+
 def verdict(summary: dict, written) -> str:
     """A few lines for the console: outcome and reason, contact, friction, settling, times, files."""
     s = summary
@@ -144,8 +153,7 @@ def verdict(summary: dict, written) -> str:
         lines.append(f"  settling  {text} (horizon {s['horizon']['stop_time']:g} s)")
     tm = s["timing"]
     lines.append(f"  time      setup {tm['setup']:.2f} s, compile {tm['compile']:.2f} s, "
-                 f"integrate {tm['integrate']:.2f} s, write {tm['write'] or 0:.2f} s; "
-                 f"{s['solver'].get('steps')} IDAS steps")
+                 f"integrate {tm['integrate']:.2f} s, write {tm['write'] or 0:.2f} s; {_steps(s)}")
     out = Path(written[0]).parent if written else Path(".")
     lines.append(f"  wrote     {out}/: {', '.join(Path(p).name for p in written)}")
     if s.get("figures_error"):

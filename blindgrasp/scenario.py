@@ -72,6 +72,10 @@ class SolverModel(_Strict):
     suppress_algebraic: bool = Field(True, strict=True,
                                      description="exclude the algebraic variables from the error test")
     jit: bool = Field(False, strict=True, description="compile the DAE residual and Jacobian to C")
+    engine: Literal["auto", "ida", "idas"] = Field(
+        "auto", description="auto: contact events located on every IDA step (compiled C) where the system has "
+        "events and jit is on or friction switches routinely, else CasADi's IDAS; ida | idas: that one "
+        "(idas checks events at the output samples only)")
 
 
 class JudgementModel(_Strict):

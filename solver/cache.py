@@ -253,6 +253,27 @@ def produce(directory: Path, F: ca.Function, alias: str | None) -> dict[str, ca.
     return functions
 
 
+def library_by_alias(what: str, source) -> Path:
+    """library(source()) through an alias over `what` (a cheap description that determines the
+    source, e.g. serialized functions and the template): a warm build skips generating the code
+    (for the IDA driver of paper_3d, most of a warm build). source: a callable -> the C source."""
+    alias = alias_key("library", what, {})
+    directory = cache_dir()
+    if alias is not None:
+        try:
+            key = (directory / f"{alias}.alias").read_text().strip()
+        except OSError:
+            key = ""
+        meta = _entry_meta(directory, key) if key.isalnum() else None
+        if meta is not None:
+            stats["hits"] += 1
+            return directory / meta["library"]
+    path = library(source())
+    if alias is not None:
+        _write_quietly(directory / f"{alias}.alias", path.name.split("-")[0])
+    return path
+
+
 def library(source: str) -> Path:
     """The shared library of the C `source` (a complete translation unit) from the cache, compiled
     now on a miss (FLAGS, keyed like the DAE entries: code, compiler, flags, CasADi version), for

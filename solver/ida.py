@@ -88,34 +88,40 @@ class IdaDriver:
                  outputs: ca.SX | None = None):
         libs, version, index = sundials()
         self.nx, self.nz, self.nq, self.ng = x.numel(), z.numel(), quad.numel(), g.numel()
-        F = ca.vertcat(ode, alg, quad)
-        J = ca.jacobian(F, ca.vertcat(x, z))
-        xd, zd = ca.SX.sym("xd", x.sparsity()), ca.SX.sym("zd", z.sparsity())
-        gd = ca.jtimes(g, ca.vertcat(x, z), ca.vertcat(xd, zd)) if self.ng else ca.DM.zeros(1)
-        fns = [ca.Function("bg_f", [x, z, p], [ca.densify(F)]), ca.Function("bg_j", [x, z, p], [J]),
-               ca.Function("bg_g", [x, z, p], [ca.densify(g) if self.ng else ca.DM.zeros(1)]),
-               ca.Function("bg_gd", [x, z, p, xd, zd], [ca.densify(gd)]),
-               ca.Function("bg_o", [x, z, p], [ca.densify(outputs) if outputs is not None and outputs.numel()
-                                               else ca.DM.zeros(1)])]
         self.no = outputs.numel() if outputs is not None else 0
-        gen = ca.CodeGenerator("bg_ida.c", {"with_header": False})
-        for fn in fns:
-            gen.add(fn)
-        sp = fns[1].sparsity_out(0)
-        sizes = {k: max(getattr(fn, f"sz_{k}")() for fn in fns) for k in ("arg", "res", "iw", "w")}
-        defines = {"BG_NX": self.nx, "BG_NZ": self.nz, "BG_NQ": self.nq, "BG_NG": self.ng, "BG_NO": self.no,
-                   "BG_JNNZ": sp.nnz(),
-                   "BG_SZ_ARG": max(sizes["arg"], 5), "BG_SZ_RES": max(sizes["res"], 1),
-                   "BG_SZ_IW": sizes["iw"], "BG_SZ_W": sizes["w"], "sunindextype": index}
-        arrays = {"bg_jcol": sp.colind(), "bg_jrow": sp.row() or [0]}
-        source = (f"/* SUNDIALS {version} */\n" + gen.dump() + "\n"
-                  + "".join(f"#define {k} {v}\n" for k, v in defines.items())
-                  + "".join(f"static const int {k}[] = {{{', '.join(map(str, v))}}};\n" for k, v in arrays.items())
-                  + (resources.files(__package__) / "templates" / TEMPLATE).read_text())
+        outputs = ca.densify(outputs) if self.no else ca.DM.zeros(1)
+        template = (resources.files(__package__) / "templates" / TEMPLATE).read_text()
+
+        def source() -> str:              # on a cache miss only: the Jacobians and the C code
+            F = ca.vertcat(ode, alg, quad)
+            J = ca.jacobian(F, ca.vertcat(x, z))
+            xd, zd = ca.SX.sym("xd", x.sparsity()), ca.SX.sym("zd", z.sparsity())
+            gd = ca.jtimes(g, ca.vertcat(x, z), ca.vertcat(xd, zd)) if self.ng else ca.DM.zeros(1)
+            fns = [ca.Function("bg_f", [x, z, p], [ca.densify(F)]), ca.Function("bg_j", [x, z, p], [J]),
+                   ca.Function("bg_g", [x, z, p], [ca.densify(g) if self.ng else ca.DM.zeros(1)]),
+                   ca.Function("bg_gd", [x, z, p, xd, zd], [ca.densify(gd)]),
+                   ca.Function("bg_o", [x, z, p], [outputs])]
+            sp = J.sparsity()
+            sizes = {k: max(getattr(fn, f"sz_{k}")() for fn in fns) for k in ("arg", "res", "iw", "w")}
+            defines = {"BG_NX": self.nx, "BG_NZ": self.nz, "BG_NQ": self.nq, "BG_NG": self.ng, "BG_NO": self.no,
+                       "BG_JNNZ": sp.nnz(), "BG_SZ_ARG": max(sizes["arg"], 5), "BG_SZ_RES": max(sizes["res"], 1),
+                       "BG_SZ_IW": sizes["iw"], "BG_SZ_W": sizes["w"], "sunindextype": index}
+            arrays = {"bg_jcol": sp.colind(), "bg_jrow": sp.row() or [0]}
+            gen = ca.CodeGenerator("bg_ida.c", {"with_header": False})
+            for fn in fns:
+                gen.add(fn)
+            return (f"/* SUNDIALS {version} */\n" + gen.dump() + "\n"
+                    + "".join(f"#define {k} {v}\n" for k, v in defines.items())
+                    + "".join(f"static const int {k}[] = {{{', '.join(map(str, v))}}};\n" for k, v in arrays.items())
+                    + template)
+
+        # what determines the source: the expressions, the template, SUNDIALS (a warm build: this)
+        raw = ca.Function("bg_raw", [x, z, p], [ode, alg, quad, g, outputs])
+        what = "\0".join([version, index, template, raw.serialize()])
         t0 = time.perf_counter()
         before = cache.stats["compiles"]
         try:
-            self.library = cache.library(source)
+            self.library = cache.library_by_alias(what, source)
         except RuntimeError as err:
             raise Unavailable(str(err)) from None
         self.compile_time = time.perf_counter() - t0 if cache.stats["compiles"] > before else 0.0

@@ -37,6 +37,10 @@ class SolverOptions:
     suppress_algebraic: bool = True   # exclude z from the error test: fewer, steadier steps
     jit: bool = False                 # compiled DAE residual and Jacobian (solver/cache.py: cached on
                                       # disk; a first run uses the SX VM while it compiles)
+    engine: str = "auto"              # auto: IDA with events on every step (solver/ida.py) for a system
+                                      # with events that compiles (jit) or switches routinely (friction),
+                                      # else CasADi's IDAS; "ida" | "idas": that one (idas: events at
+                                      # the output samples)
 
 
 @dataclass
@@ -140,9 +144,16 @@ class Simulator:
         return self._driver
 
     def uses_driver(self) -> bool:
-        """Whether runs locate events with IDA's root finding: systems with events that compile
-        (jit), and every system whose modes switch routinely (Coulomb friction), jit or not."""
-        return self.hybrid is not None and (self.options.jit or self.hybrid.frequent) and self.driver() is not None
+        """Whether runs locate events on IDA's steps (SolverOptions.engine): with "auto", systems with
+        events that compile (jit), and every system whose modes switch routinely (Coulomb friction)."""
+        engine = self.options.engine
+        if engine == "idas" or self.hybrid is None:
+            return False
+        if engine == "ida":
+            if self.driver() is None:
+                raise RuntimeError(f"solver.engine = ida, but the IDA driver is unavailable: {self.driver_note}")
+            return True
+        return (self.options.jit or self.hybrid.frequent) and self.driver() is not None
 
     def _opts(self, **extra):
         o = self.options

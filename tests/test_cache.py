@@ -247,7 +247,8 @@ def test_paper_2d_compiled_equals_virtual_machine(scenario_dir, cache_dir):
     """The whole paper_2d run (every state, diagnostic and quadrature on the 6 s grid)."""
     results = {}
     for jit in (False, True):
-        prepared = prepare(Scenario.load(scenario_dir / "paper_2d.yaml", [f"solver.jit={str(jit).lower()}"]))
+        prepared = prepare(Scenario.load(scenario_dir / "paper_2d.yaml", [f"solver.jit={str(jit).lower()}",
+                                                                          "solver.engine=idas"]))
         n = prepared.problem.n_samples - 1
         F = prepared.simulator.integrator(prepared.problem.stop_time / n, n, wait=True)
         assert cache.is_compiled(F) == jit
@@ -263,7 +264,7 @@ def test_cli_run_fills_the_cache_for_the_next(scenario_dir, cache_dir, tmp_path_
     """The background compile outlives the command that started it; the next command loads it."""
     out = tmp_path_factory.mktemp("run")
     cmd = [sys.executable, "-m", "blindgrasp.cli", "run", str(scenario_dir / "paper_2d.yaml"), "-o", str(out),
-           "--set", "simulation.stop_time=0.2"]
+           "--set", "simulation.stop_time=0.2", "--set", "solver.engine=idas"]     # CasADi's IDAS, cached
     done = subprocess.run(cmd, capture_output=True, text=True)
     # 0.2 s does not settle (exit status 1, not_settled); the run itself is complete
     assert done.returncode == 1 and json.loads((out / "summary.json").read_text())["outcome"] == "not_settled", \

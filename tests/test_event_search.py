@@ -229,3 +229,18 @@ def test_a_run_over_its_wall_budget_fails_with_its_samples():
     assert res.status == "failed"
     assert "max_wall_time = 0.2 s" in res.message and "after t = " in res.message
     assert 1 < len(res.time) < 1e6 and res.time[-1] == pytest.approx(res["c.s"][-1], abs=1e-6)
+
+
+def test_progress_chunks_give_the_same_run(clocks):
+    """A run that reports progress returns to Python every 1/50 of the horizon (counted from the last
+    event) and continues IDA where it stopped: its
+    samples and events equal the run without progress, bit for bit, and the progress rises to the end."""
+    pr = clocks["kink"][0.001]
+    p = {"c.r1": 0.3, "c.r2": 0.3003, "c.r3": 0.71}
+    seen = []
+    a = pr.simulate(p)
+    b = pr.simulate(p, progress=lambda t, t_end: seen.append(t))
+    assert [e["time"] for e in a.events] == [e["time"] for e in b.events] and len(a.events) == 3
+    for name in ("c.s", "c.m", "c.v"):
+        np.testing.assert_array_equal(a[name], b[name])
+    assert len(seen) >= 40 and seen == sorted(seen) and seen[-1] == pytest.approx(1.0)

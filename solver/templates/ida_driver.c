@@ -547,7 +547,8 @@ BG_EXPORT int bg_ida_run(bg_ida *m, const double *p, int reinit, double t0, cons
             break;
         }
         if (found == BG_ROOT) t_write = *t_root;
-        if (bg_write(m, &k, k1, k_end, dt, t_end, t_write, X, Z, Q, &steps)) {
+        /* before a root every sample up to it (past k1 too: the segment restarts at the root) */
+        if (bg_write(m, &k, found == BG_ROOT ? k_end : k1, k_end, dt, t_end, t_write, X, Z, Q, &steps)) {
             rc = BG_FAILED;
             break;
         }
