@@ -1,7 +1,7 @@
 """An independent model of the 3-D blind grasp (Sec. VI, issue 8), to check blindgrasp's from outside.
 
-Written from the paper and the physics; it imports nothing from blindgrasp (the test feeds it the
-scenario's resolved parameter values by name). It shares only the conventions (x right, y down, z =
+Written from the paper and the physics; it imports nothing from blindgrasp, and reads its parameters
+and initial state from the scenario file itself (tests/independent3d_scenario.py). It shares only the conventions (x right, y down, z =
 x cross y; a joint angle 0 hangs the link down; finger 2 mirrors the planar joints, handedness -1;
 link frames R_j = rot_y(q_0) rot_z(-phi_j)) and the modelling choices of scenarios/paper_3d.yaml.
 Where blindgrasp's model could be wrong in a way a rewrite would notice, this one goes another way:
@@ -24,7 +24,9 @@ Where blindgrasp's model could be wrong in a way a rewrite would notice, this on
                                                 N^_0' = r_2/gamma_N0 q_20'   (4 more states)
   gravity compensation g_i = dP_i/dq_i (AD)     g_i = -sum_j m_j g (dy_cj/dq_i)^T from the Jacobians
   tangential multipliers along surface frames   along the plate's axes t_Y, t_Z for both faces
-  (face 1's Y is -t_Y)                          (mu_Yi = F_i . t_Y, mu_Zi = F_i . t_Z on finger i)
+  (face 1's Y is -t_Y)                          (lambdaYi = F_i . t_Y, lambdaZi = F_i . t_Z on finger i)
+  analysis columns (solver/diagnostics3d.py)    from this model's terms (Grasp3D._analysis), as
+                                                docs/derivation-3d.md sec. 1 and 5 define them
 
 State (32): q_1 (2), q_2 = (q_20, q_21, q_22), q_1', q_2', plate x (3), R (9, column-stacked,
 body -> base), v (3), w (3, base frame), (M^, N^_1, N^_2, N^_0).
@@ -106,7 +108,8 @@ class Params:
     def from_values(cls, v: dict, gravity_compensation: bool):
         """From resolved scenario values by name ('finger1.lengths[1]', 'tip2.k', 'controller.f_d', ...)
         for the paper_3d topology (finger1 planar 2 links, finger2 base joint + 2 links); a tip without
-        c_spin has free spin (m_n = 0)."""
+        c_spin has free spin (m_n = 0). What blindgrasp resolved, to compare with the model's own reading
+        of the file (independent3d_scenario.params_from_document)."""
         def vec(name, n):
             return [float(v[f"{name}[{k}]"]) for k in range(1, n + 1)]
         fingers = []
@@ -181,7 +184,7 @@ def chain(fg: Finger, q, qd, g):
         Jv_last, Jw_last, R_last = Jv_end, Jw, R
     if fg.base_joint:
         H[0, 0] = H[0, 0] + fg.base_inertia                    # the base body turns about its axis
-    return dict(x0=p, R=R_last, w=w, Jv=Jv_last, Jw=Jw_last, H=H, b=b, grav=grav)
+    return dict(x0=p, R=R_last, w=w, Jv=Jv_last, Jw=Jw_last, H=H, b=b, grav=grav, nu=Rb @ ca.DM([0, 0, 1]))
 
 
 class Grasp3D:
@@ -227,7 +230,7 @@ class Grasp3D:
         Iw = R @ ca.diag(ca.DM(P.inertia)) @ R.T
         Q[nq:nq + 3] = P.M * P.g * E_Y
         Q[nq + 3:] = -ca.cross(w, Iw @ w)
-        out = {}
+        out, conds, contact = {}, {}, []
         for i in range(2):
             fg = fing[i]
             n = -X_ax if i == 0 else X_ax                       # outward normal of face i
@@ -254,6 +257,9 @@ class Grasp3D:
             Q[nq:nq + 3] += -f * n
             Q[nq + 3:] += -ca.cross(r_obj, f * n) - m_n * n
             out.update({f"dx{i + 1}": dx, f"f{i + 1}": f, f"spin{i + 1}": omega_n})
+            conds.update({f"tip{i + 1}.dx": dx, f"tip{i + 1}.dxd": dxd, f"tip{i + 1}.slip_Y": rows[0, :] @ nu,
+                          f"tip{i + 1}.slip_Z": rows[1, :] @ nu})
+            contact.append((n, rho, cpt))
         # --- the saddle-point system
         H = ca.SX.zeros(nq + 6, nq + 6)
         bias = ca.SX.zeros(nq + 6, 1)
@@ -283,6 +289,8 @@ class Grasp3D:
         qdot, xdot, Rdot, estdot = kin_rate(Xm)
         Xdot = ca.vertcat(qdot, nu_dot[0:5], xdot, Rdot, nu_dot[5:8], nu_dot[8:11], estdot)
         out.update(slip=s, R_drift=ca.norm_fro(R.T @ R - ca.DM.eye(3)))
+        lam_s = ca.SX.sym("lam", 4)                              # (lambdaY1, lambdaZ1, lambdaY2, lambdaZ2)
+        out.update(self._analysis(fing, contact, diff, kf, x, R, M_hat, N_hat, N_hat0, out, lam_s))
         # the closed-loop energy of eq. (30), W: kinetic + tips + law's potential (+ plate height term)
         K = 0.5 * ca.dot(nu, H @ nu)
         Wtip = sum(P.k[i] * ca.fmax(out[f"dx{i + 1}"], 0) ** 3 / 3 for i in range(2))
@@ -292,16 +300,47 @@ class Grasp3D:
         out["W"] = K + Wtip + V
         self.Xm, self.ode = Xm, Xdot
         self.constraint_matrix = ca.Function("G", [X], [G])    # slip = G nu, nu = (q_1', q_2', v, w)
+        self.condition_names = sorted(conds)                    # what initial: conditions may name
+        c_expr = ca.vertcat(*[conds[k] for k in self.condition_names])
+        self.conditions = ca.Function("conditions", [X], [c_expr, ca.jacobian(c_expr, X)])
         self.rhs = ca.Function("rhs", [Xm], [Xdot])
         self.accelerations = ca.Function("accelerations", [Xm], [nu_dot, lam])
         names = sorted(out)
-        sx_out = ca.Function("sx_outputs", [X], [ca.vertcat(*[ca.vec(out[k]) for k in names])])
-        self.output_names = names + ["muY1", "muZ1", "muY2", "muZ2"]
-        self.outputs = ca.Function("outputs", [Xm], [ca.vertcat(sx_out(Xm), lam)])
-        self._sizes = [out[k].numel() for k in names] + [1] * 4
+        sx_out = ca.Function("sx_outputs", [X, lam_s], [ca.vertcat(*[ca.vec(out[k]) for k in names])])
+        self.output_names = names
+        self.outputs = ca.Function("outputs", [Xm], [sx_out(Xm, lam)])
+        self._sizes = [out[k].numel() for k in names]
+
+    def _analysis(self, fing, contact, diff, kf, x, R, M_hat, N_hat, N_hat0, out, lam):
+        """The analysis quantities of docs/derivation-3d.md sec. 5 (and sec. 1's angles), from this
+        model's own terms: B_i = (-1)^i k_f d - (M g/2) e_y is the force the law balances at tip i;
+        the Deltas are the contact forces' (and estimators') deviations from balancing it."""
+        P = self.par
+        tY, tZ = R[:, 1], R[:, 2]
+        S = ca.SX.zeros(3)
+        res = {}
+        for i, (n, rho, cpt) in enumerate(contact):
+            k = i + 1
+            B = (-1) ** k * kf * diff - P.M * P.g / 2 * E_Y
+            lamY, lamZ = lam[2 * i], lam[2 * i + 1]                # F_i . t_Y, F_i . t_Z
+            f = out[f"f{k}"]
+            nxB = ca.cross(n, B)
+            res.update({f"lambdaY{k}": lamY, f"lambdaZ{k}": lamZ, f"delta_f{k}": f + ca.dot(B, n),
+                        f"delta_lambdaY{k}": lamY + ca.dot(B, tY), f"delta_lambdaZ{k}": lamZ + ca.dot(B, tZ),
+                        f"delta_N{k}": N_hat[i] + P.fingers[i].handedness * rho / P.r[i] * ca.dot(fing[i]["nu"], nxB),
+                        f"friction_ratio{k}": ca.if_else(f > 0, ca.sqrt(lamY ** 2 + lamZ ** 2) / f, np.nan)})
+            if P.fingers[i].base_joint:
+                res["delta_N0"] = N_hat0 - rho / P.r[i] * ca.dot(E_Y, nxB)
+            S = S + ca.cross(cpt - x, B)
+        S = R.T @ S                                                # in the plate's axes
+        res.update(delta_M=M_hat - P.M, S_X=S[0], S_Y=S[1], S_Z=S[2],
+                   # R = rot_y(psi) rot_z(-theta) rot_x(phi): X = R e_x = (c_psi c_th, -s_th, -s_psi c_th),
+                   # and row 2 of R is (-s_th, c_th c_phi, -c_th s_phi)
+                   theta=ca.asin(-R[1, 0]), psi=ca.atan2(-R[2, 0], R[0, 0]), phi=ca.atan2(-R[1, 2], R[1, 1]))
+        return res
 
     def evaluate(self, X) -> dict:
-        """The named outputs (f1, f2, dx1, dx2, muY1, ..., W, R_drift) at one state."""
+        """The named outputs (f1, dx1, lambdaY1, ..., delta_f1, ..., S_Y, theta, ..., W, R_drift) at one state."""
         vals = np.array(self.outputs(X)).ravel()
         res, k = {}, 0
         for name, size in zip(self.output_names, self._sizes):

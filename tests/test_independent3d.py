@@ -1,58 +1,99 @@
 """blindgrasp's 3-D grasp (scenarios/paper_3d.yaml, paper_3d_card.yaml) against an independent model
-(tests/independent3d.py).
+(tests/independent3d.py) that reads the scenario files itself (tests/independent3d_scenario.py).
 
-The independent model shares only conventions and the scenario's choices (gravity compensation,
-viscous spin c_spin = c, Baumgarte alpha); it is Newton-Euler/Kane instead of Lagrange, an ODE from
-one saddle-point system instead of the flattened DAE, a rotation matrix instead of the quaternion,
-estimators integrated (eq. 53) instead of closed form, CVODES instead of IDAS (docstring there).
+The independent model shares only conventions and the scenario format; it is Newton-Euler/Kane
+instead of Lagrange, an ODE from one saddle-point system instead of the flattened DAE, a rotation
+matrix instead of the quaternion, estimators integrated (eq. 53) instead of closed form, CVODES
+instead of IDAS (docstring there). Its parameters come from PyYAML and its own defaults, its initial
+state from its own root finding, its analysis columns (the Deltas of eq. 51, S, the angles, |lambda|/f)
+from its own terms: nothing of blindgrasp's pipeline is shared. Compared:
 
-* trajectories: from blindgrasp's consistent initial state (tips just touching, the plate yawed
-  10 deg, so it moves out of the plane: q_20, z, lambda_Z != 0), over 1 s, joint angles, plate
-  position and rotation, normal forces and the four rolling multipliers agree to the bounds below;
-* right-hand side: at random states off the trajectory (perturbed poses, tips pressed in,
-  velocities that slip and spin, so the Baumgarte and spin terms act) the accelerations and
-  multipliers agree to round-off;
-* both keep the rolling constraints; the independent model is itself physical: its W (eq. 30)
-  never increases, its R stays a rotation.
+* the reading: parameters equal blindgrasp's (exactly: the same decimals), initial states to the
+  initialisers' tolerance;
+* trajectories over a short horizon of three starts, each out of the vertical plane: paper_3d and the
+  card yawed 10 deg (their scenarios), and the card from a base-joint start (finger 2's plane turned
+  10 deg, the plate not yawed: it turns out of the plane by ~0.4 rad in psi and phi within 0.5 s,
+  spins at ~2 rad/s about the normals and the base joint moves): poses, velocities, estimators,
+  forces, every analysis column, the judgement's minimum normal force and friction ratio;
+* right-hand sides at random states off the trajectories (slip, spin, pressed tips), as run and with
+  spin free and with eq. (52) uncompensated.
 
-Bounds. Both integrators run at reltol 1e-12 (IDAS) / 1e-13 (CVODES) here, tighter than the
-scenario's 1e-10: the comparison is of the models, so the integration error must sit below it.
-The difference shrinks with the tolerances (measured: forces 2.3e-9 N at IDAS 1e-12 / CVODES 1e-12,
-6.2e-10 N at 1e-12 / 1e-13, 8.6e-9 N at 1e-11 / 1e-13): it is integration error, not the models.
-Angles and positions agree to ~1e-13 (bound 1e-11 rad, 1e-12 m). The forces are stiff functions of
-the positions: f = k dx^2 with k = 3e9 N/m^2 and dx ~ 6 um gives df/d(dx) = 2 k dx = 3.6e4 N/m, so
-a 1e-13 m difference in dx is 3.6e-9 N; bound 5e-9 N (5e-8 of f_d = 0.1 N), measured 6e-10 N.
-The softened card (k = 1e5) is far less stiff: there everything agrees to ~1e-12 or better.
+Bounds: from the integration tolerances, not from measured round-off. Both integrators run at
+RELTOL (IDAS) and RELTOL/10 (CVODES), abstol 100 times below, tighter than the scenarios' 1e-10 so
+that what is compared is the models. A BDF code at relative tolerance eps keeps its global error
+near eps times each quantity's scale times an error growth over the horizon, so every bound is
+GROWTH * RELTOL * scale: scales 1 rad for angles and R, 0.1 m for positions and gaps, 1 kg or 1 N
+for the estimators; rates carry the contact oscillation omega = sqrt(2 k dx / M) (2.3e3 rad/s for
+paper_3d), so their scale is omega times the poses'; forces are stiff functions of the gaps,
+df = 2 k dx d(dx) with 2 k dx = 2 sqrt(k f) (3.5e4 N/m for paper_3d's tips at f = 0.1 N), so their
+bound is the gap bound times that slope, and S's the force bound times a lever of 0.1 m.
+Measured (tolerance, not round-off): from reltol 1e-11 to 1e-12 the differences fall by 2-10x, and
+at 1e-12 they are at most 6 eps * scale (the base-joint start's angles; forces at most 0.2 eps *
+slope * 0.1 m). GROWTH = 1000 leaves a factor >= 150 above the worst, where a tolerance-proportional
+error does not go on another machine's round-off; each of the four mutations of issue 13 (link or
+plate inertia axes swapped, spin freed, base inertia x5000) exceeds the bounds by orders of magnitude.
 """
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from blindgrasp.runner import prepare
 from blindgrasp.scenario import Scenario
-from blindgrasp.solver.initialize import algebraic_state, consistent_state
+from blindgrasp.solver.initialize import algebraic_state
 
-from independent3d import Grasp3D, Params, matrix_to_quat, quat_to_matrix
+from independent3d import Params, matrix_to_quat, quat_to_matrix
+from independent3d_scenario import read
 
-SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "paper_3d.yaml"
-HORIZON = 1.0
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+RELTOL = 1e-12                      # IDAS; CVODES at RELTOL / 10, abstol 100 times below each
+GROWTH = 1000.0                     # error growth over the horizon (module docstring)
+TIGHT = {"solver": {"reltol": RELTOL, "abstol": RELTOL / 100, "jit": False}}
+# name -> (scenario, horizon [s], output interval [s], changes to the scenario)
+CASES = {
+    "paper_3d": ("paper_3d.yaml", 0.5, 0.01, {}),
+    "paper_3d_card": ("paper_3d_card.yaml", 1.0, 0.01, {}),
+    "base_joint_start": ("paper_3d_card.yaml", 0.5, 0.005,
+                         {"initial": {"values": {"finger2.q[1]": "10 deg", "object.quat": [1.0, 0.0, 0.0, 0.0]}}}),
+}
 JOINTS = ["finger1.q[1]", "finger1.q[2]", "finger2.q[1]", "finger2.q[2]", "finger2.q[3]"]
 RATES = [n.replace(".q[", ".qd[") for n in JOINTS]
-EST = ["controller.M_hat0", "controller.N_hat0[1]", "controller.N_hat0[2]", "controller.N_hat0[3]"]
+EST = ["controller.M_hat", "controller.N_hat1", "controller.N_hat2", "controller.N_hat0"]
+EST0 = ["controller.M_hat0", "controller.N_hat0[1]", "controller.N_hat0[2]", "controller.N_hat0[3]"]
+DELTAS = ["delta_f1", "delta_f2", "delta_lambdaY1", "delta_lambdaY2", "delta_lambdaZ1", "delta_lambdaZ2",
+          "delta_N1", "delta_N2", "delta_N0", "delta_M"]
+FORCES = ["lambdaY1", "lambdaZ1", "lambdaY2", "lambdaZ2"] + DELTAS[:-1]
+MOMENTS = ["S_X", "S_Y", "S_Z"]
+ANGLES = ["theta", "psi", "phi"]
+
+
+def variant(tmp, base, changes, name):
+    """A scenario file that extends `base` (its own reading follows the `extends:` too)."""
+    path = tmp / f"{name}.yaml"
+    path.write_text(yaml.safe_dump({"extends": str(SCENARIOS / base), **changes}))
+    return path
+
+
+def _deep(a, b):
+    out = copy.deepcopy(a)
+    for k, v in b.items():
+        out[k] = _deep(out.get(k, {}), v) if isinstance(v, dict) else v
+    return out
 
 
 def _vec(d, name, n):
     return [d[f"{name}[{k}]"] for k in range(1, n + 1)]
 
 
-def to_mine(xs: dict, est0) -> np.ndarray:
-    """blindgrasp's state (by name) -> the independent model's (R from the quaternion, estimators)."""
+def to_mine(xs: dict) -> np.ndarray:
+    """blindgrasp's state and estimators (by name) -> the independent model's (R from the quaternion)."""
     R = quat_to_matrix(_vec(xs, "object.quat", 4))
     return np.r_[[xs[n] for n in JOINTS], [xs[n] for n in RATES], _vec(xs, "object.x", 3), R.T.ravel(),
-                 _vec(xs, "object.v", 3), _vec(xs, "object.w", 3), est0]
+                 _vec(xs, "object.v", 3), _vec(xs, "object.w", 3), [xs[n] for n in EST]]
 
 
 def to_ours(X: np.ndarray, names) -> np.ndarray:
@@ -69,156 +110,238 @@ def to_ours(X: np.ndarray, names) -> np.ndarray:
 
 
 @pytest.fixture(scope="module")
-def setup():
-    return build()
+def files(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("independent3d")
+    return {name: variant(tmp, base, _deep({**TIGHT, "simulation": {"stop_time": T, "output_interval": dt}},
+                                           changes), name)
+            for name, (base, T, dt, changes) in CASES.items()}
 
 
-@pytest.fixture(scope="module")
-def base_runs(setup):
-    return simulate_both(setup)
-
-
-@pytest.fixture(scope="module", params=["paper_3d", "paper_3d_card"])
-def runs(request, base_runs):
-    """paper_3d (Tables III-IV: k = 3e9, the 5 mm plate), and the card with Tables V-VI (k = 1e5,
-    1 mm, f_d = 0.01 N: other geometry, contacts and gains); the f_d of each with its columns."""
-    if request.param == "paper_3d":
-        return base_runs
-    return simulate_both(build(SCENARIO.with_name(f"{request.param}.yaml")))
-
-
-def build(path=SCENARIO, overrides=()):
-    """(prepared paper_3d over HORIZON, the independent model, blindgrasp's x0 by name, its p, the
-    initial estimates)."""
-    scenario = Scenario.load(path, overrides=[f"simulation.stop_time={HORIZON}", "simulation.output_interval=0.02",
-                                              "solver.reltol=1e-12", "solver.abstol=1e-14", "solver.jit=false",
-                                              *overrides])
-    prepared = prepare(scenario)
-    flat = prepared.flat
-    x0, _, p = consistent_state(flat, flat.p_vector(None), prepared.problem.initial)
-    values = dict(zip(flat.p_names, p))
-    model = Grasp3D(Params.from_values(values, prepared.system.components["controller"].gravity_compensation))
-    return prepared, model, dict(zip(flat.x_names, x0)), p, [values[n] for n in EST]
-
-
-def simulate_both(setup):
-    """(blindgrasp's result columns, the independent model's states and named outputs on that grid)."""
-    prepared, model, xs0, _, est0 = setup
+@pytest.fixture(scope="module", params=list(CASES))
+def runs(request, files):
+    """blindgrasp's run and the independent model's, each from its own reading of the same file."""
+    path = files[request.param]
+    prepared = prepare(Scenario.load(path))
     ours = prepared.simulate()
     assert ours.ok, ours.message
-    X = model.simulate(to_mine(xs0, est0), ours.time, reltol=1e-13, abstol=1e-15)
+    doc, model, X0, grid = read(path)
+    X = model.simulate(X0, grid, reltol=RELTOL / 10, abstol=RELTOL / 1000)
     mine = [model.evaluate(x) for x in X]
-    return ours.columns, X, {"f_d": model.par.f_d, **{k: np.array([m[k] for m in mine]) for k in mine[0]}}
+    m = {k: np.array([e[k] for e in mine]) for k in mine[0]}
+    return dict(name=request.param, prepared=prepared, c=ours.columns, time=ours.time, grid=grid, X=X, m=m,
+                model=model, X0=X0)
 
 
 def _diff(a, b):
     return float(np.max(np.abs(np.asarray(a) - np.asarray(b))))
 
 
-def test_scenario_is_the_model_s_scenario(setup):
-    """The independent model reads the choices it hard-codes from the scenario: gravity compensated,
-    viscous spin with c_spin = c, finger 2 the one with the base joint (else the comparison is moot)."""
-    prepared = setup[0]
+def _bound(scale):
+    return GROWTH * RELTOL * scale
+
+
+def _f_slope(par):
+    """df/d(dx) = 2 k dx at the larger of f_d and the weight, per tip: a gap error's force error."""
+    f = max(par.f_d, par.M * par.g)
+    return max(2 * np.sqrt(k * f) for k in par.k)
+
+
+def test_the_reading_gives_blindgrasp_s_parameters(runs):
+    """Every number of the independent model, read from the file, equals blindgrasp's resolved value
+    of the same name, and the structural choices match (the same decimals parse to the same floats)."""
+    prepared = runs["prepared"]
+    flat = prepared.flat
+    values = dict(zip(flat.p_names, flat.p_vector(None)))
     comps = prepared.system.components
-    assert comps["controller"].gravity_compensation is True
-    assert comps["tip1"].spin == comps["tip2"].spin == "viscous"
-    assert comps["finger2"].geometry.base_joint and not comps["finger1"].geometry.base_joint
-    assert (comps["finger1"].geometry.handedness, comps["finger2"].geometry.handedness) == (1, -1)
+    theirs = Params.from_values(values, comps["controller"].gravity_compensation)
+    assert runs["model"].par == theirs
+    assert [comps[f"tip{i}"].spin for i in (1, 2)] == ["viscous", "viscous"] and theirs.c_spin == theirs.c
+
+
+def test_initial_states_agree(runs):
+    """The independent root finding (scipy, its own contact geometry) and blindgrasp's initialiser
+    give the same consistent start: the tips just touching (dx = 0 in both), the free states equal to
+    what blindgrasp's Newton tolerance allows (its residual 1e-12 m through the conditions'
+    Jacobian), every given state exactly."""
+    c, model, X0 = runs["c"], runs["model"], runs["X0"]
+    Xb = to_mine({k: v[0] for k, v in c.items()})
+    assert abs(c["tip1.dx"][0]) < 1e-12 and abs(c["tip2.dx"][0]) < 1e-12
+    res = np.array(model.conditions(X0)[0]).ravel()
+    assert np.max(np.abs(res)) < 1e-15
+    free = [10, 4]                                               # object.x[1], finger2.q[3]
+    J = np.array(model.conditions(X0)[1])[[model.condition_names.index(f"tip{i}.dx") for i in (1, 2)]][:, free]
+    allowed = 1e-12 * np.abs(np.linalg.inv(J)).sum(axis=1)
+    assert np.all(np.abs(X0[free] - Xb[free]) <= allowed), (X0[free] - Xb[free], allowed)
+    rest = np.setdiff1d(np.arange(len(X0)), free + list(range(13, 22)))
+    assert np.array_equal(X0[rest], Xb[rest])
+    assert _diff(X0[13:22], Xb[13:22]) < 1e-15                # R of the same normalised quaternion
+    assert np.allclose(runs["time"], runs["grid"], rtol=0, atol=1e-12)
 
 
 def test_the_start_moves_out_of_the_plane(runs):
-    """What is compared is 3-D: the base joint turns, the plate leaves z = 0, lambda_Z carries force,
-    and both tips stay pressed (f > 0 after t = 0) in both models."""
-    c, X, m = runs
-    f_d = m["f_d"]
-    assert np.max(np.abs(c["finger2.q[1]"])) > 1e-3                   # q_20 [rad]
-    assert np.max(np.abs(c["object.x[3]"])) > 1e-5                    # z of the mass centre [m]
-    assert np.max(np.abs(c["tip1.lambda[2]"])) > 0.5 * f_d            # lambda_Z1 [N]
+    """What is compared is 3-D: the base joint turns, the plate leaves z = 0 and turns out of the
+    plane, lambda_Z carries force, the tips spin about the normals, and both tips stay pressed
+    (f > 0 after t = 0) in both models; the base-joint start most of all."""
+    c, m, name = runs["c"], runs["m"], runs["name"]
+    f_d = runs["model"].par.f_d
+    assert np.ptp(c["finger2.q[1]"]) > 1e-3                    # q_20 [rad]
+    assert np.ptp(c["object.x[3]"]) > 1e-5                     # z of the mass centre [m]
+    assert np.max(np.abs(c["lambdaZ1"])) > 0.5 * f_d
+    assert np.max(np.abs(c["tip1.spin"])) > 0.05               # [rad/s]
+    if name == "base_joint_start":
+        assert min(np.ptp(c["psi"]), np.ptp(c["phi"])) > 0.3 and np.ptp(c["object.x[3]"]) > 1e-3
+        assert np.max(np.abs(c["tip1.spin"])) > 1.0
     for i in (1, 2):
         for f in (c[f"tip{i}.f"], m[f"f{i}"]):
-            assert np.min(f[1:]) > 0 and np.max(f) > 0.3 * f_d
+            assert np.min(f[1:]) > 0
 
 
 def test_poses_agree(runs):
-    """Joint angles to 1e-11 rad, plate position to 1e-12 m, its rotation matrix to 1e-11."""
-    c, X, _ = runs
+    """Joint angles and the plate's rotation matrix (scale 1 rad), its position (scale 0.1 m)."""
+    c, X = runs["c"], runs["X"]
     for k, name in enumerate(JOINTS):
-        assert _diff(X[:, k], c[name]) < 1e-11, name
+        assert _diff(X[:, k], c[name]) < _bound(1.0), name
     for k in range(3):
-        assert _diff(X[:, 10 + k], c[f"object.x[{k + 1}]"]) < 1e-12, f"object.x[{k + 1}]"
+        assert _diff(X[:, 10 + k], c[f"object.x[{k + 1}]"]) < _bound(0.1), f"object.x[{k + 1}]"
     for k in range(9):        # column-stacked in both
-        assert _diff(X[:, 13 + k], c[f"object.R[{k + 1}]"]) < 1e-11, f"object.R[{k + 1}]"
+        assert _diff(X[:, 13 + k], c[f"object.R[{k + 1}]"]) < _bound(1.0), f"object.R[{k + 1}]"
+
+
+def _omega(par):
+    """The fastest contact oscillation [rad/s]: the plate on the tips' stiffness 2 k dx."""
+    return np.sqrt(_f_slope(par) / par.M)
 
 
 def test_velocities_and_estimators_agree(runs):
-    """Joint rates, plate velocities to 1e-8 (they carry the 370 Hz contact oscillation, so they
-    are 1/omega less smooth than the poses); the integrated estimators (eq. 53, 54, 56) equal
-    blindgrasp's closed forms to 1e-10."""
-    c, X, _ = runs
+    """Joint rates, plate velocities (scale: omega times the poses', the contact oscillation); the
+    integrated estimators (eq. 53, 54, 56) equal blindgrasp's closed forms (scale 1 N, 1 kg)."""
+    c, X, par = runs["c"], runs["X"], runs["model"].par
+    w = _omega(par)
     for k, name in enumerate(RATES):
-        assert _diff(X[:, 5 + k], c[name]) < 1e-8, name
+        assert _diff(X[:, 5 + k], c[name]) < _bound(w), name
     for k in range(3):
-        assert _diff(X[:, 22 + k], c[f"object.v[{k + 1}]"]) < 1e-9, f"object.v[{k + 1}]"
-        assert _diff(X[:, 25 + k], c[f"object.w[{k + 1}]"]) < 1e-8, f"object.w[{k + 1}]"
-    for k, name in enumerate(("M_hat", "N_hat1", "N_hat2", "N_hat0")):
-        assert _diff(X[:, 28 + k], c[f"controller.{name}"]) < 1e-10, name
+        assert _diff(X[:, 22 + k], c[f"object.v[{k + 1}]"]) < _bound(0.1 * w), f"object.v[{k + 1}]"
+        assert _diff(X[:, 25 + k], c[f"object.w[{k + 1}]"]) < _bound(w), f"object.w[{k + 1}]"
+    for k, name in enumerate(EST):
+        assert _diff(X[:, 28 + k], c[name]) < _bound(1.0), name
+
+
+def _force_bound(par):
+    """A gap error of the position bound (0.1 m scale) through df/d(dx)."""
+    return _bound(0.1) * _f_slope(par)
 
 
 def test_forces_agree(runs):
-    """Normal forces and the rolling multipliers to 5e-9 N. Face 1's surface frame has Y = -t_Y, so
-    its lambda_Y is minus the force along the plate's t_Y (the independent model's mu_Y1)."""
-    c, _, m = runs
-    pairs = {"tip1.f": m["f1"], "tip2.f": m["f2"], "tip1.lambda[1]": -m["muY1"], "tip1.lambda[2]": m["muZ1"],
-             "tip2.lambda[1]": m["muY2"], "tip2.lambda[2]": m["muZ2"]}
+    """Normal forces, the rolling multipliers (lambda_Yi = F_i . t_Y, lambda_Zi = F_i . t_Z on both
+    faces) and the gaps."""
+    c, m, par = runs["c"], runs["m"], runs["model"].par
+    fb = _force_bound(par)
+    for i in (1, 2):
+        assert _diff(m[f"f{i}"][1:], c[f"f{i}"][1:]) < fb, f"f{i}"
+        assert _diff(m[f"dx{i}"], c[f"tip{i}.dx"]) < _bound(0.1), f"dx{i}"
+        for axis in "YZ":
+            assert _diff(m[f"lambda{axis}{i}"][1:], c[f"lambda{axis}{i}"][1:]) < fb, f"lambda{axis}{i}"
+
+
+def test_analysis_columns_agree(runs):
+    """The Deltas of eq. (51), S in the plate's axes, the orientation angles, each from the
+    independent model's own formulas (docs/derivation-3d.md sec. 1, 5), against blindgrasp's columns:
+    forces to the force bound, Delta M to the estimators', S to the force bound times the lever
+    (0.1 m), the angles to the poses'."""
+    c, m, par = runs["c"], runs["m"], runs["model"].par
+    fb = _force_bound(par)
+    for name in FORCES:
+        assert _diff(m[name][1:], c[name][1:]) < fb, name
+    assert _diff(m["delta_M"], c["delta_M"]) < _bound(1.0)
+    for name in MOMENTS:
+        assert _diff(m[name], c[name]) < 0.1 * fb, name
+    for name in ANGLES:
+        assert _diff(m[name], c[name]) < _bound(1.0), name
+    pairs = {"pair_f": m["delta_f1"] - m["delta_f2"], "pair_lambdaY": m["delta_lambdaY1"] + m["delta_lambdaY2"],
+             "pair_lambdaZ": m["delta_lambdaZ1"] + m["delta_lambdaZ2"]}
     for name, mine in pairs.items():
-        assert _diff(mine[1:], c[name][1:]) < 5e-9, name
-    assert _diff(m["dx1"], c["tip1.dx"]) < 1e-13 and _diff(m["dx2"], c["tip2.dx"]) < 1e-13
+        assert _diff(mine[1:], c[name][1:]) < 2 * fb, name
+
+
+def test_the_angles_are_the_documented_ones(runs):
+    """The independent angles rebuild R = rot_y(psi) rot_z(-theta) rot_x(phi) at every sample
+    (docs/derivation-3d.md sec. 1), so comparing them compares the definition, not one formula."""
+    X, m = runs["X"], runs["m"]
+    for k in range(0, len(X), 10):
+        th, ps, ph = (m[a][k] for a in ANGLES)
+        ry = np.array([[np.cos(ps), 0, np.sin(ps)], [0, 1, 0], [-np.sin(ps), 0, np.cos(ps)]])
+        rz = np.array([[np.cos(th), np.sin(th), 0], [-np.sin(th), np.cos(th), 0], [0, 0, 1]])
+        rx = np.array([[1, 0, 0], [0, np.cos(ph), -np.sin(ph)], [0, np.sin(ph), np.cos(ph)]])
+        assert _diff(ry @ rz @ rx, X[k, 13:22].reshape(3, 3).T) < 1e-12
+
+
+def test_judgement_columns_agree(runs):
+    """What the judgement reads: the minimum normal force over t > 0 (contact kept) and the friction
+    ratio |lambda|/f (friction_exceeded), the latter where f > f_d/10, to its error through the force
+    bound: d(|lambda|/f) <= fb (1 + |lambda|/f) / f."""
+    c, m, par = runs["c"], runs["m"], runs["model"].par
+    fb = _force_bound(par)
+    for i in (1, 2):
+        assert abs(np.min(m[f"f{i}"][1:]) - np.min(c[f"f{i}"][1:])) < fb
+        f, ratio = m[f"f{i}"], m[f"friction_ratio{i}"]
+        on = f > 0.1 * par.f_d
+        assert on.sum() > len(f) / 2
+        err = np.abs(ratio[on] - c[f"friction_ratio{i}"][on])
+        assert np.all(err < fb * (1 + ratio[on]) / f[on]), f"friction_ratio{i}"
 
 
 def test_both_keep_the_constraints_and_the_independent_model_is_passive(runs):
-    """The rolling constraints hold in both models (slip velocities below 1e-12 m/s: measured 2e-14
-    here, 6e-16 in the independent model); W of eq. (30) (kinetic + tips + the law's potential, the
-    fingers' weight compensated) never increases over a sample, and falls; R stays orthonormal to
-    1e-12 without correction."""
-    c, _, m = runs
+    """The rolling constraints hold in both models (slip velocities to the tolerance at a velocity
+    scale of 0.01 m/s); W of eq. (30) (kinetic + tips + the law's potential, the fingers' weight
+    compensated) never increases over a sample beyond the integration error, and falls; R stays
+    orthonormal without correction (to the tolerance)."""
+    c, m = runs["c"], runs["m"]
     for name in ("tip1.slip[1]", "tip1.slip[2]", "tip2.slip[1]", "tip2.slip[2]"):
-        assert np.max(np.abs(c[name])) < 1e-12, name
-    assert np.max(np.abs(m["slip"])) < 1e-12
+        assert np.max(np.abs(c[name])) < _bound(0.01), name
+    assert np.max(np.abs(m["slip"])) < _bound(0.01)
     W = m["W"]
-    assert np.all(np.diff(W) <= 1e-12 * W[0]) and W[-1] < W[0] - 1e-6
-    assert np.max(m["R_drift"]) < 1e-12
+    assert np.all(np.diff(W) <= _bound(W[0])) and W[-1] < W[0] - 1e-3 * abs(W[0])
+    assert np.max(m["R_drift"]) < _bound(1.0)
 
 
-@pytest.mark.parametrize("variant", [(), ("components.tip1.spin=free", "components.tip2.spin=free"),
-                                     ("components.controller.gravity_compensation=false",)],
-                         ids=["as_scenario", "spin_free", "uncompensated"])
-def test_right_hand_sides_agree_at_random_states(base_runs, variant):
+RHS_VARIANTS = {"as_scenario": {},
+                "spin_free": {"components": {"tip1": {"spin": "free"}, "tip2": {"spin": "free"}}},
+                "uncompensated": {"components": {"controller": {"gravity_compensation": False}}}}
+
+
+@pytest.mark.parametrize("variant_name", list(RHS_VARIANTS))
+def test_right_hand_sides_agree_at_random_states(files, variant_name):
     """At states off the trajectory (poses turned by up to ~0.05 rad, both tips pressed in by 2-10 um,
     random velocities that slip and spin, and once velocities that roll) blindgrasp's slip velocities
     equal the independent model's G nu, and its accelerations and multipliers (its algebraic
     variables, solved from its DAE) equal the independent model's to 1e-9 of their size: a
     discrepancy in any term (Coriolis, gyroscopic, Baumgarte, spin, law) would show here (measured
     3e-11 and 1e-12; with the spin moment dropped from one model 2.4e-7, without Baumgarte 0.35, the
-    base body's inertia doubled 1.3e-2). Also with spin free and with eq. (52) uncompensated."""
-    prepared, model, _, p, est0 = build(overrides=variant)
-    assert model.par.gravity_compensation == prepared.system.components["controller"].gravity_compensation
-    _, X, _ = base_runs
+    base body's inertia doubled 1.3e-2). Also with spin free and with eq. (52) uncompensated; each
+    model reads the variant's file itself."""
+    path = variant(files["paper_3d"].parent, "paper_3d.yaml", _deep(TIGHT, RHS_VARIANTS[variant_name]),
+                   f"rhs_{variant_name}")
+    prepared = prepare(Scenario.load(path))
+    _, model, X0, _ = read(path)
     flat = prepared.flat
+    p = flat.p_vector(None)
+    assert model.par == Params.from_values(dict(zip(flat.p_names, p)),
+                                           prepared.system.components["controller"].gravity_compensation)
     rng = np.random.default_rng(8)
     slip = flat.function("slip", [flat.expr(f"tip{i}.slip[{j}]") for i in (1, 2) for j in (1, 2)])
-    for k in (10, 25, 40):
-        Xr = X[k].copy()
+    for k in range(3):                   # three states around paper_3d's start
+        Xr = X0.copy()
         Xr[0:5] += rng.normal(0, 0.05, 5)                                   # joints
         ax = rng.normal(0, 0.05, 3)                                         # plate turned by ax
         Xr[13:22] = (_rotation(ax) @ Xr[13:22].reshape(3, 3).T).T.ravel()
         Xr[5:10] = rng.normal(0, 0.5, 5)
         Xr[22:25] = rng.normal(0, 0.02, 3)
         Xr[25:28] = rng.normal(0, 0.5, 3)
-        Xr[28:32] = rng.normal(0, 0.01, 4) + np.asarray(est0)
+        Xr[28:32] += rng.normal(0, 0.01, 4)
         Xr = _press(model, Xr, rng.uniform(2e-6, 1e-5, 2))
         G = np.array(model.constraint_matrix(Xr))
         nu = np.r_[Xr[5:10], Xr[22:28]]
-        if k == 25:          # one state rolls without slip: nu projected on G's null space
+        if k == 1:           # one state rolls without slip: nu projected on G's null space
             nu -= G.T @ np.linalg.solve(G @ G.T, G @ nu)
             Xr[5:10], Xr[22:28] = nu[:5], nu[5:]
         xo = to_ours(Xr, flat.x_names)
@@ -249,16 +372,13 @@ def _press(model, X, dx_target):
     independent model's own contact geometry)."""
     X = X.copy()
     idx = [10, 4]
+    rows = [model.condition_names.index(f"tip{i}.dx") for i in (1, 2)]
     for _ in range(30):
-        r = np.array([model.evaluate(X)[f"dx{i}"] for i in (1, 2)]) - dx_target
+        res, jac = (np.array(v) for v in model.conditions(X))
+        r = res.ravel()[rows] - dx_target
         if np.max(np.abs(r)) < 1e-16:
             break
-        J = np.empty((2, 2))
-        for j, k in enumerate(idx):
-            Xp = X.copy()
-            Xp[k] += 1e-7
-            J[:, j] = (np.array([model.evaluate(Xp)[f"dx{i}"] for i in (1, 2)]) - dx_target - r) / 1e-7
-        X[idx] -= np.linalg.solve(J, r)
+        X[idx] -= np.linalg.solve(jac[rows][:, idx], r)
     assert np.max(np.abs(r)) < 1e-15
     return X
 
@@ -273,6 +393,6 @@ def _captured_for(flat, p, X):
                    "controller.finger2.q0[2]", "controller.finger2.q0[3]"], X[0:5]))
     for name, v in q0.items():
         p[names.index(name)] = v
-    for name, v in zip(EST, X[28:32]):
+    for name, v in zip(EST0, X[28:32]):
         p[names.index(name)] = v
     return p
