@@ -1,9 +1,10 @@
 """An independent model of the 3-D blind grasp (Sec. VI, issue 8), to check blindgrasp's from outside.
 
-Written from the paper and the physics; it imports nothing from blindgrasp, and reads its parameters
-and initial state from the scenario file itself (tests/independent3d_scenario.py). It shares only the conventions (x right, y down, z =
-x cross y; a joint angle 0 hangs the link down; finger 2 mirrors the planar joints, handedness -1;
-link frames R_j = rot_y(q_0) rot_z(-phi_j)) and the modelling choices of scenarios/paper_3d.yaml.
+Written from the paper and the physics; it imports nothing from blindgrasp and reads its parameters
+and initial state from the scenario file itself (tests/independent3d_scenario.py). It shares only
+the conventions (x right, y down, z = x cross y; a joint angle 0 hangs the link down; finger 2
+mirrors the planar joints, handedness -1; link frames R_j = rot_y(q_0) rot_z(-phi_j)) and the
+modelling choices of scenarios/paper_3d.yaml.
 Where blindgrasp's model could be wrong in a way a rewrite would notice, this one goes another way:
 
   blindgrasp (components/)                      here

@@ -130,9 +130,11 @@ def _finger(f: dict, where: str, base_joint: bool) -> Finger:
     inertias = f["inertias"]
     if not (isinstance(inertias, list) and len(inertias) == 2):
         raise ScenarioReadError(f"{where}.inertias: expected one (I_X, I_Y, I_Z) per link")
-    return Finger(lengths=numbers(f["lengths"], 2, f"{where}.lengths"), masses=numbers(f["masses"], 2, f"{where}.masses"),
+    return Finger(lengths=numbers(f["lengths"], 2, f"{where}.lengths"),
+                  masses=numbers(f["masses"], 2, f"{where}.masses"),
                   inertias=[numbers(I, 3, f"{where}.inertias[{j + 1}]") for j, I in enumerate(inertias)],
-                  com=numbers(f.get("com", 0.5), 2, f"{where}.com"), base=numbers(f.get("base", 0.0), 3, f"{where}.base"),
+                  com=numbers(f.get("com", 0.5), 2, f"{where}.com"),
+                  base=numbers(f.get("base", 0.0), 3, f"{where}.base"),
                   handedness=int(number(f.get("handedness", 1), f"{where}.handedness")), base_joint=base_joint,
                   base_inertia=number(f.get("base_inertia", 0.0), f"{where}.base_inertia"))
 

@@ -87,7 +87,11 @@ def planar_pair():
 
 def test_planar_motion_reproduces_the_2d_model(planar_pair):
     """Joint angles, plate pose, contact forces and every Delta of the 3-D model with all motion in
-    the vertical plane equal the 2-D model's (solver/diagnostics.py) over 1 s, to 1e-8."""
+    the vertical plane equal the 2-D model's (solver/diagnostics.py) over 1 s, to 1e-8. In the plane
+    the links' I_X, I_Y, the plate's I_X, I_Y, the spin law and the base inertia never act, so this
+    cannot see them; tests/test_independent3d.py checks the out-of-plane coupling (a swap of those
+    axes, spin freed or the base inertia x5000 fail it by orders of magnitude, docs/derivation-3d.md
+    sec. 9)."""
     r2, r3 = planar_pair
     assert r2.status == r3.status == "ok"
     assert np.array_equal(r2.time, r3.time)

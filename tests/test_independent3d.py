@@ -47,7 +47,7 @@ from blindgrasp.scenario import Scenario
 from blindgrasp.solver.initialize import algebraic_state
 
 from independent3d import Params, matrix_to_quat, quat_to_matrix
-from independent3d_scenario import read
+from independent3d_scenario import ScenarioReadError, read
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 RELTOL = 1e-12                      # IDAS; CVODES at RELTOL / 10, abstol 100 times below each
@@ -123,17 +123,21 @@ def runs(request, files):
     path = files[request.param]
     prepared = prepare(Scenario.load(path))
     ours = prepared.simulate()
-    assert ours.ok, ours.message
     doc, model, X0, grid = read(path)
-    X = model.simulate(X0, grid, reltol=RELTOL / 10, abstol=RELTOL / 1000)
+    X = model.simulate(X0, grid, reltol=RELTOL / 10, abstol=RELTOL / 1000)[:len(ours.time)]   # (if it stopped)
     mine = [model.evaluate(x) for x in X]
     m = {k: np.array([e[k] for e in mine]) for k in mine[0]}
-    return dict(name=request.param, prepared=prepared, c=ours.columns, time=ours.time, grid=grid, X=X, m=m,
-                model=model, X0=X0)
+    return dict(name=request.param, prepared=prepared, ours=ours, c=ours.columns, time=ours.time, grid=grid, X=X,
+                m=m, model=model, X0=X0)
 
 
 def _diff(a, b):
     return float(np.max(np.abs(np.asarray(a) - np.asarray(b))))
+
+
+def _agree(mine, theirs, bound, name):
+    err = _diff(mine, theirs)
+    assert err < bound, f"{name}: the models differ by {err:.3g} (bound {bound:.3g}, {err / bound:.3g} times it)"
 
 
 def _bound(scale):
@@ -158,6 +162,20 @@ def test_the_reading_gives_blindgrasp_s_parameters(runs):
     assert [comps[f"tip{i}"].spin for i in (1, 2)] == ["viscous", "viscous"] and theirs.c_spin == theirs.c
 
 
+@pytest.mark.parametrize("changes, message", [
+    ({"components": {"tip2": {"spin": "locked"}}}, r"components.tip2.spin: .*viscous or free, got 'locked'"),
+    ({"components": {"tip1": {"law": "hertz"}}}, r"components.tip1.law: .*law paper only"),
+    ({"components": {"controller": {"radii": [0.01, 0.01]}}}, r"components.controller.radii: .*bound knowledge"),
+    ({"initial": {"values": {"finger3.q[1]": 0.0}}}, r"'finger3.q\[1\]' is not a state the independent model knows"),
+    ({"initial": {"conditions": ["tip1.dx", "tip2.f"]}}, r"initial.conditions: \['tip2.f'\] not among"),
+])
+def test_the_reader_refuses_what_the_model_does_not_have(files, changes, message):
+    """A scenario the independent model cannot represent is refused by name, never read approximately."""
+    path = variant(files["paper_3d"].parent, "paper_3d.yaml", changes, "refused")
+    with pytest.raises(ScenarioReadError, match=message):
+        read(path)
+
+
 def test_initial_states_agree(runs):
     """The independent root finding (scipy, its own contact geometry) and blindgrasp's initialiser
     give the same consistent start: the tips just touching (dx = 0 in both), the free states equal to
@@ -175,14 +193,15 @@ def test_initial_states_agree(runs):
     rest = np.setdiff1d(np.arange(len(X0)), free + list(range(13, 22)))
     assert np.array_equal(X0[rest], Xb[rest])
     assert _diff(X0[13:22], Xb[13:22]) < 1e-15                # R of the same normalised quaternion
-    assert np.allclose(runs["time"], runs["grid"], rtol=0, atol=1e-12)
 
 
 def test_the_start_moves_out_of_the_plane(runs):
     """What is compared is 3-D: the base joint turns, the plate leaves z = 0 and turns out of the
     plane, lambda_Z carries force, the tips spin about the normals, and both tips stay pressed
-    (f > 0 after t = 0) in both models; the base-joint start most of all."""
+    (f > 0 after t = 0) in both models over the whole horizon; the base-joint start most of all."""
     c, m, name = runs["c"], runs["m"], runs["name"]
+    assert runs["ours"].ok, runs["ours"].message
+    assert np.allclose(runs["time"], runs["grid"], rtol=0, atol=1e-12)      # the same output instants
     f_d = runs["model"].par.f_d
     assert np.ptp(c["finger2.q[1]"]) > 1e-3                    # q_20 [rad]
     assert np.ptp(c["object.x[3]"]) > 1e-5                     # z of the mass centre [m]
@@ -200,11 +219,11 @@ def test_poses_agree(runs):
     """Joint angles and the plate's rotation matrix (scale 1 rad), its position (scale 0.1 m)."""
     c, X = runs["c"], runs["X"]
     for k, name in enumerate(JOINTS):
-        assert _diff(X[:, k], c[name]) < _bound(1.0), name
+        _agree(X[:, k], c[name], _bound(1.0), name)
     for k in range(3):
-        assert _diff(X[:, 10 + k], c[f"object.x[{k + 1}]"]) < _bound(0.1), f"object.x[{k + 1}]"
+        _agree(X[:, 10 + k], c[f"object.x[{k + 1}]"], _bound(0.1), f"object.x[{k + 1}]")
     for k in range(9):        # column-stacked in both
-        assert _diff(X[:, 13 + k], c[f"object.R[{k + 1}]"]) < _bound(1.0), f"object.R[{k + 1}]"
+        _agree(X[:, 13 + k], c[f"object.R[{k + 1}]"], _bound(1.0), f"object.R[{k + 1}]")
 
 
 def _omega(par):
@@ -218,12 +237,12 @@ def test_velocities_and_estimators_agree(runs):
     c, X, par = runs["c"], runs["X"], runs["model"].par
     w = _omega(par)
     for k, name in enumerate(RATES):
-        assert _diff(X[:, 5 + k], c[name]) < _bound(w), name
+        _agree(X[:, 5 + k], c[name], _bound(w), name)
     for k in range(3):
-        assert _diff(X[:, 22 + k], c[f"object.v[{k + 1}]"]) < _bound(0.1 * w), f"object.v[{k + 1}]"
-        assert _diff(X[:, 25 + k], c[f"object.w[{k + 1}]"]) < _bound(w), f"object.w[{k + 1}]"
+        _agree(X[:, 22 + k], c[f"object.v[{k + 1}]"], _bound(0.1 * w), f"object.v[{k + 1}]")
+        _agree(X[:, 25 + k], c[f"object.w[{k + 1}]"], _bound(w), f"object.w[{k + 1}]")
     for k, name in enumerate(EST):
-        assert _diff(X[:, 28 + k], c[name]) < _bound(1.0), name
+        _agree(X[:, 28 + k], c[name], _bound(1.0), name)
 
 
 def _force_bound(par):
@@ -237,10 +256,10 @@ def test_forces_agree(runs):
     c, m, par = runs["c"], runs["m"], runs["model"].par
     fb = _force_bound(par)
     for i in (1, 2):
-        assert _diff(m[f"f{i}"][1:], c[f"f{i}"][1:]) < fb, f"f{i}"
-        assert _diff(m[f"dx{i}"], c[f"tip{i}.dx"]) < _bound(0.1), f"dx{i}"
+        _agree(m[f"f{i}"][1:], c[f"f{i}"][1:], fb, f"f{i}")
+        _agree(m[f"dx{i}"], c[f"tip{i}.dx"], _bound(0.1), f"dx{i}")
         for axis in "YZ":
-            assert _diff(m[f"lambda{axis}{i}"][1:], c[f"lambda{axis}{i}"][1:]) < fb, f"lambda{axis}{i}"
+            _agree(m[f"lambda{axis}{i}"][1:], c[f"lambda{axis}{i}"][1:], fb, f"lambda{axis}{i}")
 
 
 def test_analysis_columns_agree(runs):
@@ -251,16 +270,16 @@ def test_analysis_columns_agree(runs):
     c, m, par = runs["c"], runs["m"], runs["model"].par
     fb = _force_bound(par)
     for name in FORCES:
-        assert _diff(m[name][1:], c[name][1:]) < fb, name
-    assert _diff(m["delta_M"], c["delta_M"]) < _bound(1.0)
+        _agree(m[name][1:], c[name][1:], fb, name)
+    _agree(m["delta_M"], c["delta_M"], _bound(1.0), "delta_M")
     for name in MOMENTS:
-        assert _diff(m[name], c[name]) < 0.1 * fb, name
+        _agree(m[name], c[name], 0.1 * fb, name)
     for name in ANGLES:
-        assert _diff(m[name], c[name]) < _bound(1.0), name
+        _agree(m[name], c[name], _bound(1.0), name)
     pairs = {"pair_f": m["delta_f1"] - m["delta_f2"], "pair_lambdaY": m["delta_lambdaY1"] + m["delta_lambdaY2"],
              "pair_lambdaZ": m["delta_lambdaZ1"] + m["delta_lambdaZ2"]}
     for name, mine in pairs.items():
-        assert _diff(mine[1:], c[name][1:]) < 2 * fb, name
+        _agree(mine[1:], c[name][1:], 2 * fb, name)
 
 
 def test_the_angles_are_the_documented_ones(runs):
