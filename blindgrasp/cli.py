@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
 
 from . import discover
 
@@ -19,6 +20,15 @@ def user_errors() -> tuple[type[Exception], ...]:
 
 RUN_EPILOG = """exit status: 0 converged; 1 did not settle or needed more friction than mu; 3 contact lost;
 4 solver failure; 2 bad input or usage. DIR/summary.json says why (outcome, reason, figures)."""
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None, _default=warnings.showwarning):
+    """A scenario's warning as one `warning: ...` line on stderr; any other warning as Python shows it."""
+    from blindgrasp.errors import ScenarioWarning
+    if issubclass(category, ScenarioWarning):
+        print(f"warning: {message}", file=sys.stderr)
+    else:
+        _default(message, category, filename, lineno, file, line)
 
 
 def _say(text: str):
@@ -185,6 +195,7 @@ def main(argv=None) -> int:
                  "  blindgrasp stability scenarios/paper_2d.yaml --step 1.4e-3 --algorithm gauss-seidel --at initial")
     discover.add_commands(ap, sub)
     args = ap.parse_args(argv)
+    warnings.showwarning = _show_warning
     try:
         discover.check_output(args)
         return args.func(args)

@@ -7,6 +7,11 @@ class ScenarioError(ValueError):
     """A scenario file is wrong; the message names the file, the key or path, and what was expected."""
 
 
+class ScenarioWarning(UserWarning):
+    """A scenario value is accepted but doubtful (e.g. mu > 10); the message names the file and key.
+    The CLI prints it as one `warning: ...` line on stderr."""
+
+
 def suggest(word, choices) -> str:
     """' (did you mean "x"?)' for the closest of choices, or ''."""
     close = difflib.get_close_matches(str(word), [str(c) for c in choices], n=1, cutoff=0.6)

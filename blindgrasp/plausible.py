@@ -25,8 +25,8 @@ _TIP = {
     "k": (1.0, 1e13, "a tip stiffness"),
     "c": (0.0, 1e9, "a tip viscosity"),
     "alpha": (0.0, 1e6, "a Baumgarte gain"),
-    "mu_s": (0.0, 10.0, "a friction coefficient"),
-    "mu_k": (0.0, 10.0, "a friction coefficient"),
+    "mu_s": (0.0, 1e6, "a friction coefficient"),     # up to 1e6: the mu -> infinity (rolling) limit
+    "mu_k": (0.0, 1e6, "a friction coefficient"),
 }
 _OBJECT = {
     "M": (1e-6, 1e3, "an object mass"),
@@ -69,6 +69,11 @@ RANGES: dict[tuple[str, str], tuple[float, float, str]] = {
     ("BlindGraspController3D", "N_hat0"): (-1e4, 1e4, "an initial estimate of N_i or N_0"),
 }
 
+# Accepted but physically doubtful: (component type, parameter) -> (above, why); a warning, not an error.
+_PAD_MU = (10.0, "no finger pad has mu > 10")
+DOUBTFUL: dict[tuple[str, str], tuple[float, str]] = {
+    (tip, mu): _PAD_MU for tip in ("SoftTip", "SoftTip3D") for mu in ("mu_s", "mu_k")}
+
 _INDEX = re.compile(r"\[\d+\]$")
 _FINGER_I = re.compile(r"^finger\d+\.")
 
@@ -100,4 +105,16 @@ def implausible(component) -> list[tuple[str, str]]:
             unit = "" if par.unit in ("1", "") else f" {par.unit}"
             out.append((tuple(_INDEX.sub("", label).split(".")), f"parameter '{label}' = {par.value:g}{unit} is "
                         f"implausible for {what}: expected {low:g} to {high:g}{unit}"))
+    return out
+
+
+def doubtful(component) -> list[tuple[str, str]]:
+    """[(key path, message)] for every value above its DOUBTFUL threshold (accepted, but worth a warning)."""
+    out = []
+    for par in component.parameter_list():
+        label = par.name[len(component.name) + 1:]
+        limit = DOUBTFUL.get((component.type_name, key_of(component.name, par.name)))
+        if limit is not None and par.value > limit[0]:
+            out.append((tuple(_INDEX.sub("", label).split(".")),
+                        f"parameter '{label}' = {par.value:g} is above {limit[0]:g}: {limit[1]}"))
     return out

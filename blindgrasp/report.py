@@ -5,7 +5,8 @@ An output directory holds
   results.units.json    the unit of every column
   summary.json          the judged outcome (blindgrasp.solver.outcome) and the figures behind it
   scenario.yaml         the resolved scenario actually run (after --set): `blindgrasp run` it again
-  fig4.png, joints.png  with --plots (fig6.png, the Fig. 6/7 panels, for a 3-D scenario);
+  fig4.png, joints.png  with --plots (fig6.png, the Fig. 6/7 panels, for a 3-D scenario;
+                        contact.png, modes and slip of Coulomb tips: blindgrasp/contact_plot.py);
                         pinch.gif (or .mp4) with --animate, on 3-D axes for a 3-D scenario
 Every file is written to a temporary name in the same directory and renamed: complete or absent.
 """
@@ -18,6 +19,7 @@ from pathlib import Path
 
 from blindgrasp.solver.files import write_text
 
+from .contact_plot import contact_plot, coulomb_tips
 from .discover import check_writable
 from .runner import prepare
 from .scenario import Scenario
@@ -100,6 +102,8 @@ def write_outputs(prepared, scenario, result, out: Path, plots=False, animate=Fa
                 written.append(result.plot(out / f"{kind}.png", kind=kind))
             if plots:
                 written.append(result.plot(out / "joints.png", kind="joints"))
+            if plots and coulomb_tips(result):
+                written.append(contact_plot(prepared, result, out / "contact.png", result.info.get("title", "")))
             if animate:
                 if in_3d:
                     from .animation3d import animate3d as draw

@@ -11,6 +11,7 @@ from __future__ import annotations
 import inspect
 import math
 import re
+import warnings
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -22,7 +23,7 @@ from blindgrasp.solver import InitialSpec, Problem, SolverOptions
 from blindgrasp.solver.outcome import PAPER_QUANTITIES, PAPER_QUANTITIES_3D, JudgementSettings
 
 from . import plausible
-from .errors import ScenarioError, suggest
+from .errors import ScenarioError, ScenarioWarning, suggest
 from .extends import Origins, merge, resolve, shown
 from .model_paths import schema_message
 from .overrides import apply_override
@@ -382,6 +383,9 @@ class Scenario:
         for key, message in plausible.implausible(component):
             raise ScenarioError(f"{self.where('components', name, *key)}: component '{name}' ({type_name}): "
                                 f"{message}")
+        for key, message in plausible.doubtful(component):
+            warnings.warn(f"{self.where('components', name, *key)}: component '{name}' ({type_name}): {message}",
+                          ScenarioWarning, stacklevel=2)
         return component
 
     def _connect(self, system: System):

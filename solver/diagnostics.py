@@ -107,6 +107,25 @@ def grasp_diagnostics(flat: FlatSystem, roles: GraspRoles) -> dict[str, ca.SX]:
     return out
 
 
+TIP_LAMBDA = ("tangential force on the finger along the tangent t = r_Y(phi_b) of the surface the tip touches "
+              "(its frame_b's Y axis), positive along t")
+
+
+def lambda_conventions(tips, roles: GraspRoles | None) -> dict[str, str]:
+    """The sign of tipK.lambda and of the paper's lambda_i (eqs. 7, 14-16: F_i = f_i n_i + lambda_i r'_Yi
+    on finger i), for results.units.json. RigidObject2D's surface1 has t = -r'_Y1 (its frame turns
+    by pi: X = n_1 = -r'_X1), surface2 t = +r'_Y2, so lambda1 = -tip1.lambda, lambda2 = +tip2.lambda."""
+    out = {f"{tip}.lambda": TIP_LAMBDA for tip in tips}
+    for i, tip in enumerate(roles.tips if roles else (), start=1):
+        sign = "-" if i == 1 else "+"
+        out[f"{tip}.lambda"] = (f"{TIP_LAMBDA}; on {roles.object}.surface{i} t = {sign}r'_Y{i}, so the paper's "
+                                f"lambda_{i} (column lambda{i}) = {sign}{tip}.lambda")
+        out[f"lambda{i}"] = (f"the paper's lambda_{i} (eqs. 7, 14-16): tangential force on finger {i} along "
+                             f"r'_Y{i} = r_Y(theta {'-' if i == 1 else '+'} theta0) (eq. 41), F_{i} . r'_Y{i}; "
+                             f"= {sign}{tip}.lambda")
+    return out
+
+
 def closed_loop_energy(flat, roles, x0, x, M, g, kf, M_hat, N_hat):
     """W of eq. 31, corrected (docs/derivation-2d.md): dW/dt = -sum c_i |q_i'|^2 + xi_i dx_i'^2.
 

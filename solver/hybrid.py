@@ -112,13 +112,28 @@ class Hybrid:
         return x, z, start
 
     def switch(self, k: int, t: float, x, z, p):
-        """Apply the rule of the component owning indicator k -> (x, z, event)."""
+        """Apply the rule of the component owning indicator k -> (x, z, event).
+
+        The event records the states on both sides (x_before, z_before, x_after, z_after: the rows
+        of results.csv, solver/events.py) and, where the component has them, its f, slip velocity
+        and slip distance at the instant, lambda and slip_dir on both sides (tipK.lambda's sign)."""
         comp, event = self.owners[k]
-        before = self.mode(comp, x, z, p)
-        assign, why = self.flat.components[comp].switch(event, ModeContext(self, comp, t, x, z, p))
-        x, z = self.assign(comp, assign, x, z, p)
-        return x, z, {"time": float(t), "component": comp, "before": before,
-                      "after": self.mode(comp, x, z, p), "why": why}
+        ctx = ModeContext(self, comp, t, np.array(x, float), np.array(z, float), p)
+        before = self.mode(comp, ctx.x, ctx.z, p)
+        assign, why = self.flat.components[comp].switch(event, ctx)
+        x, z = self.assign(comp, assign, ctx.x, ctx.z, p)
+        later = ModeContext(self, comp, t, x, z, p)
+        record = {"time": float(t), "component": comp, "before": before,
+                  "after": self.mode(comp, x, z, p), "why": why,
+                  "x_before": ctx.x, "z_before": ctx.z, "x_after": x.copy(), "z_after": np.array(z, float)}
+        for name in ("f", "slip", "slip_distance"):            # continuous across the switch
+            if f"{comp}.{name}" in self.flat.observed:
+                record[name] = ctx.value(name)
+        for name, side in (("lambda", "value"), ("slip_dir", "discrete")):   # may jump
+            if f"{comp}.{name}" in self.flat.observed or f"{comp}.{name}" in self.x_index:
+                record[f"{name}_before"] = getattr(ctx, side)(name) + 0.0       # + 0.0: no -0.0
+                record[f"{name}_after"] = getattr(later, side)(name) + 0.0
+        return x, z, record
 
 
 @dataclass

@@ -31,6 +31,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from .diagnostics3d import has_3d_diagnostics
+from .events import log as event_log
 
 # The paper's analysis quantities: (column, tends to, default tolerance, unit). Defaults sit two
 # to three orders above what paper_2d reaches at 6 s (1e-6 N, 1e-8 kg, 1e-9 N.m; theta changes
@@ -288,7 +289,7 @@ def judge(result, settings: JudgementSettings | None = None) -> dict:
         "final": _final(result),
         "solver": stats.get("solver", {}),
         "timing": _timing(stats),
-        "events": list(getattr(result, "events", None) or []),
+        "events": event_log(getattr(result, "events", None) or []),    # without the states (solver/events.py)
         "mismatches": list(getattr(result, "mismatches", None) or []),   # controller knowledge != plant
         "contacts": stats.get("contacts"),
         "judgement": asdict(settings),

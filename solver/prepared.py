@@ -10,7 +10,8 @@ import numpy as np
 
 from blindgrasp.components import FlatSystem, System
 
-from .diagnostics import GraspRoles, grasp_diagnostics
+from . import events
+from .diagnostics import GraspRoles, grasp_diagnostics, lambda_conventions
 from .diagnostics3d import CONTROLLER as CONTROLLER_3D, GraspRoles3D, grasp_diagnostics_3d
 from .initialize import InitialSpec, consistent_state
 from .problem import Problem
@@ -66,9 +67,11 @@ class Prepared:
                                     progress=progress)
         result.mismatches = self.flat.mismatches(p)
         add_balances(result)
+        result.info.update(self.run_info(p))
+        if self.simulator.hybrid is not None and len(result.time):
+            add_event_rows(self.simulator, result, pr.stop_time / (pr.n_samples - 1))
         result.stats.update(init_time=init_time, prepare_time=self.prepare_time,
                             setup_time=self.simulator.setup_time - compile_before)
-        result.info.update(self.run_info(p))
         return result
 
     def run_info(self, p) -> dict:
@@ -84,7 +87,9 @@ class Prepared:
                 "sha256": hashlib.sha256(pr.document.encode()).hexdigest() if pr.document else None,
                 "stop_time": pr.stop_time, "judgement": pr.judgement, "tips": tips, "fingers": fingers,
                 "tip_mu": tip_mu, "states": list(self.flat.x_names), "units": self.units,
-                "title": pr.description or pr.name}
+                "title": pr.description or pr.name,
+                "conventions": lambda_conventions([t for t in tips if f"{t}.lambda" in self.flat.observed],
+                                                  self.roles if type(self.roles) is GraspRoles else None)}
 
     def __repr__(self):
         f = self.flat
@@ -117,4 +122,20 @@ def add_balances(result: Result):
     """passivity_residual (eq. 17, corrected): input work - (E(t) - E(0)) - dissipated in the tips."""
     c = result.columns
     if len(result.time):
-        c["passivity_residual"] = c["work_in"] - (c["E"] - c["E"][0]) - c["dissipated"]
+        c["passivity_residual"] = passivity_residual(c, c["E"][0])
+
+
+def passivity_residual(c, E0):
+    return c["work_in"] - (c["E"] - E0) - c["dissipated"]
+
+
+def add_event_rows(simulator: Simulator, result: Result, dt: float):
+    """The switches' episodes, q and rows (solver/events.py): result.info["event_rows"], what
+    results.csv and contact.png merge into the samples."""
+    c, contacts = result.columns, result.stats.get("contacts", {})
+    events.add_episodes(result.events, {k: v["mode_at_start"] for k, v in contacts.items()},
+                        {k: float(c[f"{k}.slip_distance"][0]) for k in contacts if f"{k}.slip_distance" in c})
+    events.fill_quadratures(simulator, result, dt)
+    rows = events.event_rows(simulator, result)
+    rows["passivity_residual"] = passivity_residual(rows, c["E"][0])
+    result.info["event_rows"] = rows

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import events
 from .diagnostics3d import PANELS_3D, UNITS_3D, has_3d_diagnostics
 from .files import atomic_path, write_text
 from .simulate import Result
@@ -26,16 +27,20 @@ CSV_BLOCK = 2000    # rows formatted at once (bounded memory for long runs)
 
 
 def column_order(result: Result, state_names: list[str]) -> list[str]:
+    """time, the states, the paper's quantities, `event` (a run with modes), the rest by name."""
     cols = result.columns
     diagnostics = DIAGNOSTICS_3D if has_3d_diagnostics(cols) else DIAGNOSTICS
     first = ["time"] + [n for n in state_names if n in cols] + [n for n in diagnostics if n in cols]
+    first += ["event"] if "event_rows" in result.info else []
     return first + sorted(n for n in cols if n not in first)
 
 
 def write_csv(result: Result, path: str | Path, state_names: list[str]):
-    """Write every column: a quoted header line, then one line of %.15g values per sample."""
+    """Write every column: a quoted header line, then one line of %.15g values per sample, and, for
+    a run with modes, two per switch (just before and after it, solver/events.py) in time order."""
     names = column_order(result, state_names)
-    data = np.column_stack([np.asarray(result.columns[n], float) for n in names]) if len(result.time) \
+    cols = events.table(result)
+    data = np.column_stack([np.asarray(cols[n], float) for n in names]) if len(result.time) \
         else np.zeros((0, len(names)))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -74,8 +79,10 @@ def write_table(result: Result, path: str | Path) -> Path:
     names = column_order(result, states)
     with atomic_path(path) as tmp:
         write_csv(result, tmp, states)
+    described = {"event": events.EVENT_DESCRIPTION, **result.info.get("conventions", {})}
     sidecar = {"file": path.name, "units": {n: units.get(n) for n in names},
-               "note": "SI units; '1' marks a dimensionless quantity"}
+               "note": "SI units; '1' marks a dimensionless quantity",
+               "descriptions": {n: text for n, text in described.items() if n in names}}
     write_text(units_path(path), json.dumps(sidecar, indent=1) + "\n")
     result.stats["write_time"] = result.stats.get("write_time", 0.0) + _time.perf_counter() - t0
     return path

@@ -9,7 +9,7 @@ from .diagnostics3d import UNITS_3D
 # Columns the solver adds: time, the integrated balances and the paper's analysis quantities
 # (solver/diagnostics.py). Units as in the component library: "1" for a dimensionless ratio.
 DIAGNOSTIC_UNITS = {
-    "time": "s",
+    "time": "s", "event": "1",     # the event rows' marker (solver/events.py)
     "work_in": "J", "dissipated": "J", "damping_work": "J", "passivity_residual": "J",
     "theta": "rad", "dY": "m", "delta_M": "kg", "S": "N.m", "W": "J", "E": "J",
     **{f"{q}{i}": "N" for q in ("delta_f", "delta_lambda", "delta_N", "N", "f", "lambda") for i in (1, 2)},
