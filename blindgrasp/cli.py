@@ -127,8 +127,8 @@ def main(argv=None) -> int:
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="override a scenario entry, e.g. --set simulation.stop_time=10")
     run.add_argument("--plots", action="store_true",
-                     help="also write fig4.png (a 3-D scenario: fig6.png, the Fig. 6/7 panels) and joints.png "
-                          "(about 1 s)")
+                     help="also write fig4.png (a 3-D scenario: fig6.png, the Fig. 6/7 panels), joints.png and, "
+                          "with Coulomb tips, contact.png (modes and slip; about 1 s each)")
     run.add_argument("--animate", nargs="?", const="gif", choices=("gif", "mp4"), default=None,
                      help="also write the pinch as pinch.gif (default) or pinch.mp4 (needs ffmpeg)")
     bar = run.add_mutually_exclusive_group()

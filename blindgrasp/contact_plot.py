@@ -19,6 +19,7 @@ from blindgrasp.solver import events
 from blindgrasp.solver.figures import _save as save
 
 TRANSIENT = 0.05                 # [s] the left column's span
+VISIBLE = 0.004                  # a mode shorter than this share of a column is marked by a line too
 SPARSE = 60                      # fewer output samples than this in it: dots and a note on resolution
 MODE_COLOURS = {"rolling": "tab:green", "stick": "tab:blue", "slip": "tab:orange", "separated": "0.6"}
 ROWS = [  # (what, column suffix, scale, y label)
@@ -46,6 +47,13 @@ def mode_spans(result, tip) -> list[tuple[float, float, str]]:
     return [s for s in spans if s[1] > s[0]]
 
 
+def _limits(y):
+    """y limits of a panel: its data over the column's span and 0, with a 5 % margin."""
+    lo, hi = min(np.nanmin(y, initial=0.0), 0.0), max(np.nanmax(y, initial=0.0), 0.0)
+    pad = 0.05 * (hi - lo) or 1.0
+    return lo - pad, hi + pad
+
+
 def contact_figure(prepared, result, title: str = "", summary: dict | None = None):
     """The figure (matplotlib Figure, no pyplot); summary: the judged outcome (default: judged here)."""
     from matplotlib.figure import Figure
@@ -60,12 +68,13 @@ def contact_figure(prepared, result, title: str = "", summary: dict | None = Non
     sample, switch = cols["event"] == 0, cols["event"] > 0
     few = int(np.count_nonzero(sample & (t <= spans[0][1])))
     sparse = few < SPARSE                 # a coarse output grid: say so, and what resolves the slip
-    note = (f"dots: the {few} output samples in the first {spans[0][1] * 1e3:g} ms; diamonds: the located "
-            f"switches\n(a finer simulation.output_interval resolves the slip between them)")
+    note = (f"left column: dots are the {few} output samples in the first {spans[0][1] * 1e3:g} ms, diamonds the "
+            f"located switches; a finer simulation.output_interval resolves the slip between them")
     heights = [0.35, 1, 1, 1] * len(tips)
     fig = Figure(figsize=(12, 1.9 * sum(heights) + 1.2))
     axes = fig.subplots(len(heights), 2, squeeze=False, gridspec_kw={"height_ratios": heights},
-                        sharex="col", sharey="row")     # x tick labels at the bottom only (and cheaper)
+                        sharex="col")     # x tick labels at the bottom only (and cheaper); y per column:
+                                          # the transient's slip would vanish on the horizon's scale
     p = result.p
     for i, tip in enumerate(tips):
         mu = {k: float(p[prepared.flat.p_index(f"{tip}.{k}")]) for k in ("mu_s", "mu_k")}
@@ -77,6 +86,9 @@ def contact_figure(prepared, result, title: str = "", summary: dict | None = Non
                 if what == "mode":
                     for a, b, m in modes:
                         ax.axvspan(a, b, color=MODE_COLOURS[m], lw=0)
+                        width = VISIBLE * (spans[j][1] - spans[j][0])
+                        if b - a < width:          # too short to see: a 3 px mark (off the axis edge)
+                            ax.axvline(a + width / 2, color=MODE_COLOURS[m], lw=3)
                     ax.set_yticks([])
                     ax.set_title(f"{tip}: contact mode" + (" (first 50 ms)" if j == 0 else " (horizon)"),
                                  fontsize=10, loc="left")
@@ -86,6 +98,7 @@ def contact_figure(prepared, result, title: str = "", summary: dict | None = Non
                         ax.axvspan(a, b, color=MODE_COLOURS["slip"], alpha=0.12, lw=0)
                 y = cols[tip + suffix] * scale
                 ax.plot(t, y, "-", lw=1.1, color="k")
+                ax.set_ylim(*_limits(y[(t >= spans[j][0]) & (t <= spans[j][1])]))   # what the column shows
                 if j == 0:          # what was computed: the samples (when few) and this tip's switches
                     if sparse:
                         ax.plot(t[sample], y[sample], ".", ms=4, color="k")
@@ -95,25 +108,24 @@ def contact_figure(prepared, result, title: str = "", summary: dict | None = Non
                 if what == "ratio":
                     ax.axhline(mu["mu_s"], color="tab:red", lw=1, label=fr"$\mu_s$ = {mu['mu_s']:g}")
                     ax.axhline(mu["mu_k"], color="tab:purple", lw=1, ls="--", label=fr"$\mu_k$ = {mu['mu_k']:g}")
-                    ax.set_ylim(0, 1.15 * max(mu["mu_s"], np.nanmax(y, initial=0)))
+                    ax.set_ylim(0, 1.15 * max(mu["mu_s"], np.nanmax(y, initial=0)))     # both columns alike
                     if j == 1:
-                        ax.legend(fontsize=7, loc="center right")
+                        ax.legend(fontsize=7, loc="best")
                 else:
                     ax.axhline(0, color="k", lw=0.5)
             row[0].set_ylabel(label, fontsize=9)
-        if sparse:
-            axes[4 * i + 1][0].text(0.98, 0.05, note, transform=axes[4 * i + 1][0].transAxes, ha="right",
-                                    va="bottom", fontsize=7, color="0.3")
     for ax in axes[-1]:
         ax.set_xlabel("time $t$ [s]")
     fig.legend(handles=[Patch(color=c, label=m) for m, c in MODE_COLOURS.items()], loc="upper right",
                ncol=4, fontsize=8, frameon=False, bbox_to_anchor=(0.98, 1 - 0.05 / fig.get_figheight()))
+    if sparse:                # below the panels, clear of the data and the title
+        fig.text(0.08, 0.08 / fig.get_figheight(), note, ha="left", va="bottom", fontsize=8, color="0.3")
     verdict = textwrap.fill(f"{summary['outcome'].upper().replace('_', ' ')}: {summary['reason']}", 150)
     head = (title + "\n" if title else "") + verdict
     height = fig.get_figheight()
     fig.suptitle(head, fontsize=10, x=0.06, ha="left", y=1 - 0.1 / height, va="top")
     top = 1 - (0.45 + 0.2 * (head.count("\n") + 1)) / height
-    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.5 / height, top=top, hspace=0.45, wspace=0.08)
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.8 / height, top=top, hspace=0.45, wspace=0.14)
     return fig
 
 
