@@ -175,7 +175,9 @@ def describe(type_name: str, full: bool = False) -> list[str]:
         else:
             unit, what = "", OPTIONS.get(name, "structural option (a word or a switch, not a parameter)")
         rng = plausible.range_of(type_name, name)
-        plaus = f"; plausible {rng[0]:g} .. {rng[1]:g}" if rng else ""
+        doubt = plausible.DOUBTFUL.get((type_name, name))
+        plaus = (f"; plausible {rng[0]:g} .. {rng[1]:g}" if rng else "") + \
+            (f" (a warning above {doubt[0]:g}: {doubt[1]})" if doubt else "")
         rows.append((name, "" if unit == "1" else unit, _default_text(default, ps), what + plaus))
     derived = [(k, ps) for k, ps in params.items() if k not in accepted]
     for k, ps in derived:

@@ -3,10 +3,12 @@
 Per tip four rows: the contact mode over time (rolling / stick / slip / separated as coloured bands,
 switch times from the event log), the slip velocity s, the slip distance, and |lambda|/f against the
 tip's mu_s and mu_k. The left column shows the first TRANSIENT seconds (where the switches are), the
-right one the whole horizon; slip episodes are shaded in every panel. The lines run through the
-output samples and the rows just before and after each switch (solver/events.py), so a switch
-between two samples is drawn at its located time; the transient column marks the points with dots.
-The title carries the judged outcome.
+right one the whole horizon, each on its own y scale (a 0.2 mm slip in the transient would vanish
+next to a 100 mm slide); slip episodes are shaded in every panel, and a mode too short to see on a
+column's scale gets a mark. The lines run through the output samples and the rows just before and
+after each switch (solver/events.py), so a switch between two samples is drawn at its located time
+(diamonds in the transient column; dots mark the samples when they are few there, with a note that a
+finer output interval resolves the slip between them). The title carries the judged outcome.
 """
 from __future__ import annotations
 
@@ -31,8 +33,9 @@ ROWS = [  # (what, column suffix, scale, y label)
 
 
 def coulomb_tips(result) -> list[str]:
-    """The tips of the run that can slip (they have a slip distance)."""
-    return [t for t in result.info.get("tips", []) if f"{t}.slip_distance" in result.columns]
+    """The tips of the run that can slip (a slip distance, and modes the run logged)."""
+    logged = result.stats.get("contacts") or {}
+    return [t for t in result.info.get("tips", []) if f"{t}.slip_distance" in result.columns and t in logged]
 
 
 def mode_spans(result, tip) -> list[tuple[float, float, str]]:
