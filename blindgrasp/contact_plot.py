@@ -68,7 +68,8 @@ def contact_figure(prepared, result, title: str = "", summary: dict | None = Non
     t = cols["time"]
     horizon = float(result.info.get("stop_time") or t[-1])
     spans = (0.0, min(TRANSIENT, horizon)), (0.0, horizon)
-    sample, switch = cols["event"] == 0, cols["event"] > 0
+    kind = cols.get("event", np.zeros(len(t)))        # no column: the run never switched
+    sample, switch = kind == 0, kind > 0
     few = int(np.count_nonzero(sample & (t <= spans[0][1])))
     sparse = few < SPARSE                 # a coarse output grid: say so, and what resolves the slip
     note = (f"left column: dots are the {few} output samples in the first {spans[0][1] * 1e3:g} ms, diamonds the "
@@ -119,16 +120,17 @@ def contact_figure(prepared, result, title: str = "", summary: dict | None = Non
             row[0].set_ylabel(label, fontsize=9)
     for ax in axes[-1]:
         ax.set_xlabel("time $t$ [s]")
-    fig.legend(handles=[Patch(color=c, label=m) for m, c in MODE_COLOURS.items()], loc="upper right",
-               ncol=4, fontsize=8, frameon=False, bbox_to_anchor=(0.98, 1 - 0.05 / fig.get_figheight()))
+    fig.legend(handles=[Patch(color=c, label=m) for m, c in MODE_COLOURS.items()], loc="lower right",
+               ncol=4, fontsize=8, frameon=False, bbox_to_anchor=(0.98, 0.02 / fig.get_figheight()))
     if sparse:                # below the panels, clear of the data and the title
-        fig.text(0.08, 0.08 / fig.get_figheight(), note, ha="left", va="bottom", fontsize=8, color="0.3")
+        fig.text(0.08, 0.08 / fig.get_figheight(), textwrap.fill(note, 100), ha="left", va="bottom", fontsize=8,
+                 color="0.3")
     verdict = textwrap.fill(f"{summary['outcome'].upper().replace('_', ' ')}: {summary['reason']}", 150)
     head = (title + "\n" if title else "") + verdict
     height = fig.get_figheight()
     fig.suptitle(head, fontsize=10, x=0.06, ha="left", y=1 - 0.1 / height, va="top")
-    top = 1 - (0.45 + 0.2 * (head.count("\n") + 1)) / height
-    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.8 / height, top=top, hspace=0.45, wspace=0.14)
+    top = 1 - (0.42 + 0.2 * (head.count("\n") + 1)) / height
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.95 / height, top=top, hspace=0.45, wspace=0.14)
     return fig
 
 

@@ -11,7 +11,7 @@ Each mode switch in Result.events (from Hybrid.switch, in time order) is a dict:
 The driver records the states (and q, when it knows it); `complete` adds the episodes and a missing
 q, `event_rows` evaluates every column at both sides of every switch, and `table` merges those rows
 into the samples in time order: two rows at the switch's time (FMI cross-check CSVs allow equal
-times at an event), told apart by the column `event` (EVENT_CODES).
+times at an event), told apart by the column `event` (EVENT_CODES; only in a run that switched).
 """
 from __future__ import annotations
 
@@ -99,14 +99,21 @@ def event_rows(sim, result) -> dict[str, np.ndarray]:
     return rows
 
 
-def table(result) -> dict[str, np.ndarray]:
-    """The result's columns with its event rows (result.info["event_rows"], when the run has modes)
-    merged in time order and the column `event`; at equal times the switch's rows come first (a
-    sample at a switch's time is already in the new mode). Without event rows: the columns as they are."""
+def has_rows(result) -> bool:
+    """Whether the result has event rows (a run with modes that switched): then the table has `event`."""
     rows = result.info.get("event_rows")
+    return rows is not None and len(rows["time"]) > 0
+
+
+def table(result) -> dict[str, np.ndarray]:
+    """The result's columns with its event rows (result.info["event_rows"], when the run switched)
+    merged in time order and the column `event`; at equal times the switch's rows come first (a
+    sample at a switch's time is already in the new mode). Without event rows: the columns as they
+    are (no `event` column: a run without switches has the columns of one without modes)."""
     cols = result.columns
-    if rows is None:
+    if not has_rows(result):
         return cols
+    rows = result.info["event_rows"]
     n = len(result.time)
     m = len(rows["time"])
     order = np.argsort(np.concatenate([rows["time"], result.time]), kind="stable")

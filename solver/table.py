@@ -27,11 +27,11 @@ CSV_BLOCK = 2000    # rows formatted at once (bounded memory for long runs)
 
 
 def column_order(result: Result, state_names: list[str]) -> list[str]:
-    """time, the states, the paper's quantities, `event` (a run with modes), the rest by name."""
+    """time, the states, the paper's quantities, `event` (a run with switches), the rest by name."""
     cols = result.columns
     diagnostics = DIAGNOSTICS_3D if has_3d_diagnostics(cols) else DIAGNOSTICS
     first = ["time"] + [n for n in state_names if n in cols] + [n for n in diagnostics if n in cols]
-    first += ["event"] if "event_rows" in result.info else []
+    first += ["event"] if events.has_rows(result) else []
     return first + sorted(n for n in cols if n not in first)
 
 
