@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
 
 from . import discover
 
@@ -19,6 +20,15 @@ def user_errors() -> tuple[type[Exception], ...]:
 
 RUN_EPILOG = """exit status: 0 converged; 1 did not settle or needed more friction than mu; 3 contact lost;
 4 solver failure; 2 bad input or usage. DIR/summary.json says why (outcome, reason, figures)."""
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None, _default=warnings.showwarning):
+    """A scenario's warning as one `warning: ...` line on stderr; any other warning as Python shows it."""
+    from blindgrasp.errors import ScenarioWarning
+    if issubclass(category, ScenarioWarning):
+        print(f"warning: {message}", file=sys.stderr)
+    else:
+        _default(message, category, filename, lineno, file, line)
 
 
 def _say(text: str):
@@ -117,8 +127,8 @@ def main(argv=None) -> int:
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="override a scenario entry, e.g. --set simulation.stop_time=10")
     run.add_argument("--plots", action="store_true",
-                     help="also write fig4.png (a 3-D scenario: fig6.png, the Fig. 6/7 panels) and joints.png "
-                          "(about 1 s)")
+                     help="also write fig4.png (a 3-D scenario: fig6.png, the Fig. 6/7 panels), joints.png and, "
+                          "with Coulomb tips, contact.png (modes and slip; about 1 s each)")
     run.add_argument("--animate", nargs="?", const="gif", choices=("gif", "mp4"), default=None,
                      help="also write the pinch as pinch.gif (default) or pinch.mp4 (needs ffmpeg)")
     bar = run.add_mutually_exclusive_group()
@@ -185,6 +195,7 @@ def main(argv=None) -> int:
                  "  blindgrasp stability scenarios/paper_2d.yaml --step 1.4e-3 --algorithm gauss-seidel --at initial")
     discover.add_commands(ap, sub)
     args = ap.parse_args(argv)
+    warnings.showwarning = _show_warning
     try:
         discover.check_output(args)
         return args.func(args)
