@@ -1,22 +1,22 @@
 """Benchmark (not a test): paper_2d with Coulomb contacts (mu = 1.0) against the rolling run, same process.
 
-    python -m blindgrasp.bench_contact [--mu 1.0] [--repeat 3]
+    python -m blindgrasp.bench_contact [--mu 1.0] [--repeat 5] [--stop T]
 
-Prints, for each contact model, the one-time setup (build, flatten, integrator construction / JIT
-compile) and the best integration wall time of `repeat` runs (Result.stats["wall_time"]: the IDAS
-calls, the event location and the mode switches), the number of switches, and the ratio.
+For each contact model the compile cache is warmed first by its reference run (Prepared.simulate, the
+code path of `blindgrasp run`: it compiles or loads the integrators it needs); then `repeat`
+interleaved pairs rolling / Coulomb, each run checked (bench_check: compiled, reached T, theta(T)
+the reference's) before anything is printed. Printed per model: the one-time setup (build, flatten,
+integrators compiled or loaded), the integration wall time (Result.stats["wall_time"]: the IDAS
+calls, the event location and the mode switches; min and median), the number of switches; and the
+ratio Coulomb / rolling of the pairs, min and median.
 """
 from __future__ import annotations
 
 import argparse
-import time
+import statistics
 from pathlib import Path
 
-from blindgrasp.runner import prepare
-from blindgrasp.scenario import Scenario
-from blindgrasp.solver import cache
-
-cache.BACKGROUND = False      # the first run compiles (or loads) its integrators: the runs timed are compiled
+from blindgrasp.bench_check import check_simulated, pairs, ratio, refusing, warm
 
 SCENARIO = Path(__file__).resolve().parent.parent / "scenarios" / "paper_2d.yaml"
 
@@ -26,28 +26,40 @@ def coulomb(mu):
             for key, value in (("contact", "coulomb"), ("mu_s", mu), ("mu_k", mu))]
 
 
-def measure(overrides, repeat):
-    t0 = time.perf_counter()
-    prepared = prepare(Scenario.load(SCENARIO, overrides))
-    first = prepared.simulate()                       # compiles the integrators it needs
-    setup = time.perf_counter() - t0 - first.stats["wall_time"]
-    walls = [prepared.simulate().stats["wall_time"] for _ in range(repeat)]
-    return setup, min(walls), first
+class Model:
+    """One contact model: prepared and warmed, its reference run, its timed runs (checked)."""
+
+    def __init__(self, label, overrides):
+        self.label = label
+        self.prepared, self.first, self.ref, seconds = warm(SCENARIO, overrides, label)
+        self.setup = seconds - self.first.stats["wall_time"]
+        self.walls = []
+
+    def __call__(self) -> float:
+        r = self.prepared.simulate()
+        check_simulated(self.ref, self.label, r, compiled=self.prepared.problem.solver.jit or None)
+        self.walls.append(r.stats["wall_time"])
+        return r.stats["wall_time"]
 
 
+@refusing
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--mu", type=float, default=1.0)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5, help="interleaved pairs (default 5)")
+    ap.add_argument("--stop", type=float, help="horizon [s] (default: the scenario's)")
     args = ap.parse_args(argv)
-    rows = {}
-    for label, overrides in (("rolling", []), (f"coulomb mu={args.mu:g}", coulomb(args.mu))):
-        setup, wall, r = measure(overrides, args.repeat)
-        rows[label] = wall
-        print(f"{label:18} setup {setup:7.2f} s   integrate {wall * 1e3:8.1f} ms   {len(r.events)} switches   "
-              f"status {r.status}")
-    base, other = rows.values()
-    print(f"ratio coulomb / rolling: {other / base:5.2f}x (target <= 3x)")
+    stop = [f"simulation.stop_time={args.stop}"] if args.stop else []
+    rolling = Model("rolling", stop)
+    slipping = Model(f"coulomb mu={args.mu:g}", stop + coulomb(args.mu))
+    t_rolling, t_coulomb = pairs(rolling, slipping, args.repeat)
+    print(f"checked: every run timed reached {rolling.ref.stop_time:g} s compiled with its model's theta(T) "
+          f"(rolling {rolling.ref.theta:.10g}, coulomb {slipping.ref.theta:.10g} rad)")
+    for m in (rolling, slipping):
+        print(f"{m.label:18} setup {m.setup:7.2f} s   integrate {min(m.walls) * 1e3:8.1f} ms "
+              f"(median {statistics.median(m.walls) * 1e3:8.1f})   {len(m.first.events)} switches   "
+              f"status {m.first.status}")
+    print(f"ratio coulomb / rolling: {ratio(t_coulomb, t_rolling)} (target <= 3x)")
 
 
 if __name__ == "__main__":
