@@ -3,11 +3,14 @@
     python -m blindgrasp.bench_cosim [SCENARIO.yaml] [--step H ...] [--stop T] [--method limex|idas ...]
                                      [--jacobian-every N ...] [--repeat R]
 
-For paper_2d over its horizon: the monolithic IDAS integration (Prepared.simulate: its wall time
-without building/compiling), then Gauss-Seidel with the Jacobian coupling (plant slave + the
-exported controller FMU, FMI 2) at each step and plant method, warm (built by a first short run),
-R times, each run back to back with a monolithic one (the fastest of each counts; the pairs' ratios
-show the load). Printed per run: wall time of the master's run, its ratio to the fastest
+For paper_2d over its horizon: the compile cache warmed first by the reference run (Prepared.simulate,
+as `blindgrasp run`); then Gauss-Seidel with the Jacobian coupling (plant slave + the exported
+controller FMU, FMI 2) at each step and plant method, warm (built by a first short run), in R
+interleaved pairs with the monolithic IDAS integration (Prepared.simulate: its wall time without
+building/compiling); the ratios are the pairs' (min and median). Checked before anything is
+printed (bench_check): every monolithic run timed is blindgrasp run's (compiled, theta(T) the
+reference's), every co-simulation reached T with theta within FOLLOWS of theta's excursion of the
+monolithic samples; otherwise the bench refuses (exit status 3). Printed per run: wall time of the master's run, its ratio to the fastest
 monolithic integration, the max error in theta against the monolithic samples, microseconds per
 communication step, split into the plant step, the coupling's directional derivatives (the
 controller FMU's, taken before each plant step), the controller's doStep, and the master (the
@@ -33,11 +36,12 @@ from pathlib import Path
 
 import numpy as np
 
+from blindgrasp.bench_check import Refused, check_simulated, pairs, ratio, refusing, warm
 from blindgrasp.cosim import FmuSlave, GaussSeidel, PlantSlave, Slave, controller_connections
 from blindgrasp.cosim.coupling import JacobianCoupling
 from blindgrasp.fmu.controller import export_controller
-from blindgrasp.runner import prepare
-from blindgrasp.scenario import Scenario
+
+FOLLOWS = 0.05       # a co-simulation's |theta - monolithic| at the samples, at most, over theta's excursion
 
 DEFAULT = Path(__file__).resolve().parent.parent / "scenarios" / "paper_2d.yaml"
 
@@ -79,11 +83,7 @@ def master_overhead(connections, plant, controller, steps=20000) -> float:
     return r.stats["wall_time"] / steps * 1e6
 
 
-def best_of(repeat, run):
-    """The Result with the least wall time of `repeat` runs (a shared machine's load only adds)."""
-    return min((run() for _ in range(repeat)), key=lambda r: r.stats["wall_time"])
-
-
+@refusing
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("scenario", nargs="?", default=str(DEFAULT))
@@ -92,19 +92,23 @@ def main(argv=None):
     ap.add_argument("--method", action="append", choices=PlantSlave.METHODS, help="plant integrator (default limex)")
     ap.add_argument("--jacobian-every", type=int, action="append",
                     help="limex: the plant's Jacobian every so many steps (default 1 and 2)")
-    ap.add_argument("--repeat", type=int, default=3, help="runs of each, the fastest counts (default 3)")
+    ap.add_argument("--repeat", type=int, default=3, help="interleaved pairs co-simulation / monolithic (default 3)")
     args = ap.parse_args(argv)
     steps = args.step or [4e-3, 2e-3, 1e-3]
     methods = args.method or ["limex"]
     over = [f"simulation.output_interval={max(steps)}"] + ([f"simulation.stop_time={args.stop}"] if args.stop else [])
-    sc = Scenario.load(args.scenario, over)
-    problem = sc.problem()
-    prepared = prepare(sc)
-    prepared.simulate()                                      # build and compile once
-    mono = best_of(args.repeat, prepared.simulate)
-    t_mono = mono.stats["wall_time"]
-    print(f"{sc.model.name}: {problem.stop_time:g} s; monolithic integration {t_mono * 1e3:.1f} ms "
-          f"({len(mono.time)} samples; fastest of {args.repeat})")
+    prepared, reference, ref, _ = warm(args.scenario, over)
+    problem = prepared.problem
+
+    def monolithic():
+        m = prepared.simulate()
+        check_simulated(ref, "monolithic Prepared.simulate", m, compiled=problem.solver.jit or None)
+        monolithic.walls.append(m.stats["wall_time"])
+        return m.stats["wall_time"]
+    monolithic.walls = []
+    theta_ref = reference["object.theta"]
+    bound = FOLLOWS * np.ptp(theta_ref)
+    lines = []
     connections = controller_connections(problem.build())
     with tempfile.TemporaryDirectory() as tmp:
         fmu = export_controller(problem, Path(tmp) / "controller.fmu", 2)
@@ -116,32 +120,44 @@ def main(argv=None):
                 ctrl = FmuSlave(fmu, "controller")
                 coupling = JacobianCoupling(plant, ctrl, connections)
                 GaussSeidel([plant, ctrl], connections, h).run(10 * h)       # warm: build, compile
-                runs, ratios = [], []
-                for _ in range(args.repeat):        # pairs run back to back: the same load for both
-                    m = prepared.simulate()
+                runs = []
+
+                def cosim():
                     r = GaussSeidel([plant, ctrl], connections, h).run(problem.stop_time)
                     r.stats["coupling_time"] = coupling.time
                     runs.append(r)
-                    ratios.append(r.stats["wall_time"] / m.stats["wall_time"])
-                    t_mono = min(t_mono, m.stats["wall_time"])
+                    return r.stats["wall_time"]
+                ratios = pairs(cosim, monolithic, args.repeat)
+                stride = int(round(max(steps) / h))
+                errors = []
+                for r in runs:           # what was timed is the grasp of `blindgrasp run`, coupled
+                    th = r["object.theta"][::stride]
+                    err = np.max(np.abs(th - theta_ref[: len(th)]))
+                    errors.append(err)
+                    if r.status != "ok" or len(th) != len(theta_ref) or not err <= bound:
+                        raise Refused(f"co-simulation {label}, h = {h:g} s: {r.status} at t = {r.time[-1]:g} s, "
+                                      f"max |theta - blindgrasp run's| = {err:.2e} rad (allowed {bound:.1e}: "
+                                      f"{FOLLOWS:g} of theta's excursion); no figure is printed")
                 r = min(runs, key=lambda r: r.stats["wall_time"])
                 t_coupling = r.stats["coupling_time"]
                 coupling.detach()
                 n = max(r.stats["steps"], 1)
                 wall = r.stats["wall_time"]
                 st = r.stats["slave_time"]
-                stride = int(round(max(steps) / h))
-                th = r["object.theta"][::stride]
-                err = np.max(np.abs(th - mono["object.theta"][: len(th)]))
                 rest = wall - st["plant"] - st["controller"]
                 us = lambda t: t / n * 1e6          # noqa: E731
-                print(f"  jacobian coupling, plant {label}, h = {h * 1e3:g} ms: {r.status}, {wall * 1e3:.0f} ms = "
-                      f"{wall / t_mono:.2f} x the fastest monolithic ({t_mono * 1e3:.1f} ms; back-to-back pairs: "
-                      f"median {np.median(ratios):.2f} x, best {min(ratios):.2f} x), "
-                      f"max |theta error| {err:.2e} rad; per step {us(wall):.0f} us "
-                      f"(plant step {us(st['plant'] - t_coupling):.0f}, coupling derivatives "
-                      f"{us(t_coupling):.0f}, controller doStep {us(st['controller']):.0f}, "
-                      f"master + get/set + recording {us(rest):.0f})")
+                lines.append(
+                    f"  jacobian coupling, plant {label}, h = {h * 1e3:g} ms: {r.status}, fastest {wall * 1e3:.0f} ms; "
+                    f"co-simulation / monolithic: {ratio(*ratios)}; max |theta error| {max(errors):.2e} rad; "
+                    f"per step {us(wall):.0f} us (plant step {us(st['plant'] - t_coupling):.0f}, coupling "
+                    f"derivatives {us(t_coupling):.0f}, controller doStep {us(st['controller']):.0f}, "
+                    f"master + get/set + recording {us(rest):.0f})")
+        t_mono = min(monolithic.walls)
+        print(f"{problem.name}: {problem.stop_time:g} s; monolithic integration fastest {t_mono * 1e3:.1f} ms, "
+              f"median {np.median(monolithic.walls) * 1e3:.1f} ms ({len(reference.time)} samples, "
+              f"{'compiled' if reference.stats['solver']['compiled'] else 'SX VM'}; every run's theta("
+              f"{problem.stop_time:g} s) = blindgrasp run's {ref.theta:.10g} to {ref.tol:.1e})")
+        print("\n".join(lines))
         plant = PlantSlave(problem)
         print(f"  master alone (idle slaves, same {len(connections)} connections): "
               f"{master_overhead(connections, plant, FmuSlave(fmu, 'controller')):.1f} us per step")
