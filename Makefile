@@ -15,8 +15,11 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/blindgrasp run scenarios/paper_2d.yaml -o out/paper_2d --plots --animate
 
+# one pytest-xdist worker per CPU (TEST_WORKERS=1: one); each xdist_group (a module's tests that
+# share a module fixture, the 400 s paper_3d's) on one worker, in tests/conftest.py's order: slow first
+TEST_WORKERS ?= logical
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup --no-loadscope-reorder
 
 bench: $(STAMP)
 	$(BIN)/python -m blindgrasp.bench

@@ -1,3 +1,5 @@
+import fcntl
+import os
 from pathlib import Path
 
 import pytest
@@ -8,14 +10,47 @@ from blindgrasp.scenario import Scenario
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 
 
+@pytest.hookimpl(tryfirst=True)        # before pytest-xdist reads the groups (--dist loadgroup)
+def pytest_collection_modifyitems(items):
+    """The `slow` tests first: under pytest-xdist the longest runs start at once, beside the rest,
+    instead of ending the run alone (the order is the same in every worker, as xdist needs). A test
+    that uses a fixture of module (or class) scope runs on the worker of its module's other such
+    tests (an xdist_group per module): the fixture is computed once, not on every worker."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None and _shares_a_fixture(item):
+            item.add_marker(pytest.mark.xdist_group(item.module.__name__))
+
+
+def _shares_a_fixture(item) -> bool:
+    info = getattr(item, "_fixtureinfo", None)
+    return info is not None and any(defs[-1].scope in ("module", "class", "package")
+                                    for defs in info.name2fixturedefs.values() if defs)
+
+
 @pytest.fixture(scope="session", autouse=True)
 def compile_cache(tmp_path_factory):
-    """The tests compile into a cache of their own (solver/cache.py), never the user's; CLI
-    subprocesses inherit it."""
+    """The tests compile into a cache of their own (solver/cache.py), never the user's, one per test
+    run: under pytest-xdist a worker's base temp is <run's base temp>/gwN, so all workers share
+    <run's base temp>/compile-cache (a DAE is compiled once for them all; the cache is safe under
+    concurrency). CLI subprocesses inherit it."""
+    base = tmp_path_factory.getbasetemp()
+    path = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "compile-cache"
+    path.mkdir(exist_ok=True)
     with pytest.MonkeyPatch.context() as mp:
-        path = tmp_path_factory.mktemp("compile-cache")
         mp.setenv("BLINDGRASP_CACHE_DIR", str(path))
+        _compile_paper_2d(path)
         yield path
+
+
+def _compile_paper_2d(path):
+    """paper_2d's DAE (most tests run it, with other parameters and horizons: one library) compiled
+    now, once for all workers (a file lock; the others then load it): a miss would run on the VM and
+    compile at idle priority, which gets no CPU while the workers keep every core busy."""
+    with open(path / ".paper_2d.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        prepared = prepare(Scenario.load(SCENARIOS / "paper_2d.yaml"))
+        prepared.simulator.integrator(prepared.problem.output_interval, 1, restart=True, wait=True)
 
 
 @pytest.fixture(scope="session")

@@ -109,7 +109,12 @@ def test_planar_motion_moves_the_diagnostics(planar_pair):
 
 @pytest.fixture(scope="module")
 def paper_3d():
-    return _run_compiled("paper_3d")            # 400 s of the 5 mm plate (~30 s wall)
+    return _run_compiled("paper_3d")            # 400 s of the 5 mm plate (~40 s wall, compiled)
+
+
+# The claims on paper_3d's rest need its whole 400 s (the roll phi settles last, from 284 s on): a
+# slow run, started first and kept on one pytest-xdist worker (the one fixture for all its tests)
+SLOW = [pytest.mark.slow, pytest.mark.xdist_group("paper_3d")]
 
 
 @pytest.fixture(scope="module")
@@ -117,7 +122,8 @@ def paper_3d_card():
     return _run("paper_3d_card")                # 60 s of the softened card (~1 s wall)
 
 
-CASES = ["paper_3d", "paper_3d_card"]
+CASES = [pytest.param("paper_3d", marks=SLOW),        # (the card's: on the worker of the module's others)
+         pytest.param("paper_3d_card", marks=pytest.mark.xdist_group("test_grasp3d"))]
 DELTAS = ["delta_f1", "delta_f2", "delta_lambdaY1", "delta_lambdaY2", "delta_lambdaZ1", "delta_lambdaZ2",
           "delta_N1", "delta_N2", "delta_N0"]
 # Bounds on the principal variables at the end of the horizon: the largest change over the last 10 %
@@ -180,6 +186,8 @@ def test_judged_converged(case):
     assert s["contact_kept"] and set(s["settled"]) == set(PAPER_QUANTITIES_3D)
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("paper_3d")
 def test_card_at_rest_needs_more_friction_than_a_pad_has(paper_3d, paper_3d_card):
     """A finding, not a target: from the 10 deg yaw the card's rest state needs |lambda|/f = 3.0
     (the 5 mm plate's 0.58), so judged with mu = 1 the card reads friction_exceeded."""
@@ -207,28 +215,64 @@ def _at(r, name, k, n=None):
     return np.array([r.columns[f"{name}[{j + 1}]"][k] for j in range(n)]) if n else r.columns[name][k]
 
 
+EPS_NEWTON = 0.33          # IDAS's nonlinear convergence coefficient (its default, as the solver runs)
+
+
+def newton_bound(scale, name, coefficient=1.0):
+    """What IDAS leaves of an algebraic equation in the run `name`: it ends a step's Newton iteration
+    when the estimated distance to the solution is EPS_NEWTON in the WRMS norm with weights
+    1/(reltol |y_j| + abstol) over the N unknowns (x and z), so one unknown may be off by up to
+    EPS_NEWTON sqrt(N) (reltol |y_j| + abstol). The plate's Newton-Euler equations are algebraic
+    (a, dw) and linear in the unknowns they hold (accelerations, multipliers lambda): their residual
+    at a sample is below EPS_NEWTON sqrt(N) (reltol scale + abstol coefficient) for terms whose sizes
+    add up to `scale`, the largest coefficient of an unknown being `coefficient`. The residual is the
+    Newton test's, not round-off's: with the coefficient tightened tenfold (nonlin_conv_coeff 0.033)
+    it drops 8.5x (measured, 10 s of the card), and a looser reltol leaves less (1e-8: 3e-13 N
+    against 2.6e-12 N at 1e-10), so no bound of 1e-12 N fits every machine's iterations."""
+    sc = Scenario.load(SCENARIOS / f"{name}.yaml")
+    flat = sc.problem().build().flatten()
+    o = sc.solver_options()
+    return EPS_NEWTON * np.sqrt(flat.x.numel() + flat.z.numel()) * (o.reltol * scale + o.abstol * coefficient)
+
+
 def test_plate_closed_loop_reads_in_the_deltas(paper_3d_card):
     """At every sample of a 3-D run: M x'' = -sum dF_i and I w' + w x I w = -sum (c_i - x) x dF_i + S
-    - sum m_ni n_i, with dF_i = df_i n_i + dlambda_Yi t_Y + dlambda_Zi t_Z and S = R (S_X, S_Y, S_Z)."""
+    - sum m_ni n_i, with dF_i = df_i n_i + dlambda_Yi t_Y + dlambda_Zi t_Z and S = R (S_X, S_Y, S_Z),
+    to what IDAS's Newton iteration leaves of the plate's equations (newton_bound) at the size of
+    their terms (the multipliers enter the force balance with coefficient 1, the moment balance
+    with the lever arms |c_i - x|)."""
     r = paper_3d_card
     M, I = 1.333e-3, np.diag([3.2214e-7, 4.4544e-8, 2.7782e-7])
-    worst_f = worst_m = 0.0
+    worst_f = worst_m = scale_f = scale_m = arm = 0.0
     for k in range(0, len(r.time), 50):
         R = _at(r, "object.R", k, 9).reshape(3, 3, order="F")
         x, a = _at(r, "object.x", k, 3), _at(r, "object.a", k, 3)
         w, dw = _at(r, "object.w", k, 3), _at(r, "object.dw", k, 3)
         n = [-R[:, 0], R[:, 0]]
+        S = R @ np.array([_at(r, f"S_{c}", k) for c in "XYZ"])
         force, moment = M * a, R @ I @ R.T @ dw + np.cross(w, R @ I @ R.T @ w)
-        moment = moment - R @ np.array([_at(r, f"S_{c}", k) for c in "XYZ"])
+        forces, moments = [force], [moment, S]
+        moment = moment - S
         for i in (1, 2):
             dF = (_at(r, f"delta_f{i}", k) * n[i - 1] + _at(r, f"delta_lambdaY{i}", k) * R[:, 1]
                   + _at(r, f"delta_lambdaZ{i}", k) * R[:, 2])
+            arm = max(arm, np.linalg.norm(_at(r, f"tip{i}.contact", k, 3) - x))
+            lever = np.cross(_at(r, f"tip{i}.contact", k, 3) - x, dF)
+            spin = _at(r, f"tip{i}.spin_moment", k) * n[i - 1]
             force += dF
-            moment += np.cross(_at(r, f"tip{i}.contact", k, 3) - x, dF) + _at(r, f"tip{i}.spin_moment", k) * n[i - 1]
+            moment += lever + spin
+            forces.append(dF)
+            moments += [lever, spin]
         worst_f, worst_m = max(worst_f, np.abs(force).max()), max(worst_m, np.abs(moment).max())
-    assert worst_f < 1e-12 and worst_m < 1e-14, (worst_f, worst_m)      # forces ~1e-2 N, moments ~1e-5 N m
+        scale_f = max(scale_f, sum(np.abs(t).max() for t in forces))
+        scale_m = max(scale_m, sum(np.abs(t).max() for t in moments))
+    assert scale_f > 1e-3 and scale_m > 1e-6                          # forces ~1e-2 N, moments ~1e-5 N m
+    bound_f, bound_m = newton_bound(scale_f, "paper_3d_card"), newton_bound(scale_m, "paper_3d_card", arm)
+    assert worst_f < bound_f and worst_m < bound_m, (worst_f, bound_f, worst_m, bound_m)
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("paper_3d")
 def test_finger_closed_loop_at_rest_balances_in_the_deltas(paper_3d):
     """Near rest (end of paper_3d; the fingers still tremble at q'' ~ 1e-4 rad/s^2, so H q'' and
     C q' are kept, the velocity-squared terms are below 1e-15) each finger's closed loop reads
@@ -262,8 +306,10 @@ def test_finger_closed_loop_at_rest_balances_in_the_deltas(paper_3d):
                  -rad * _at(r, f"delta_N{i}", k) * e, -rad * _at(r, "delta_N0", k) * e0,
                  -0.006 * _at(r, f"finger{i}.qd", k, f.n),           # c_i = c_q20 = 0.006 (Table IV)
                  -H @ _at(r, f"finger{i}.qdd", k, f.n)]
-        scale = max(np.abs(t).max() for t in terms)
-        assert scale > 1e-4 and np.abs(sum(terms)).max() < 1e-8 * scale, (i, sum(terms), scale)
+        scale = sum(np.abs(t).max() for t in terms)
+        # the unknowns (q'', the multipliers in dF) enter with the coefficients of H and J
+        bound = newton_bound(scale, "paper_3d", max(np.abs(J).max(), np.abs(H).max(), rad))
+        assert scale > 1e-4 and np.abs(sum(terms)).max() < bound, (i, sum(terms), scale, bound)
 
 
 # -- the decisions the scenarios make ------------------------------------------------------------
@@ -283,11 +329,13 @@ def test_eq_52_without_gravity_compensation_drops_the_card():
     assert held.status == "ok" and held.columns["f1"][1:].min() > 0 and held.columns["f2"][1:].min() > 0
 
 
+@pytest.mark.xdist_group("paper_3d")            # after paper_3d's compile of the same structure: loaded
 def test_stiff_card_keeps_swinging_where_the_softened_one_settles(paper_3d_card):
     """The finding of docs/derivation-3d.md sec. 8: with Table III's k = 3e9 and f_d = 0.1 N the card
     keeps a roll swing about the line through the contacts (e-folding ~550 s) that the softened card
-    (Tables V-VI) damps within seconds; contact is kept in both."""
-    stiff = _run_compiled("paper_3d_card_stiff", "simulation.stop_time=60")
+    (Tables V-VI) damps within seconds; contact is kept in both. 10 s of the stiff card show it (its
+    swing over the last 10 % of the horizon: 0.137 rad at 10 s, 0.127 rad at 60 s)."""
+    stiff = _run_compiled("paper_3d_card_stiff", "simulation.stop_time=10")
     assert stiff.status == "ok" and stiff.columns["f1"][1:].min() > 0.05
     swing = lambda r: np.ptp(r.columns["phi"][tail(r)])
     soft = paper_3d_card.columns["phi"][paper_3d_card.time <= 60]
