@@ -122,7 +122,7 @@ def main(argv=None):
 
     t0 = time.perf_counter()
     overrides = [f"simulation.stop_time={args.stop}"] if args.stop else []
-    prepared, reference, ref, _ = warm(args.scenario, overrides)
+    prepared, _, ref, _ = warm(args.scenario, overrides)
     refs = [ref] + ([replace(ref, theta=args.expect, whose="--expect")] if args.expect is not None else [])
     flat, pr = prepared.flat, prepared.problem
     t_build = prepared.prepare_time
