@@ -55,7 +55,9 @@ def animate(prepared: Prepared, result: Result, path: str | Path, frames: int = 
     fingers = _fingers(prepared, result)
     tips = result.info.get("tips", [])
     obj = [n for n, comp in prepared.flat.components.items() if comp.type_name == "RigidObject2D"]
-    h = _value(prepared, result.p, f"{obj[0]}.h") if obj else 0.0
+    faces = ("surface1", "surface2")
+    extent = {s: _value(prepared, result.p, prepared.flat.components[obj[0]].face_extent(s)[0].name)
+              for s in faces} if obj else {}                  # h, or the face's own h1 / h2
     radii = {tip: _value(prepared, result.p, f"{tip}.r") for tip in tips}
     vec = lambda name, k: np.array([c[f"{name}[1]"][k], c[f"{name}[2]"][k]])
     f_peak = max([np.nanmax(np.abs(c[f"{tip}.f"])) for tip in tips] + [1e-9])
@@ -84,12 +86,12 @@ def animate(prepared: Prepared, result: Result, path: str | Path, frames: int = 
     def draw(k):
         label.set_text(f"{title}\nt = {t[k]:.3f} s" if title else f"t = {t[k]:.3f} s")
         if body is not None:
-            faces = []
-            for s in ("surface1", "surface2"):
+            corners = []
+            for s in faces:
                 centre, phi = vec(f"{obj[0]}.{s}.r", k), c[f"{obj[0]}.{s}.phi"][k]
                 along = np.array([np.sin(phi), np.cos(phi)])                  # r_Y: along the face
-                faces.append([centre - h / 2 * along, centre + h / 2 * along])
-            (a1, b1), (a2, b2) = faces
+                corners.append([centre - extent[s] / 2 * along, centre + extent[s] / 2 * along])
+            (a1, b1), (a2, b2) = corners
             body.set_xy(np.array([a1, b1, a2, b2]) if np.dot(b1 - a1, b2 - a2) < 0 else np.array([a1, b1, b2, a2]))
         for name, line in links.items():
             line.set_data(fingers[name][k, :, 0], fingers[name][k, :, 1])

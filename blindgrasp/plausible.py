@@ -33,6 +33,8 @@ _OBJECT = {
     "l1": (1e-5, 10.0, "a surface distance"),
     "l2": (1e-5, 10.0, "a surface distance"),
     "h": (1e-5, 10.0, "an object height"),
+    "h1": (1e-5, 10.0, "a face extent"),
+    "h2": (1e-5, 10.0, "a face extent"),
     "g": _FINGER["g"],
 }
 _LAW = {

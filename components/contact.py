@@ -1,10 +1,14 @@
-"""What every soft-tip contact shares (SoftTip in 2-D, SoftTip3D): the normal force laws (eqs. 9-10)
-and the hybrid separation / re-contact (and Coulomb stick / slip) modes of docs/contact-modes.md."""
+"""What every soft-tip contact shares (SoftTip in 2-D, SoftTip3D): the normal force laws (eqs. 9-10),
+the faces' edges, and the hybrid separation / re-contact / off-the-face (and Coulomb stick / slip)
+modes of docs/contact-modes.md."""
 from __future__ import annotations
+
+import math
 
 import casadi as ca
 
 from .errors import ModelError
+from .parameters import positive
 
 LAWS = {"paper": (2.0, "N/m2"), "hertz": (1.5, "N/m1.5"), "linear": (1.0, "N/m")}   # exponent, unit of k
 CONTACTS = ("rolling", "coulomb")
@@ -20,27 +24,100 @@ def check_law(where: str, law: str):
         raise ModelError(f"{where}: parameter 'law' = {law!r}: expected one of {', '.join(LAWS)}")
 
 
-def normal_force(k, c, expo, dx, dxd):
-    """(touching, elastic, f) of eqs. 9-10: f = max(0, k dx^n + c dx dx') while dx > 0, else 0.
+def normal_force(k, c, expo, dx, dxd, off):
+    """(touching, elastic, f) of eqs. 9-10: f = max(0, k dx^n + c dx dx') while dx > 0 on the face,
+    else 0 (off = 1: the tip has left the face over its edge, nothing to press on).
     The max: a viscous contact pushes, it never pulls."""
-    touching = dx > 0
+    touching = ca.logic_and(dx > 0, off < 0.5)
     dxp = ca.fmax(dx, 0)
     elastic = k * dxp ** expo
     f = ca.if_else(touching, ca.fmax(elastic + c * dxp * dxd, 0), 0)   # dx <= 0 whenever separated
     return touching, elastic, f
 
 
-def stored_energy(k, expo, dx):
-    """The tip's elastic energy k dx^(n+1)/(n+1) while dx > 0 (the integral of k dx^n), else 0."""
-    return ca.if_else(dx > 0, k * ca.fmax(dx, 0) ** (expo + 1) / (expo + 1), 0)
+def stored_energy(k, expo, dx, touching):
+    """The tip's elastic energy k dx^(n+1)/(n+1) while touching (the integral of k dx^n), else 0."""
+    return ca.if_else(touching, k * ca.fmax(dx, 0) ** (expo + 1) / (expo + 1), 0)
+
+
+def face_of(system, path: str):
+    """The extent Parameters of the face connected to port `path`: its component's
+    face_extent(port name) (RigidObject2D: (h_i,), RigidObject3D: (h, depth)); None if that
+    component declares no face (a fixed plane, a free frame: no edges)."""
+    for a, b in system.connections:
+        for here, there in ((a, b), (b, a)):
+            comp = system.components.get(there.component)
+            if here.path == path and comp is not None:
+                extent = getattr(comp, "face_extent", None)
+                return extent(there.name) if extent is not None else None
+    return None
 
 
 class ContactModes:
     """The discrete side of a soft tip (mixin of a Component with `contact` = rolling | coulomb and
     observed dx, dxd, lambda, f, slip; coulomb: discrete slip_dir, parameters mu_s, mu_k):
-    separated when dx reaches 0, touching again when dx becomes > 0; a coulomb tip sticks or slips."""
+    separated when dx reaches 0, touching again when dx becomes > 0; a coulomb tip sticks or slips;
+    off the face (separated for good) when the contact point crosses the face's edge.
+
+    Edges. The face's centre is the surface frame's origin (the objects put it at the foot of the
+    normal from the mass centre); the face extends extent_k/2 either side of it along each tangent
+    axis (2-D: Y along t; 3-D: Y, Z along t_Y, t_Z). The tip learns the extent as a parameter of its
+    own, `extent`, bound (Parameter.bind, components/bindings.py) to the parameter the component on
+    frame_b names for that face (`face_extent(port)`: object.h, object.h1, object.depth): one symbol
+    in the DAE's p, so a sweep of object.h moves the edges, and the parameter table says
+    "tip1.extent: bound to object.h". A port variable would do it too, but every Frame2D / Frame3D
+    owner (finger tips, free frames) would then have to define an extent it does not have. A tip on a
+    surface that names no face (a fixed plane) has no edge: no extent, no indicator (bind)."""
 
     contact = "rolling"
+    _edged = False        # on a face with edges (bind)
+
+    def _face_states(self):
+        """(off_face, edge_energy): the discrete 'off the face for good' and the deformation energy
+        the tip held when it left the face. The normal force drops to 0 at the edge, so that energy
+        leaves the motion; it stays in the tip's account (constant from then on) so that W + the
+        dissipated work is continuous across the edge event."""
+        off = self.discrete("off_face", "1", "1 once the contact point has left the face over its edge, else 0")
+        released = self.state("edge_energy", 1, "J", "deformation energy the tip held when it left the face")
+        self.der(released, ca.SX(0))
+        return off, released
+
+    def _edges(self, coords, axes, sep):
+        """The face coordinates of the contact point (observed), the tip's extent parameter and the
+        edge indicators extent_k/2 - |coord_k| (> 0 on the face; 1 while separated), kept aside
+        until bind() finds a face on frame_b."""
+        for key, coord in zip(axes, coords):
+            self.observe(key, coord, "m")
+        size = len(axes) if len(axes) > 1 else None
+        what = f"extent of the face it touches along {', '.join(axes)}, about the surface frame's origin"
+        extent = self.parameter("extent", [1.0] * len(axes) if size else 1.0, "m", what, positive, size)
+        params = self.parameters.pop("extent")
+        for par in params:
+            par.value = math.nan             # until bind() finds the face in the connections
+        margins = [extent[k] / 2 - ca.fabs(coords[k]) for k in range(len(axes))]
+        names = ["edge"] if size is None else [f"edge_{a}" for a in axes]
+        crossings = [(f"{self.name}.{n}", (1 - sep) * m + sep, f"|{a}| reaches half the face's extent: "
+                      "the contact point leaves the face") for n, m, a in zip(names, margins, axes)]
+        margin = margins[0] if size is None else ca.fmin(*margins)
+        self._edge = (params, crossings, {f"{self.name}.edge_margin": ca.SX(margin)})
+
+    def bind(self, system):
+        """extent: bound to the face extent of the component on frame_b; no face, no edge."""
+        params, crossings, observed = self._edge
+        names = {n for n, _, _ in crossings}
+        self.zero_crossings = [z for z in self.zero_crossings if z[0] not in names]
+        self.parameters.pop("extent", None)
+        for key in observed:
+            self.observed.pop(key, None)
+        face = face_of(system, f"{self.name}.frame_b")
+        self._edged = face is not None and len(face) == len(params)
+        if self._edged:
+            for par, target in zip(params, face):
+                par.bind(target)
+            self.parameters["extent"] = params
+            self.zero_crossings += crossings
+            self.observed.update(observed)
+            self.observed_units.update({k: "m" for k in observed})
 
     def check_friction(self, mu_s, mu_k):
         """ModelError naming this tip unless 0 <= mu_k <= mu_s (checked again at every run's start)."""
@@ -59,6 +136,10 @@ class ContactModes:
     def _free(self) -> dict:
         """The discrete states of a separated tip."""
         return {"separated": 1} if self.contact == "rolling" else {"separated": 1, "slip_dir": 0}
+
+    def _off_face(self, ctx, why):
+        """Off the face for good: free, with the deformation energy it held kept in its account."""
+        return {**self._free(), "off_face": 1, "edge_energy": ctx.value("elastic_energy")}, why
 
     def _sliding(self, ctx):
         """A coulomb tip's slip velocity in contact, if it slides (|s| > _SLIDING); else None."""
@@ -86,6 +167,11 @@ class ContactModes:
         dx, dxd = ctx.value("dx"), ctx.value("dxd")
         if dx < -_ZERO or (dx <= _ZERO and dxd < 0):
             return self._free(), "dx <= 0 and not approaching: the tip starts off the surface"
+        if self._edged and ctx.value("edge_margin") < 0:
+            raise ModelError(f"component '{self.name}' ({self.type_name}): the contact point starts off its face, "
+                             f"{-ctx.value('edge_margin') * 1e3:.4g} mm beyond the edge (the face extends "
+                             f"extent/2 either side of the surface frame's origin, extent bound to "
+                             f"{', '.join(p.binding for p in self._edge[0])}): start the tip on the face")
         v = self._sliding(ctx)
         if v is not None:
             return {"separated": 0, "slip_dir": 1.0 if v > 0 else -1.0}, \
@@ -95,9 +181,18 @@ class ContactModes:
 
     def switch(self, event, ctx):
         """The next mode at a located crossing of `contact` (dx = 0) or `friction` (cone / s = 0)."""
+        if event.startswith("edge"):
+            axis = event.partition("_")[2] or "Y"
+            verb = "slid" if self.mode_name(ctx) == "slip" else "rolled"
+            return self._off_face(ctx, f"{verb} off the face: the contact point reached the face's edge at "
+                                  f"{axis} = {ctx.value(axis) * 1e3:+.6g} mm with f = {ctx.value('f'):.3g} N; "
+                                  "free for the rest of the run")
         if event == "contact":
             if ctx.discrete("separated") < 0.5:
                 return self._free(), "dx reached 0: the tip left the surface"
+            if self._edged and ctx.value("edge_margin") < 0:
+                return self._off_face(ctx, f"dx became > 0 {-ctx.value('edge_margin') * 1e3:.4g} mm beyond the "
+                                      "face's edge: no face to touch there; free for the rest of the run")
             v = self._sliding(ctx)
             if v is not None:
                 return ({"separated": 0, "slip_dir": 1.0 if v > 0 else -1.0},

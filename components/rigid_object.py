@@ -19,16 +19,22 @@ class RigidObject2D(Component):
     parallel surfaces. Surface frame i has its origin at the foot of the normal from the mass centre
     and its X axis along n_i.
 
+    Faces have edges: face i is the segment of its surface within h_i/2 of its centre, the surface
+    frame's origin (the foot of the normal), with h_i = h unless h1 / h2 is given (faces of different
+    lengths). A tip on face i reads h_i through face_extent (components/contact.py) and leaves the
+    face when its contact point crosses an edge.
+
     States:     x [m] (x, y) mass centre, theta [rad], v [m/s], w [rad/s].
     Algebraic:  a [m/s2], dw [rad/s2].
     Connectors: surface1 (left), surface2 (right): Frame2D.
     Parameters: M [kg], I [kg.m2], l1, l2 [m], h [m] height (extent of the faces along them),
-                theta0 [rad] inclination, g [m/s2].
+                theta0 [rad] inclination, g [m/s2]; h1, h2 [m] (optional) the extent of face 1 / 2
+                where it differs from h.
     """
 
     type_name = "RigidObject2D"
 
-    def __init__(self, name, M, I, l1, l2, h, theta0=0.0, g=9.81, theta0_deg=None):
+    def __init__(self, name, M, I, l1, l2, h, theta0=0.0, g=9.81, theta0_deg=None, h1=None, h2=None):
         super().__init__(name)
         if theta0_deg is not None:
             theta0 = math.radians(theta0_deg)
@@ -37,6 +43,13 @@ class RigidObject2D(Component):
         l1 = self.parameter("l1", l1, "m", "distance from mass centre to surface 1", positive)
         l2 = self.parameter("l2", l2, "m", "distance from mass centre to surface 2", positive)
         self.parameter("h", h, "m", "height of the object (face extent)", positive)
+        self._faces = {}
+        for port, extent in (("surface1", h1), ("surface2", h2)):
+            key = f"h{port[-1]}"
+            if extent is not None:
+                self.parameter(key, extent, "m", f"extent of face {port[-1]} about its centre (the foot of "
+                               "the normal from the mass centre)", positive)
+            self._faces[port] = key if extent is not None else "h"
         th0 = self.parameter("theta0", theta0, "rad", "inclination of the surfaces (eqs. 40-41)", finite)
         g = self.parameter("g", g, "m/s2", "gravity acceleration along +y", non_negative)
         s1 = self.port(Frame2D, "surface1", description="left surface, X axis = outward normal")
@@ -67,3 +80,7 @@ class RigidObject2D(Component):
         self.equation(M * a - M * g * ca.vertcat(0, 1) - s1.f - s2.f, "Newton: translation")
         self.equation(I * dw - torque, "Euler: rotation")
         self.energy = 0.5 * M * ca.dot(v, v) + 0.5 * I * w ** 2 - M * g * x[1]
+
+    def face_extent(self, port: str):
+        """(h_i,): the Parameter giving the extent of the face on `port` (surface1 | surface2)."""
+        return tuple(self.parameters[self._faces[port]]) if port in self._faces else None

@@ -38,6 +38,8 @@ class RigidObject3D(Component):
     surface1 at x - l1 X_obj with axes R diag(-1, -1, 1), surface2 at x + l2 X_obj with axes R (the
     2-D object's surface frames, theta0 = 0, embedded: with quat = (cos theta/2, 0, 0, -sin theta/2)
     it is RigidObject2D at angle theta, tests/test_bodies3d.py).
+    Each face is the h x depth rectangle centred on its surface frame's origin: its tangent axes
+    t_Y = -+Y_obj, t_Z = Z_obj carry the extents (h, depth) (face_extent), the edges of a tip on it.
 
     States:     x [m] mass centre (3), quat [1] orientation (4: w, x, y, z; unit length at t = 0),
                 v [m/s] mass-centre velocity (3), w [rad/s] angular velocity (3, base frame).
@@ -106,3 +108,9 @@ class RigidObject3D(Component):
         self.invariant("unit_quat", ca.dot(q, q) - 1,
                        "the orientation quaternion quat = (w, x, y, z) must have unit length to 1e-9 (a yaw "
                        "a about the vertical: (cos a/2, 0, sin a/2, 0) written to 10 digits or more)")
+
+    def face_extent(self, port: str):
+        """(h, depth): the Parameters giving the extent of the face on `port` along its t_Y, t_Z."""
+        if port not in ("surface1", "surface2"):
+            return None
+        return (*self.parameters["h"], *self.parameters["depth"])

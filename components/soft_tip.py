@@ -37,16 +37,25 @@ class SoftTip(ContactModes, Component):
       separated  both: when dx reaches 0 the tip is free (f = 0, lambda = 0, no constraint); re-contact
                  when dx becomes > 0 again. Velocities stay continuous at re-contact: the normal force
                  is 0 at dx = 0, so there is no impulse; the tangential mode is chosen afresh.
+      off the face  both: when the contact point's face coordinate Y = (c - r_b) . t reaches half the
+                 face's extent (an edge of the object's face, ContactModes), or dx becomes > 0 beyond
+                 it, the tip is separated for the rest of the run, whatever dx.
     At t = 0 a coulomb tip sticks if the rolling constraint needs |lambda| <= mu_s f, else it slips:
     the paper's start (dx = 0, f = 0, lambda != 0) therefore starts in slip.
 
-    States:     separated [1] (discrete: 0 in contact, 1 free); coulomb only: slip_dir [1] (discrete:
-                0 stick, +-1 slipping along +-t), slip_distance [m], friction_work [J] (>= 0).
+    States:     separated [1] (discrete: 0 in contact, 1 free), off_face [1] (discrete: 1 once off the
+                face), edge_energy [J] (the deformation energy held when it left the face); coulomb only:
+                slip_dir [1] (discrete: 0 stick, +-1 slipping along +-t), slip_distance [m],
+                friction_work [J] (>= 0).
     Algebraic:  lambda [N] tangential force on the finger along t.
     Connectors: frame_a (Frame2D, to the finger tip frame), frame_b (Frame2D, to an object surface).
     Parameters: r [m] radius, k [N/m^n] stiffness, c [N.s/m2] viscosity c_Delta,
                 alpha [1/s] Baumgarte gain of the rolling constraint; coulomb: mu_s, mu_k [1]
-                static and kinetic friction coefficients (0 <= mu_k <= mu_s; mu_k defaults to mu_s).
+                static and kinetic friction coefficients (0 <= mu_k <= mu_s; mu_k defaults to mu_s);
+                extent [m] of the face, bound to the object's (h, or h1 / h2) through frame_b (none on
+                a surface without faces: no edge).
+    Observed:   dx, dxd, f, slip, contact, normal, tangent, force, mode, friction_ratio, Y [m] the contact
+                point along the face from its centre, edge_margin [m] extent/2 - |Y|, elastic_energy [J].
     Structural: law (paper | hertz | linear), contact (rolling | coulomb).
     """
 
@@ -83,6 +92,7 @@ class SoftTip(ContactModes, Component):
         # variables
         lam = self.algebraic("lambda", 1, "N", "tangential force on the finger along t")
         sep = self.discrete("separated", "1", "1 while the tip is off the surface, else 0")
+        off, released = self._face_states()
         if contact == "coulomb":
             sdir = self.discrete("slip_dir", "1", "0 sticking, +1/-1 slipping along +t/-t")
             dist = self.state("slip_distance", 1, "m", "distance slipped along the surface")
@@ -100,9 +110,10 @@ class SoftTip(ContactModes, Component):
         rho = ca.dot(a.r - b.r, n)
         dx = r - rho
         dxd = -rate(rho)
-        touching, elastic, f = normal_force(k, c, expo, dx, dxd)
+        touching, elastic, f = normal_force(k, c, expo, dx, dxd, off)
         cp = a.r - rho * n
         slip = ca.dot(a.v + a.w * omega(cp - a.r) - b.v - b.w * omega(cp - b.r), t)
+        self._edges([ca.dot(cp - b.r, t)], ("Y",), sep)
         rolling = rate(slip) + alpha * slip
         if contact == "rolling":
             tangential = rolling
@@ -117,11 +128,13 @@ class SoftTip(ContactModes, Component):
         self.define(a.t, -moment(cp - a.r, F))
         self.define(b.f, F)
         self.define(b.t, moment(cp - b.r, F))
-        self.energy = stored_energy(k, expo, dx)
+        deformation = stored_energy(k, expo, dx, touching)
+        self.energy = deformation + off * released
         friction_power = -lam * slip
         self.dissipation = ca.if_else(touching, (f - elastic) * dxd, 0) + friction_power
         for key, expr, unit in (("dx", dx, "m"), ("dxd", dxd, "m/s"), ("f", f, "N"), ("slip", slip, "m/s"),
-                                ("contact", cp, "m"), ("normal", n, "1"), ("tangent", t, "1"), ("force", F, "N")):
+                                ("contact", cp, "m"), ("normal", n, "1"), ("tangent", t, "1"), ("force", F, "N"),
+                                ("elastic_energy", deformation, "J")):
             self.observe(key, expr, unit)
         self.monitor("f", f, "contact lost")     # for callers that do not run the events (co-simulation)
         if contact == "rolling":
@@ -133,7 +146,7 @@ class SoftTip(ContactModes, Component):
             self.observe("mode", (1 - sep) * (1 + sdir ** 2) + 3 * sep, "1")   # MODE_CODES
         self.observe("friction_ratio", ca.if_else(f > 0, ca.fabs(lam) / f, float("nan")), "1")  # friction coefficient needed
         # events
-        self.zero_crossing("contact", (1 - 2 * sep) * dx, "dx reaches 0: separation or re-contact")
+        self.zero_crossing("contact", (1 - off) * (1 - 2 * sep) * dx + off, "dx reaches 0: separation or re-contact")
         if contact == "coulomb":
             self.frequent_events = True
             stick_margin = mu_s * f + _GRIP - ca.fabs(lam)

@@ -45,16 +45,20 @@ class SoftTip3D(ContactModes, Component):
     (viscous normal + viscous spin; the constraints' Baumgarte residue).
 
     Contact modes (docs/contact-modes.md): rolling while dx > 0; separated (f = 0, lambda = 0,
-    m_n = 0, no constraint) from dx = 0 until dx > 0 again; velocities continuous across both.
+    m_n = 0, no constraint) from dx = 0 until dx > 0 again; velocities continuous across both; off
+    the face (separated for good) once the contact centre's face coordinates (Y, Z) = (c - r_b) .
+    (t_Y, t_Z) leave the face, |Y| > extent[1]/2 or |Z| > extent[2]/2 (the plate's h, depth: ContactModes).
 
-    States:     separated [1] (discrete: 0 in contact, 1 free).
+    States:     separated [1] (discrete: 0 in contact, 1 free), off_face [1] (discrete: 1 once off the
+                face), edge_energy [J] (the deformation energy held when it left the face).
     Algebraic:  lambda [N] (2) tangential force on the finger along t_Y, t_Z; spin: locked only,
                 lambda_spin [N.m] the moment on the finger about n.
     Connectors: frame_a (Frame3D, to the finger tip frame: the hemisphere centre x_0),
                 frame_b (Frame3D, to an object surface: X axis = outward normal).
     Parameters: r [m] radius, k [N/m^n] stiffness, c [N.s/m2] viscosity c_Delta, alpha [1/s] Baumgarte
                 gain of the rolling (and locked-spin) constraint; viscous spin: c_spin [N.s/m2]
-                (default c: the same material).
+                (default c: the same material); extent [m] (2) of the face along t_Y, t_Z, bound to the
+                plate's (h, depth) through frame_b.
     Structural: law (paper | hertz | linear), contact (rolling; coulomb is not built in 3-D),
                 spin (viscous | free | locked).
     """
@@ -96,6 +100,7 @@ class SoftTip3D(ContactModes, Component):
         if spin == "locked":
             lam_n = self.algebraic("lambda_spin", 1, "N.m", "moment on the finger about the normal")
         sep = self.discrete("separated", "1", "1 while the tip is off the surface, else 0")
+        off, released = self._face_states()
 
         # equations
         rate = _rate(a, b)
@@ -105,9 +110,10 @@ class SoftTip3D(ContactModes, Component):
         rho = ca.dot(a.r - b.r, n)
         dx = r - rho
         dxd = -rate(rho)
-        touching, elastic, f = normal_force(k, c, expo, dx, dxd)
+        touching, elastic, f = normal_force(k, c, expo, dx, dxd, off)
         cp = a.r - rho * n
         slip = T.T @ (a.v + ca.cross(a.w, cp - a.r) - b.v - ca.cross(b.w, cp - b.r))
+        self._edges(ca.vertsplit(T.T @ (cp - b.r)), ("Y", "Z"), sep)
         self.equation((1 - sep) * (rate(slip) + alpha * slip) + sep * lam,
                       "rolling of the contact centre along t_Y, t_Z (eq. 51, CSM) / free")
         spin_rate = ca.dot(a.w - b.w, n)
@@ -125,7 +131,8 @@ class SoftTip3D(ContactModes, Component):
         self.define(a.t, -(ca.cross(cp - a.r, F) + m_n * n))
         self.define(b.f, F)
         self.define(b.t, ca.cross(cp - b.r, F) + m_n * n)
-        self.energy = stored_energy(k, expo, dx)
+        deformation = stored_energy(k, expo, dx, touching)
+        self.energy = deformation + off * released
         self.dissipation = ca.if_else(touching, (f - elastic) * dxd, 0) - ca.dot(lam, slip) - m_n * spin_rate
         ratio = ca.if_else(f > 0, ca.norm_2(lam) / f, float("nan"))      # friction coefficient needed
         for key, expr, unit in (("dx", dx, "m"), ("dxd", dxd, "m/s"), ("f", f, "N"), ("slip", slip, "m/s"),
@@ -134,7 +141,8 @@ class SoftTip3D(ContactModes, Component):
                                 ("tangent_Z", t_Z, "1"), ("force", F, "N"),
                                 ("lambda_Y", lam[0], "N"), ("lambda_Z", lam[1], "N"),
                                 ("spin", spin_rate, "rad/s"), ("spin_moment", m_n, "N.m"),
-                                ("friction_ratio", ratio, "1"), ("mode", 3 * sep, "1")):
+                                ("friction_ratio", ratio, "1"), ("mode", 3 * sep, "1"),
+                                ("elastic_energy", deformation, "J")):
             self.observe(key, expr, unit)
         self.monitor("f", f, "contact lost")     # for callers that do not run the events (co-simulation)
         for key in ("slip_Y", "slip_Z"):
@@ -142,7 +150,7 @@ class SoftTip3D(ContactModes, Component):
         if spin == "locked":
             self.invariant("spin", spin_rate, "the initial angular velocities must not spin about the normal")
         # events
-        self.zero_crossing("contact", (1 - 2 * sep) * dx, "dx reaches 0: separation or re-contact")
+        self.zero_crossing("contact", (1 - off) * (1 - 2 * sep) * dx + off, "dx reaches 0: separation or re-contact")
 
 
 def _rate(a: Frame3D, b: Frame3D):

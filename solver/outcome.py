@@ -5,7 +5,8 @@
   not_settled        contact kept, friction within the limit, some quantity still moving at the end;
   friction_exceeded  the rolling contact needed more friction than the limit mu for longer than
                      `friction_grace` (a real contact would slip);
-  contact_lost       a tip's normal force reached `min_normal_force` (or a tip separated);
+  contact_lost       a tip's normal force reached `min_normal_force` (or a tip separated, or slid
+                     off its face over an edge);
   failed             the solver stopped (IDAS error), with the time and the reason.
 When several apply, the first in the order failed, contact_lost, friction_exceeded, not_settled wins.
 
@@ -220,8 +221,12 @@ def judge(result, settings: JudgementSettings | None = None) -> dict:
         reason = f"The solver stopped at t = {t_end:.4g} s of {stop_time:g} s: {result.message}"
     elif not contact_kept:
         outcome = "contact_lost"
-        reason = (f"{lost_tip} lost contact with the object at t = {lost_at:.4g} s ({lost_why}): "
-                  "the grip did not hold.")
+        head, _, detail = lost_why.partition(": ")
+        if head.endswith("off the face"):        # an edge event (components/contact.py): say so first
+            reason = f"{lost_tip} {head} at t = {lost_at:.4g} s ({detail.split(';')[0]}): the grip did not hold."
+        else:
+            reason = (f"{lost_tip} lost contact with the object at t = {lost_at:.4g} s ({lost_why}): "
+                      "the grip did not hold.")
     elif slipping:
         d = friction[slipping[0]]
         outcome = "friction_exceeded"

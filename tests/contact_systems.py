@@ -75,3 +75,34 @@ def incline(alpha, m=0.1, r=0.01, k=3e5, c=0.0, law="paper", x_along=0.0, v_alon
     values = {"blk.x[1]": centre[0], "blk.x[2]": centre[1], "blk.v[1]": vel[0], "blk.v[2]": vel[1]}
     pr = Problem("incline", build, InitialSpec(values), SolverOptions(), stop_time, dt, on_contact_loss)
     return prepare(pr), n, t
+
+
+def bisect(prepared, result, k, indicator, tol=1e-13):
+    """Independent location: from sample k, a plain time-scaled IDAS run of the same DAE (modes as
+    at sample k), bisected on `indicator` (an observed name, or an expression of the flattened
+    system's x, z, p) until the bracket is below tol."""
+    flat = prepared.flat
+    T = ca.SX.sym("T")
+    dae = {"x": flat.x, "z": flat.z, "p": ca.vertcat(flat.p, T), "ode": T * flat.ode, "alg": flat.alg}
+    F = ca.integrator("bisect", "idas", dae, 0.0, 1.0, {"abstol": 1e-12, "reltol": 1e-10, "calc_ic": True,
+                                                         "abstolv": [1e-12] * flat.x.numel() + [1e-8] * flat.z.numel()})
+    g = flat.function("g", [flat.expr(indicator) if isinstance(indicator, str) else indicator])
+    x0 = np.array([result[n][k] for n in flat.x_names])
+    z0 = np.array([result[n][k] for n in flat.z_names])
+    p = result.p
+
+    def value(tau):
+        s = F(x0=x0, z0=z0, p=np.r_[p, tau])
+        return float(g(s["xf"], s["zf"], p))
+
+    lo, hi = 0.0, result.time[1] - result.time[0]
+    while value(hi) * value(lo) > 0:
+        hi *= 2
+    s_lo = np.sign(value(lo))
+    while hi - lo > tol:
+        mid = (lo + hi) / 2
+        if np.sign(value(mid)) == s_lo:
+            lo = mid
+        else:
+            hi = mid
+    return result.time[k] + hi

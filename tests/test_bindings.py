@@ -37,7 +37,8 @@ def test_knowledge_is_bound_and_appears_once_in_p(paper_2d):
                    and not n.startswith("controller.finger2.q0") for n in flat.p_names)
     assert flat.bindings["controller.finger2.lengths[2]"] == "finger2.lengths[2]"
     assert flat.bindings["controller.finger1.base[1]"] == "finger1.base[1]"
-    assert len(flat.bindings) == 2 + (3 * 3 + 2) + (2 * 3 + 2)   # radii; lengths/masses/com per link, base
+    assert flat.bindings["tip1.extent"] == flat.bindings["tip2.extent"] == "object.h"     # the faces' edges
+    assert len(flat.bindings) == 2 + (3 * 3 + 2) + (2 * 3 + 2) + 2   # radii; lengths/masses/com per link, base; extents
     # the law still takes every knowledge parameter in its p (the FMU's parameters)
     assert ctrl.law.size1_in(1) == len(ctrl.parameter_list())
     assert flat.parameter("controller.radii[2]") is not None

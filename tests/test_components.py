@@ -57,7 +57,8 @@ def tip_function():
     tip = SoftTip("tip", r=0.01, k=3e5, c=1000)
     a, b = tip.ports["frame_a"], tip.ports["frame_b"]
     args = [a.r, a.phi, a.v, a.w, b.r, b.phi, b.v, b.w]
-    out = [tip.numeric(tip.observed[f"tip.{k}"]) for k in ("dx", "dxd", "f")]
+    off = next(v.symbol for v, _ in tip.states if v.name == "tip.off_face")
+    out = [ca.substitute(tip.numeric(tip.observed[f"tip.{k}"]), off, 0) for k in ("dx", "dxd", "f")]   # on the face
     return ca.Function("tip", args, out)
 
 

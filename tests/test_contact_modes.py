@@ -3,7 +3,6 @@ import math
 import sys
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
 import pytest
 
@@ -12,43 +11,13 @@ from blindgrasp.runner import prepare
 from blindgrasp.scenario import Scenario, ScenarioError
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from contact_systems import G, incline  # noqa: E402
+from contact_systems import G, bisect, incline  # noqa: E402
 
 MU_S, MU_K = 0.5, 0.4
 
 
 def along(r, name, t):
     return r[f"{name}[1]"] * t[0] + r[f"{name}[2]"] * t[1]
-
-
-def bisect(prepared, result, k, indicator, tol=1e-13):
-    """Independent location: from sample k, a plain time-scaled IDAS run of the same DAE (modes as
-    at sample k), bisected on the observed `indicator` until the bracket is below tol."""
-    flat = prepared.flat
-    T = ca.SX.sym("T")
-    dae = {"x": flat.x, "z": flat.z, "p": ca.vertcat(flat.p, T), "ode": T * flat.ode, "alg": flat.alg}
-    F = ca.integrator("bisect", "idas", dae, 0.0, 1.0, {"abstol": 1e-12, "reltol": 1e-10, "calc_ic": True,
-                                                         "abstolv": [1e-12] * flat.x.numel() + [1e-8] * flat.z.numel()})
-    g = flat.function("g", [flat.expr(indicator)])
-    x0 = np.array([result[n][k] for n in flat.x_names])
-    z0 = np.array([result[n][k] for n in flat.z_names])
-    p = result.p
-
-    def value(tau):
-        s = F(x0=x0, z0=z0, p=np.r_[p, tau])
-        return float(g(s["xf"], s["zf"], p))
-
-    lo, hi = 0.0, result.time[1] - result.time[0]
-    while value(hi) * value(lo) > 0:
-        hi *= 2
-    s_lo = np.sign(value(lo))
-    while hi - lo > tol:
-        mid = (lo + hi) / 2
-        if np.sign(value(mid)) == s_lo:
-            lo = mid
-        else:
-            hi = mid
-    return result.time[k] + hi
 
 
 # ------------------------------------------------------------------ friction cone on an incline
@@ -186,7 +155,8 @@ def test_coulomb_approaches_rolling_as_mu_grows(paper_coulomb, paper_2d):
 def test_heavy_object_slides_out_when_the_run_continues():
     """M = 1 kg: with rolling tips tip2 separates and touches again 0.4 ms later, and only the
     unlimited friction of rolling catches the object (|lambda_2|/f_2 > 3 at the end: no pad gives
-    that); with Coulomb tips (mu = 1) the object slides down through the grasp while both tips slip."""
+    that); with Coulomb tips (mu = 1) the object slides down through the grasp while both tips slip,
+    until tip 2's contact slides off its face (tests/test_edges.py) and the object falls."""
     cont = ("components.object.M=1.0", "simulation.on_contact_loss=continue", "simulation.stop_time=0.5")
     r = paper(*cont).simulate()
     assert r.ok and "contact lost at t = " in r.message
@@ -197,9 +167,10 @@ def test_heavy_object_slides_out_when_the_run_continues():
     r = paper(*coulomb(1.0), *cont).simulate()
     assert r.ok
     assert r["object.x[2]"][-1] - r["object.x[2]"][0] > 0.05            # slides down (y down) by > 5 cm
+    st = r.stats["contacts"]
+    assert st["tip2"]["separated_at"] and st["tip2"]["separated_at"][0] < 0.1   # off the 50 mm face
     for tip in ("tip1", "tip2"):
-        assert r.stats["contacts"][tip]["time_in_slip"] > 0.1
-        assert r.stats["contacts"][tip]["slip_distance"] > 0.05
+        assert st[tip]["time_in_slip"] > 0.05 and abs(st[tip]["slip_distance"]) > 0.01
 
 
 # ------------------------------------------------------------------ normal force laws

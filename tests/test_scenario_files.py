@@ -249,6 +249,8 @@ EXPECTED = {
     "empty_name.yaml": ["empty_name.yaml:3: name: String should have at least 1 character, got ''"],
     "infinite_parameter.yaml": ["infinite_parameter.yaml:4: components.tip1.c", "'c' = inf [N.s/m2] is not "
                                 "physical"],
+    "face_extent_negative.yaml": ["face_extent_negative.yaml:4: components.object.h2",
+                                  "'h2' = -0.02 [m] is not physical: expected > 0", "extent of face 2"],
     # 3-D (they extend scenarios/paper_3d.yaml)
     "frame3d_to_frame2d.yaml": ["frame3d_to_frame2d.yaml: connections[1] (from ", "paper_3d.yaml:",
                                 "connect(finger1.tip, tip1.frame_a)",

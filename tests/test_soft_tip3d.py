@@ -42,13 +42,20 @@ def rot(axis_angle) -> np.ndarray:
     return np.eye(3) + math.sin(th) * Kx + (1 - math.cos(th)) * Kx @ Kx
 
 
+def face_states(tip):
+    """The symbols of the tip's off_face and edge_energy states."""
+    return [v.symbol for v, _ in tip.states if v.name in (f"{tip.name}.off_face", f"{tip.name}.edge_energy")]
+
+
 def tip3d_function(tip: SoftTip3D, outputs):
-    """(frame_a values, frame_b values, lambda, lambda_spin, separated) -> the tip's expressions."""
+    """(frame_a values, frame_b values, lambda, lambda_spin, separated) -> the tip's expressions,
+    on its face (off_face = 0)."""
     a, b = tip.ports["frame_a"], tip.ports["frame_b"]
     args = [getattr(p, v) for p in (a, b) for v in ("r", "R", "v", "w", "a", "dw")]
     args += [tip.algebraics[0].symbol, tip.algebraics[1].symbol if tip.spin == "locked" else ca.SX.sym("unused")]
     args += [tip.states[0][0].symbol]
-    return ca.Function("tip", args, [tip.numeric(e) for e in outputs])
+    on_face = [ca.substitute(tip.numeric(e), ca.vertcat(*face_states(tip)), ca.DM.zeros(2)) for e in outputs]
+    return ca.Function("tip", args, on_face)
 
 
 def random_frames(dx_range=(-2e-3, 3e-3)):
@@ -94,8 +101,8 @@ def test_planar_motion_gives_the_2d_tip(law, k, spin):
         old += [p3.r, p3.R, p3.v, p3.w, p3.a, p3.dw]
         new += [ca.vertcat(p2.r, 0), flat(planar(p2.phi)), ca.vertcat(p2.v, 0), ca.vertcat(0, 0, -p2.w),
                 ca.vertcat(p2.a, 0), ca.vertcat(0, 0, -p2.dw)]
-    old += [t3.algebraics[0].symbol, t3.states[0][0].symbol]
-    new += [ca.vertcat(lam2, 0), sep2]
+    old += [t3.algebraics[0].symbol, t3.states[0][0].symbol, *face_states(t3)]
+    new += [ca.vertcat(lam2, 0), sep2, *face_states(t2)]
     if spin == "locked":                    # no spin in planar motion: its residual vanishes (below), so m_n = 0
         old.append(t3.algebraics[1].symbol)
         new.append(ca.SX(0))
@@ -118,10 +125,12 @@ def test_planar_motion_gives_the_2d_tip(law, k, spin):
              (embed(defined(t3, a3.t)), ca.vertcat(0, 0, -t2.numeric(defined(t2, a2.t)))),
              (embed(defined(t3, b3.t)), ca.vertcat(0, 0, -t2.numeric(defined(t2, b2.t)))),
              (embed(t3.energy), t2.numeric(t2.energy)), (embed(t3.dissipation), t2.numeric(t2.dissipation)),
-             (o3("contact"), ca.vertcat(o2("contact"), 0))]
+             (o3("contact"), ca.vertcat(o2("contact"), 0)), (o3("Y"), o2("Y")), (o3("Z"), 0),
+             (o3("elastic_energy"), o2("elastic_energy"))]
     if spin == "locked":
         pairs.append((res3[1], 0))
-    args = [a2.r, a2.phi, a2.v, a2.w, a2.a, a2.dw, b2.r, b2.phi, b2.v, b2.w, b2.a, b2.dw, lam2, sep2]
+    args = [a2.r, a2.phi, a2.v, a2.w, a2.a, a2.dw, b2.r, b2.phi, b2.v, b2.w, b2.a, b2.dw, lam2, sep2,
+            *face_states(t2)]
     F = ca.Function("diff", args, [ca.vertcat(*[ca.vertcat(x) - ca.vertcat(y) for x, y in pairs]),
                                    ca.vertcat(*[ca.vertcat(y) for _, y in pairs])])
     touching = 0
@@ -132,10 +141,10 @@ def test_planar_motion_gives_the_2d_tip(law, k, spin):
         ra = rb + (R_TIP - dx) * n + RNG.normal() * 0.01 * t
         vals = [ra, RNG.uniform(-3, 3), RNG.normal(size=2) * 0.1, RNG.normal(), RNG.normal(size=2), RNG.normal() * 10,
                 rb, phib, RNG.normal(size=2) * 0.1, RNG.normal(), RNG.normal(size=2), RNG.normal() * 10,
-                RNG.normal(), float(RNG.integers(0, 2))]
+                RNG.normal(), float(RNG.integers(0, 2)), float(RNG.random() < 0.2), RNG.uniform(0, 1e-3)]
         diff, ref = (np.array(v).ravel() for v in F(*vals))
         assert np.all(np.abs(diff) <= 1e-12 * (1 + np.abs(ref))), diff
-        touching += dx > 0 and vals[-1] == 0
+        touching += dx > 0 and vals[-3] == 0 and vals[-2] == 0
     assert touching >= 5           # the contact branch was exercised, not only the separated one
 
 
