@@ -21,6 +21,7 @@ from contact_systems import bisect, incline  # noqa: E402
 
 FINE = ["solver.jit=false", "simulation.output_interval=1e-4", "simulation.on_contact_loss=continue"]
 HEAVY = ["components.object.M=1.0", "simulation.stop_time=0.2"]        # the docs' 1 kg case
+SHORT_FACE = ["components.object.M=1.0", "components.object.h1=0.02", "simulation.stop_time=0.06"]   # face 1: 20 mm
 EVENT_TOL = 1e-9                  # [s] the event search locates to 1e-10 s; the bisection below to 1e-13 s
 
 
@@ -126,8 +127,7 @@ def test_the_cli_reports_the_slide_off_the_face_with_exit_3(heavy_coulomb, tmp_p
 def test_rolling_tip_rolls_off_a_short_face():
     """The paper's rolling tips, 1 kg, face 1 only 20 mm (h1; face 2 keeps h = 50 mm): tip 1's contact
     rolls up face 1 and over its edge (a rolling contact moves along the face as the tip turns)."""
-    prepared = load("paper_2d.yaml", "components.object.M=1.0", "components.object.h1=0.02",
-                    "simulation.stop_time=0.06")
+    prepared = load("paper_2d.yaml", *SHORT_FACE)
     assert prepared.flat.bindings["tip1.extent"] == "object.h1" and prepared.flat.bindings["tip2.extent"] == "object.h"
     r = prepared.simulate()
     (edge,) = edge_events(r)
@@ -135,6 +135,16 @@ def test_rolling_tip_rolls_off_a_short_face():
     assert edge["why"].startswith("rolled off the face: the contact point reached the face's edge at Y = +10 mm")
     check_edge_event(prepared, r, edge, 0.02)
     check_energy_identity(r, ["tip1"])
+    assert r.summary()["reason"].startswith(f"tip1 rolled off the face at t = {edge['time']:.4g} s")
+
+
+def test_stop_ends_the_run_at_the_edge():
+    """on_contact_loss: stop ends the run where tip 1 rolls off, with the samples before it."""
+    prepared = load("paper_2d.yaml", *SHORT_FACE, "simulation.on_contact_loss=stop")
+    r = prepared.simulate()
+    (edge,) = edge_events(r)
+    assert r.status == "contact_lost" and r.message == f"contact lost at t = {edge['time']:.9g} s (tip1 separated)"
+    assert r.time[-1] < edge["time"] <= r.time[-1] + 1e-4
     assert r.summary()["reason"].startswith(f"tip1 rolled off the face at t = {edge['time']:.4g} s")
 
 
