@@ -79,6 +79,7 @@ class Component:
         self.monitors: list[tuple[str, ca.SX, str]] = []      # (name, expression > 0 while valid, event)
         self.invariants: list[tuple[str, ca.SX, str]] = []    # (name, expression = 0 at t = 0, meaning)
         self.discretes: list[str] = []                         # discrete states (der = 0), full names
+        self.integral: set[str] = set()                        # those of them that take integer values
         self.zero_crossings: list[tuple[str, ca.SX, str]] = []  # (name, indicator > 0 in the mode, meaning)
         self.frequent_events = False     # True: switches are routine (friction), not the end of a run
 
@@ -143,11 +144,14 @@ class Component:
         """expr must vanish in the initial state (e.g. a velocity-level constraint): checked at t = 0."""
         self.invariants.append((f"{self.name}.{name}", ca.SX(expr), meaning))
 
-    def discrete(self, name, unit, description):
-        """A discrete state: constant between events (x' = 0), changed only by `switch`."""
+    def discrete(self, name, unit, description, integral=True):
+        """A discrete state: constant between events (x' = 0), changed only by `switch`; integral:
+        a mode or flag that takes integer values only (snapped to them after each segment)."""
         x = self.state(name, 1, unit, description)
         self.der(x, ca.SX(0))
         self.discretes.append(f"{self.name}.{name}")
+        if integral:
+            self.integral.add(f"{self.name}.{name}")
         return x
 
     def zero_crossing(self, name, indicator, meaning):

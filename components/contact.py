@@ -73,13 +73,13 @@ class ContactModes:
     _edged = False        # on a face with edges (bind)
 
     def _face_states(self):
-        """(off_face, edge_energy): the discrete 'off the face for good' and the deformation energy
-        the tip held when it left the face. The normal force drops to 0 at the edge, so that energy
+        """(off_face, edge_energy): the discrete states 'off the face for good' and the deformation
+        energy the tip held when it left the face (set by the switch, constant between events). The normal force drops to 0 at the edge, so that energy
         leaves the motion; it stays in the tip's account (constant from then on) so that W + the
         dissipated work is continuous across the edge event."""
         off = self.discrete("off_face", "1", "1 once the contact point has left the face over its edge, else 0")
-        released = self.state("edge_energy", 1, "J", "deformation energy the tip held when it left the face")
-        self.der(released, ca.SX(0))
+        released = self.discrete("edge_energy", "J", "deformation energy the tip held when it left the face",
+                                 integral=False)
         return off, released
 
     def _edges(self, coords, axes, sep):

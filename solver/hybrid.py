@@ -61,7 +61,8 @@ class Hybrid:
         self.indicators = flat.function("zero_crossings", [e for _, e, _ in self.zeros])
         self.owners = [n.split(".", 1) for n, _, _ in self.zeros]          # (component, event)
         self.components = list(dict.fromkeys(c for c, _ in self.owners))
-        self.discrete_index = [self.x_index[n] for c in flat.components.values() for n in c.discretes]
+        self.discrete_index = [self.x_index[n] for c in flat.components.values() for n in c.discretes
+                               if n in c.integral]
         self.frequent = any(flat.components[c].frequent_events for c in self.components)
         self._observers: dict[str, ca.Function] = {}
         self._maps: dict[int, ca.Function] = {}
@@ -72,8 +73,8 @@ class Hybrid:
         return float(self._observers[name](x, z, p))
 
     def snap(self, x) -> np.ndarray:
-        """x (a state, or rows of states) with its discrete states exactly integral (IDAS leaves
-        round-off of 1e-29 on x' = 0)."""
+        """x (a state, or rows of states) with its integral discrete states exactly integral (IDAS
+        leaves round-off of 1e-29 on x' = 0)."""
         x = np.array(x, float)
         x[..., self.discrete_index] = np.round(x[..., self.discrete_index])
         return x

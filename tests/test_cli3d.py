@@ -184,7 +184,7 @@ def test_run_writes_the_3d_outputs_with_a_unit_for_every_column(tmp_path):
 
 def test_validate_and_show_a_3d_scenario():
     p = cli("validate", PAPER_3D)
-    assert p.returncode == 0 and re.search(r"25 states, 15 algebraic variables", p.stdout), p.stdout + p.stderr
+    assert p.returncode == 0 and re.search(r"29 states, 15 algebraic variables", p.stdout), p.stdout + p.stderr
     p = cli("show", PAPER_3D, "--set", "components.controller.radii=[0.012, 0.01]")
     assert p.returncode == 0, p.stderr
     text = p.stdout

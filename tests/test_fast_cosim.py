@@ -88,21 +88,27 @@ def test_c_step_is_the_casadi_step(problem, fmu, fast_plant):
         for got, ref in ((xc, xr), (zc, zr), (mc, mr)):
             # LU of the reduced system against CasADi's dense inverse: condition ~1e6 (the distal link)
             np.testing.assert_allclose(got, ref, rtol=1e-8, atol=1e-9 * max(1.0, np.abs(ref).max()))
-    # the kept Jacobian (W-method): another matrix, the same step to the order of the method
-    c(x, P, H, 1)
-    xs, _, _ = (a.copy() for a in c(x * (1 + 1e-4), P, H, 1, fresh=False))
-    xf, _, _ = (a.copy() for a in c(x * (1 + 1e-4), P, H, 1, fresh=True))
-    assert 0 < np.max(np.abs(xs - xf)) < 1e-6 * max(1.0, np.abs(xf).max())
+    # the kept Jacobian (W-method): the Jacobian of a state eps away, a step that differs from the
+    # fresh one in proportion to the Jacobian's change (first order in eps, below eps relative)
+    diffs = []
+    for eps in (1e-4, 1e-5):
+        c(x, P, H, 1)
+        xs, _, _ = (a.copy() for a in c(x * (1 + eps), P, H, 1, fresh=False))
+        xf, _, _ = (a.copy() for a in c(x * (1 + eps), P, H, 1, fresh=True))
+        diffs.append(np.max(np.abs(xs - xf)))
+        assert 0 < diffs[-1] < eps * max(1.0, np.abs(xf).max())
+    assert 10 / 2 < diffs[0] / diffs[1] < 10 * 2           # measured 12.0 (5.6e-5, 4.7e-6)
 
 
 def test_ode_rows(fast_plant):
-    """paper_2d: 8 kinematic rows (q' = qd, object x' = v, theta' = w), 2 held (tips' separated), 8 dynamic."""
+    """paper_2d: 8 kinematic rows (q' = qd, object x' = v, theta' = w), 6 held (the tips' discrete
+    states separated, off_face, edge_energy), 8 dynamic."""
     plant = fast_plant
     flat = plant.flat
     xdot, _ = plant._ode_form()
     dyn, kin, zero = rows(flat.x, xdot)
     names = flat.x_names
-    assert [names[i] for i in zero] == ["tip1.separated", "tip2.separated"]
+    assert [names[i] for i in zero] == [f"tip{i}.{d}" for i in (1, 2) for d in ("separated", "off_face", "edge_energy")]
     assert {names[i]: names[j] for i, j in kin} == {
         "finger1.q[1]": "finger1.qd[1]", "finger1.q[2]": "finger1.qd[2]", "finger1.q[3]": "finger1.qd[3]",
         "finger2.q[1]": "finger2.qd[1]", "finger2.q[2]": "finger2.qd[2]", "object.x[1]": "object.v[1]",

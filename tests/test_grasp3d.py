@@ -351,9 +351,15 @@ def test_stiff_card_keeps_swinging_where_the_softened_one_settles(paper_3d_card)
 def test_W_without_gravity_compensation_keeps_the_fingers_weight():
     """Uncompensated (eq. 52 as printed) W keeps the fingers' gravity potential and is still the
     Lyapunov function of eq. (30): non-increasing, balancing the losses (the card from its scenario
-    pose, where it holds: Delta M takes up the fingers' weight)."""
-    r = _run("paper_3d_card", "components.controller.gravity_compensation=false", "simulation.stop_time=5")
+    pose, where it holds: Delta M takes up the fingers' weight). Uncompensated, the fingers sag at
+    t = 0 (dx'' = -0.75 .. -1.0 m/s^2 in every combination of modes): both tips leave the card at once,
+    and the controller's push brings them back about 1 ms later; from then on the grasp holds."""
+    r = _run("paper_3d_card", "components.controller.gravity_compensation=false", "simulation.stop_time=5",
+             "simulation.on_contact_loss=continue")
     assert r.status == "ok" and r.columns["delta_M"][-1] > 0.02          # 15 times the card's mass
+    switches = [(e["component"], e["after"]) for e in r.events]
+    assert switches == [("tip1", "separated"), ("tip2", "separated"), ("tip1", "rolling"), ("tip2", "rolling")]
+    assert r.events[0]["time"] == r.events[1]["time"] == 0 and 5e-4 < r.events[-1]["time"] < 2e-3
     W = r.columns["W"]
     assert np.diff(W).max() <= 1e-12 * abs(W[0])
     assert np.max(np.abs(W - W[0] + r.columns["damping_work"] + r.columns["dissipated"])) < 1e-8 * (W[0] - W[-1])

@@ -105,7 +105,8 @@ def to_ours(X: np.ndarray, names) -> np.ndarray:
             vals[f"object.{name}[{k + 1}]"] = X[start + k]
     for k in range(4):
         vals[f"object.quat[{k + 1}]"] = quat[k]
-    vals["tip1.separated"] = vals["tip2.separated"] = 0.0
+    for tip in ("tip1", "tip2"):          # in contact, on the face
+        vals.update({f"{tip}.separated": 0.0, f"{tip}.off_face": 0.0, f"{tip}.edge_energy": 0.0})
     return np.array([vals[n] for n in names])
 
 

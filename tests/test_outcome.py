@@ -60,8 +60,12 @@ def test_heavy_object_loses_contact_with_the_time(tmp_path, scenario_dir):
     assert p.returncode == 3, p.stdout + p.stderr
     assert s["outcome"] == "contact_lost" and s["contact_kept"] is False
     assert s["contact_lost_tip"] == "tip2" and s["contact_lost_at"] == pytest.approx(0.06, abs=0.005)
-    cols = read_csv(tmp_path / "results.csv")        # the results up to the loss are kept
-    assert cols["time"][-1] < s["contact_lost_at"] and cols["time"][-1] > 0.05
+    cols = read_csv(tmp_path / "results.csv")        # the results up to the loss are kept, and the loss
+    samples = cols["event"] == 0                     # itself as the rows just before and after (event 1, 2)
+    assert 0.05 < cols["time"][samples][-1] < s["contact_lost_at"]
+    assert list(cols["event"][~samples]) == [1, 2] and np.all(cols["time"][~samples] == cols["time"][-1])
+    assert cols["time"][-1] == pytest.approx(s["contact_lost_at"], rel=1e-12)
+    assert cols["tip2.separated"][-2:].tolist() == [0, 1]
     assert f"t = {s['contact_lost_at']:.4g} s" in s["reason"] and "tip2" in s["reason"]
 
 

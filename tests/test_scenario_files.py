@@ -104,7 +104,7 @@ def test_show_says_where_each_value_came_from():
     assert "[0.006, 0.008] N.m.s/rad" in block["controller.c"]
     assert "-0.174533 rad (-10 deg)" in block["object.theta0"]
     assert "finger1.tip -- tip1.frame_a" in text and "controller.torque1 -> finger1.torque" in text
-    assert "18 differential states x, 10 algebraic variables z" in text   # 2 are the tips' contact modes
+    assert "22 differential states x, 10 algebraic variables z" in text   # 6 are the tips' discrete states
     assert "controller knowledge (controller)" in text and "mismatched" in text
 
 

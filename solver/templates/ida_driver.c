@@ -98,10 +98,13 @@ enum { BG_FAILED = -1, BG_WALL = -2, BG_STEPS = -3, BG_SETUP = -4 };
 enum { IDA_ONE_STEP_ = 2 };
 #define BG_NCOUNT 6
 #define BG_NG1 (BG_NG > 0 ? BG_NG : 1)
-/* an indicator not positive at the start has left its mode once it falls this far below its start
- * value (round-off of a just-touching dx is ~1e-18 m; a mode that cannot hold moves at once) */
+/* An indicator within this band of 0 at a segment's start is at its mode's boundary (pending): the
+ * sign of a just-touching dx there is round-off (~1e-17 m), and taking it as a crossing makes modes
+ * chatter at nanoseconds. A pending indicator has entered its mode once above the band, and has left
+ * it (the mode cannot hold) once it falls the band below its start value. */
 #define BG_STUCK_ABS 1e-15
 #define BG_STUCK_REL 1e-9
+#define BG_BAND(g0) (BG_STUCK_ABS + BG_STUCK_REL * fabs(g0))
 #define BG_SUBSTEPS 4         /* points of each step's interpolant at which the indicators are checked */
 #define BG_ROOT_ITER 100      /* trials of the refinement at most */
 #define BG_DIP_ITER 40        /* trials of the search for a dip below 0 at most */
@@ -432,8 +435,8 @@ static int bg_check(bg_ida *m, double t, double h, double *t_root, int *roots) {
         int found = 0;
         for (int i = 0; i < BG_NG; i++) {
             if (m->pending[i]) {          /* a mode entered at its boundary must move into it */
-                if (g[i] > 0) m->pending[i] = 0, m->npending--;
-                else if (g[i] < m->g0[i] - (BG_STUCK_ABS + BG_STUCK_REL * fabs(m->g0[i]))) {
+                if (g[i] > BG_BAND(m->g0[i])) m->pending[i] = 0, m->npending--;
+                else if (g[i] < m->g0[i] - BG_BAND(m->g0[i])) {
                     memset(roots, 0, sizeof(int) * BG_NG);
                     roots[i] = -1;
                     return BG_ROOT_AT_START;
@@ -512,7 +515,7 @@ BG_EXPORT int bg_ida_run(bg_ida *m, const double *p, int reinit, double t0, cons
         t = m->tcur = t0;
         m->k_seg = k;
         m->npending = 0;
-        for (int i = 0; i < BG_NG; i++) m->npending += m->pending[i] = !(m->g0[i] > 0);
+        for (int i = 0; i < BG_NG; i++) m->npending += m->pending[i] = !(m->g0[i] > BG_BAND(m->g0[i]));
     } else {
         long before[BG_NCOUNT] = {0};
         bg_counters(m, before);           /* counters are cumulative since the last (re)start */
