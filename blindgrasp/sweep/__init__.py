@@ -1,0 +1,11 @@
+"""Sweeps: many runs of one scenario over axes of parameters, threshold searches, on a process pool or
+a Dask cluster, into one Parquet table. `Sweep.load(path).run(executor=...)` or `blindgrasp sweep`.
+
+Engine (imports nothing of scenario files): axes.py (axes and sampling), threshold.py (bisection
+plans), driver.py (the one code path), executors.py (pool, Dask), table.py (journal, Parquet).
+Face: spec.py (the sweep file, its cases and their checks), case.py (one case in a worker),
+run.py (Sweep.run), maps.py (figures), cli.py (the command).
+"""
+from .spec import Sweep, is_sweep_file
+
+__all__ = ["Sweep", "is_sweep_file"]

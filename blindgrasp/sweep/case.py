@@ -1,0 +1,113 @@
+"""One case of a sweep, run in a worker process: the scenario with its structural overrides,
+prepared (built, flattened, compiled through the on-disk cache) once per structure and process,
+then simulated with the case's parameter values, judged as `blindgrasp run` judges it, and reduced
+to a row of metrics. The face's side (it builds scenarios); the engine only calls `run_case`.
+
+A parameter override (components.tip1.k=2e5, a number the flattened system has as a parameter) is a
+value of p, not a new build: the controller's bound knowledge follows the plant as in `run`
+(Prepared.simulate applies the bindings). Anything else (a section such as simulation.stop_time, a
+structural choice such as contact: coulomb) is part of the structure the Prepared is cached by.
+"""
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections import OrderedDict
+
+from blindgrasp import yamlfile
+
+# metric -> unit; `outcome` and `reason` are always kept
+METRICS = {"outcome": "", "settling_time": "s", "min_normal_force": "N", "max_friction_ratio": "1",
+           "rest_friction_ratio": "1", "slip_distance": "m", "final_theta": "rad", "sim_time": "s",
+           "wall_time": "s"}
+DESCRIPTIONS = {
+    "settling_time": "the time the last paper quantity settled (null unless every one did)",
+    "min_normal_force": "smallest normal force of any tip over t > 0",
+    "max_friction_ratio": "largest |lambda_i|/f_i over the run (summary.json's)",
+    "rest_friction_ratio": "largest |lambda_i|/f_i at the end: the friction the grasp at rest needs",
+    "slip_distance": "largest distance a Coulomb tip slipped (0 for rolling tips)",
+    "final_theta": "object angle theta at the end",
+    "sim_time": "the simulation alone (integration) [s]",
+    "wall_time": "the whole case in its worker: prepare (first of a structure), simulate, judge [s]",
+}
+TEST_ABORT = "BLINDGRASP_SWEEP_TEST_ABORT"      # tests only: a case with this override aborts its worker
+
+_PREPARED: OrderedDict = OrderedDict()          # (base sha256, structural overrides) -> Prepared
+_KEEP = 4                                       # structures kept per worker process
+
+
+def candidates(overrides) -> tuple[dict, list[str]]:
+    """(name -> number, the rest) of overrides: components.C.P=<number> may be a parameter of p."""
+    params, rest = {}, []
+    for item in overrides:
+        key, _, raw = item.partition("=")
+        if key.startswith("components.") and key.count(".") >= 2:
+            value, _ = yamlfile.parse(raw, f"override '{item}'")
+            if isinstance(value, (int, float)) and not isinstance(value, bool):
+                params[key.removeprefix("components.")] = (float(value), item)
+                continue
+        rest.append(item)
+    return params, rest
+
+
+def run_case(task: dict) -> dict:
+    """task: base (the resolved base scenario), base_sha, source, structural (overrides), params
+    (name -> value), overrides (all, for the test hook). -> the metrics row (outcome failed with the
+    reason if the case cannot be run)."""
+    t0 = time.perf_counter()
+    hook = os.environ.get(TEST_ABORT)
+    if hook and hook in task["overrides"]:
+        os.abort()
+    try:
+        prepared = _prepared(task)
+        result = prepared.simulate(task["params"] or None)
+        row = metrics(result.summary(), result)
+    except Exception as err:      # noqa: BLE001 - a case that cannot run is a failed row, the sweep goes on
+        row = {"outcome": "failed", "reason": f"{type(err).__name__}: {str(err).strip()[:500]}"}
+    row["wall_time"] = time.perf_counter() - t0
+    return row
+
+
+def _prepared(task):
+    from blindgrasp.extends import Origins
+    from blindgrasp.overrides import apply_override
+    from blindgrasp.runner import prepare
+    from blindgrasp.scenario import Scenario, ScenarioModel
+    import copy
+
+    key = (task["base_sha"], tuple(task["structural"]))
+    if key in _PREPARED:
+        _PREPARED.move_to_end(key)
+        return _PREPARED[key]
+    data, origins = copy.deepcopy(task["base"]), Origins(source=task["source"])
+    for item in task["structural"]:
+        apply_override(data, origins, item, ScenarioModel)
+    prepared = prepare(Scenario.from_dict(data, task["source"], task["structural"], origins))
+    _PREPARED[key] = prepared
+    while len(_PREPARED) > _KEEP:
+        _PREPARED.popitem(last=False)
+    return prepared
+
+
+def metrics(s: dict, result) -> dict:
+    """The row of one judged run (summary as summary.json has it)."""
+    times = s.get("settling_time") or {}
+    settled = s.get("settled") or {}
+    done = times and all(settled.values()) and all(v is not None for v in times.values())
+    final = s.get("final") or {}
+    rest = [abs(final[f"lambda{i}"]) / final[f"f{i}"] for i in (1, 2)
+            if f"lambda{i}" in final and final.get(f"f{i}", 0) > 0]
+    slips = [c.get("slip_distance") for c in (s.get("contacts") or {}).values() if c.get("slip_distance") is not None]
+    return {"outcome": s["outcome"], "reason": s["reason"],
+            "settling_time": max(times.values()) if done else None,
+            "min_normal_force": s.get("min_normal_force"),
+            "max_friction_ratio": s.get("max_friction_ratio"),
+            "rest_friction_ratio": max(rest) if rest else None,
+            "slip_distance": max(slips) if slips else None,
+            "final_theta": final.get("theta"),
+            "sim_time": (s.get("timing") or {}).get("integrate")}
+
+
+def finite_or_none(v):
+    return None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v

@@ -1,0 +1,178 @@
+"""Where the cases run: a local process pool (default), a Dask LocalCluster, or an existing
+dask.distributed cluster. One interface, so that the driver has one code path:
+
+    start()                          start the workers
+    capacity                         cases to keep submitted at once
+    submit(fn, task, key) -> handle  run fn(task) somewhere
+    wait(handles, timeout) -> done   the handles finished (at least one, or none after timeout)
+    outcome(handle) -> (kind, value) ("ok", row) | ("lost", reason): the worker died running it, retry
+                                     once | ("dead", reason): died, retried already (a failed row) |
+                                     ("again", reason): it died beside another case (resubmit)
+    close()
+
+A worker that dies (a segfault in compiled code, os.abort, SIGKILL) costs only the case it ran:
+the pool's other cases are resubmitted and the dead one is retried once on a fresh worker; if it
+kills that one too it is a failed row. Dask retries on its own (distributed.scheduler.allowed-failures,
+1 for --dask-local) and then raises KilledWorker: the same failed row.
+Engine layer: imports nothing of scenarios or the solver.
+"""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+import os
+import signal
+import tempfile
+from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
+
+
+def _marked_call(markers: str, fn, task, key: str):
+    """Run fn(task) in a pool worker with a marker file naming the case (what a dead worker ran)."""
+    mark = Path(markers) / str(os.getpid())
+    mark.write_text(key)
+    try:
+        return fn(task)
+    finally:
+        mark.unlink(missing_ok=True)
+
+
+def _describe(code) -> str:
+    if code is None:
+        return "worker process died"
+    if code < 0:
+        try:
+            return f"worker process killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"worker process killed by signal {-code}"
+    return f"worker process exited with status {code}"
+
+
+class PoolExecutor:
+    """concurrent.futures.ProcessPoolExecutor with `spawn` (or forkserver) workers."""
+
+    name = "process pool"
+
+    def __init__(self, workers: int = 2, context: str | None = None):
+        if workers < 1:
+            raise ValueError(f"-j {workers}: expected at least 1 worker")
+        self.workers = workers
+        self.context = context or ("forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn")
+        self.capacity = workers
+        self._pool = None
+        self._generation = 0
+        self._of: dict = {}          # future -> (generation, key)
+        self._lost: dict = {}        # generation -> {key: reason} of the cases whose worker died
+        self._markers = None
+
+    def start(self):
+        self._markers = tempfile.TemporaryDirectory(prefix="blindgrasp-sweep-")
+        self._new_pool()
+
+    def _new_pool(self):
+        self._generation += 1
+        for m in Path(self._markers.name).iterdir():
+            m.unlink(missing_ok=True)
+        self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context(self.context))
+        self._processes = {}
+
+    def submit(self, fn, task, key: str):
+        f = self._pool.submit(_marked_call, self._markers.name, fn, task, key)
+        self._of[f] = (self._generation, key)
+        self._processes.update(getattr(self._pool, "_processes", None) or {})
+        return f
+
+    def wait(self, handles, timeout: float):
+        self._processes.update(getattr(self._pool, "_processes", None) or {})
+        done, _ = cf.wait(handles, timeout=timeout, return_when=cf.FIRST_COMPLETED)
+        return done
+
+    def outcome(self, handle):
+        generation, key = self._of.pop(handle)
+        try:
+            return "ok", handle.result()
+        except BrokenProcessPool:
+            if generation not in self._lost:
+                self._lost[generation] = self._culprits()
+                if generation == self._generation:
+                    self._pool.shutdown(wait=False, cancel_futures=True)
+                    self._new_pool()
+            reason = self._lost[generation].get(key)
+            return ("lost", reason) if reason else ("again", "its pool lost another worker")
+
+    def _culprits(self) -> dict:
+        """{case key: reason} of the workers that died by themselves (the pool then terminates the
+        rest with SIGTERM: those cases are innocent)."""
+        out = {}
+        for pid, proc in list(self._processes.items()):
+            proc.join(timeout=2)
+            code = proc.exitcode
+            mark = Path(self._markers.name) / str(pid)
+            if code is not None and code != -signal.SIGTERM and mark.exists():
+                out[mark.read_text()] = _describe(code)
+        return out
+
+    def close(self):
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+        if self._markers is not None:
+            self._markers.cleanup()
+
+
+class DaskExecutor:
+    """A dask.distributed Client: on a LocalCluster of n single-threaded worker processes, or on the
+    cluster whose scheduler is at `address` (its workers need the package and a C compiler)."""
+
+    def __init__(self, local_workers: int | None = None, address: str | None = None):
+        self.local_workers, self.address = local_workers, address
+        self.name = f"dask LocalCluster ({local_workers} workers)" if address is None else f"dask scheduler {address}"
+        self.client = self.cluster = None
+        self.capacity = 1
+
+    def start(self):
+        import dask
+        from distributed import Client, LocalCluster
+        if self.address is None:
+            with dask.config.set({"distributed.scheduler.allowed-failures": 1,
+                                  "distributed.worker.daemon": False}):
+                self.cluster = LocalCluster(n_workers=self.local_workers, threads_per_worker=1, processes=True,
+                                            dashboard_address=None, silence_logs=40)
+                self.client = Client(self.cluster)
+        else:
+            self.client = Client(self.address, timeout=30)
+        threads = sum(w.get("nthreads", 1) for w in self.client.scheduler_info()["workers"].values())
+        self.capacity = max(threads, 1)
+
+    def submit(self, fn, task, key: str):
+        import uuid
+        return self.client.submit(fn, task, key=f"case-{key}-{uuid.uuid4().hex[:8]}", pure=False)
+
+    def wait(self, handles, timeout: float):
+        from distributed import wait
+        try:
+            done, _ = wait(handles, timeout=timeout, return_when="FIRST_COMPLETED")
+        except TimeoutError:
+            return set()
+        return done
+
+    def outcome(self, handle):
+        from distributed import KilledWorker
+        try:
+            return "ok", handle.result()
+        except KilledWorker as err:
+            return "dead", f"worker process died running it (dask KilledWorker: {err})"
+
+    def close(self):
+        if self.client is not None:
+            self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def executor(jobs: int = 2, dask_local: int | None = None, scheduler: str | None = None):
+    """The CLI's choice: -j N (pool), --dask-local N, --scheduler tcp://HOST:PORT."""
+    if scheduler:
+        return DaskExecutor(address=scheduler)
+    if dask_local:
+        return DaskExecutor(local_workers=dask_local)
+    return PoolExecutor(jobs)

@@ -1,0 +1,363 @@
+"""A sweep file (scenarios/sweeps/*.yaml): a base scenario, axes by parameter name, the sampling, the
+metrics per case and an optional threshold search. The face's side: it reads YAML and checks every
+case's overrides against the scenario schema and the components before the first case runs.
+
+    extends: ../paper_2d.yaml          # the base scenario (relative to this file)
+    set:                               # overrides of every case, as --set key.path: value
+      simulation.stop_time: 0.2
+    axes:                              # label -> values; a parameter name is component.parameter
+      tip1.k: {log: [1.0e4, 1.0e7], n: 8}
+      object.M: [0.02, 0.04]
+      c:                               # a linked axis: both tips' c move together
+        linked: [tip1.c, tip2.c]
+        lin: [0.5, 2.0]
+        n: 4
+    sampling: grid                     # or {random: N, seed: S}, {latin: N, seed: S} (axes are ranges)
+    metrics: [settling_time, min_normal_force]   # default: all of case.METRICS
+    find:                              # a threshold search along one axis (the others: a curve)
+      axis: mu
+      holds: converged                 # outcome(s) on the side that holds
+      tolerance: 1.0e-4                # absolute (a log axis: relative)
+      max_runs: 14                     # per bisection, both ends included
+
+Every error is a ScenarioError naming the sweep file (and line), the axis and, for a case, its overrides.
+"""
+from __future__ import annotations
+
+import copy
+import hashlib
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from blindgrasp import yamlfile
+from blindgrasp.errors import ScenarioError, suggest
+from blindgrasp.extends import Origins, resolve, shown
+from blindgrasp.overrides import apply_override
+from blindgrasp.scenario import Scenario, ScenarioModel
+
+from .axes import Axis, SweepError, parse_axis, parse_sampling, points
+from .case import METRICS, candidates
+
+KEYS = ("name", "description", "extends", "set", "axes", "sampling", "metrics", "find")
+FIND_KEYS = ("axis", "holds", "tolerance", "max_runs")
+SECTIONS = ("simulation", "solver", "judgement", "initial", "cosimulation", "components")
+
+
+def is_sweep_file(path) -> bool:
+    """A YAML mapping with `axes:` or `find:` at the top: a sweep file, not a scenario."""
+    try:
+        data, _ = yamlfile.read(Path(path))
+    except ScenarioError:
+        return False
+    return isinstance(data, dict) and ("axes" in data or "find" in data)
+
+
+@dataclass
+class Find:
+    axis: str
+    holds: tuple[str, ...]
+    tolerance: float
+    max_runs: int
+
+    def steps(self, axis: Axis) -> int:
+        """Runs of one bisection: both ends, then halvings until the bracket is within the tolerance."""
+        lo, hi = axis.bounds
+        width = math.log(hi / lo) / math.log1p(self.tolerance) if axis.scale == "log" else (hi - lo) / self.tolerance
+        return 2 + max(0, math.ceil(math.log2(width) - 1e-12))
+
+
+@dataclass
+class Case:
+    """One case: its key in the table, its axis values, its overrides (after the sweep's `set:`)."""
+    key: str
+    values: dict
+    overrides: list[str]
+    extra: dict = field(default_factory=dict)        # group and step of a threshold search
+
+
+@dataclass
+class Sweep:
+    path: Path
+    name: str
+    description: str
+    base: dict                    # the base scenario, resolved (extends applied), before any override
+    base_source: str
+    fixed: list[str]
+    axes: list[Axis]
+    sampling: tuple[str, int, int]
+    metrics: list[str]
+    find: Find | None
+    text: str                     # the sweep file as read
+    lines: dict
+    units: dict = field(default_factory=dict)   # axis label -> unit
+    _checked: dict = field(default_factory=dict, repr=False)
+
+    # -- reading --------------------------------------------------------------------------------
+    @classmethod
+    def load(cls, path) -> "Sweep":
+        path = Path(path)
+        name = shown(path)
+        data, lines = yamlfile.read(path, name)
+        if not isinstance(data, dict):
+            raise ScenarioError(f"{name}: expected a sweep mapping (extends, axes, ...), got {data!r:.60}")
+
+        def where(*keys):
+            line = lines.get(tuple(keys))
+            at = ".".join(str(k) for k in keys)
+            return f"{name}:{line}: {at}" if line else f"{name}: {at}"
+
+        for key in data:
+            if key not in KEYS:
+                raise ScenarioError(f"{where(key)}: unknown key '{key}'{suggest(key, KEYS)}; a sweep file has "
+                                    f"{', '.join(KEYS)}")
+        ref = data.get("extends")
+        if not isinstance(ref, str) or not ref.strip():
+            raise ScenarioError(f"{where('extends')}: expected the base scenario file (relative to this file), "
+                                f"got {ref!r}")
+        base_path = path.parent / ref
+        if not base_path.exists():
+            raise ScenarioError(f"{where('extends')}: no such file '{ref}' (looked for {shown(base_path)})")
+        base_source = shown(base_path)
+        base, _, _ = resolve(base_path, base_source)
+        components = base.get("components") if isinstance(base.get("components"), dict) else {}
+        fixed = _fixed(data.get("set"), where, components)
+        find = _find(data.get("find"), where)
+        try:
+            sampling = parse_sampling(data.get("sampling"), where("sampling"))
+        except SweepError as err:
+            raise ScenarioError(str(err)) from None
+        axes_spec = data.get("axes") or {}
+        if not isinstance(axes_spec, dict) or (not axes_spec and find is None):
+            raise ScenarioError(f"{where('axes')}: expected a mapping label -> values (e.g. tip1.k: [1e5, 1e6]), "
+                                f"got {axes_spec!r}")
+        if find is not None and find.axis not in axes_spec:
+            raise ScenarioError(f"{where('find', 'axis')}: '{find.axis}' is not an axis{suggest(find.axis, axes_spec)}"
+                                f" (axes: {', '.join(axes_spec) or 'none'})")
+        axes = []
+        for label, spec in axes_spec.items():
+            at = where("axes", label)
+            linked = spec.get("linked") if isinstance(spec, dict) else None
+            if linked is not None and (not isinstance(linked, list) or not linked
+                                       or not all(isinstance(p, str) for p in linked)):
+                raise ScenarioError(f"{at}: linked: expected a list of parameter names, got {linked!r}")
+            paths = tuple(_path(p, at, components) for p in (linked or [label]))
+            ranged = sampling[0] != "grid" or (find is not None and find.axis == label)
+            try:
+                axes.append(parse_axis(label, spec, paths, at, ranged))
+            except SweepError as err:
+                raise ScenarioError(str(err)) from None
+        if find is not None:
+            labels = [a.label for a in axes]
+            if sampling[0] != "grid":
+                raise ScenarioError(f"{where('find')}: a threshold search runs over a grid of the other axes; "
+                                    "drop sampling:")
+            searched = axes[labels.index(find.axis)]
+            if not searched.numeric:
+                raise ScenarioError(f"{where('axes', find.axis)}: find: needs a numeric range")
+            need = find.steps(searched)
+            if need > find.max_runs:
+                raise ScenarioError(f"{where('find', 'tolerance')}: bisecting [{searched.bounds[0]:g}, "
+                                    f"{searched.bounds[1]:g}] to {find.tolerance:g} takes {need} runs, more than "
+                                    f"max_runs = {find.max_runs}: narrow the range or loosen the tolerance")
+        metrics = data.get("metrics", list(METRICS))
+        if not isinstance(metrics, list) or not all(isinstance(m, str) for m in metrics):
+            raise ScenarioError(f"{where('metrics')}: expected a list of metric names ({', '.join(METRICS)})")
+        for m in metrics:
+            if m not in METRICS:
+                raise ScenarioError(f"{where('metrics')}: unknown metric '{m}'{suggest(m, METRICS)}; known: "
+                                    f"{', '.join(METRICS)}")
+        text = path.read_text(encoding="utf-8-sig")
+        sweep = cls(path, str(data.get("name") or path.stem), str(data.get("description") or ""), base,
+                    base_source, fixed, axes, sampling, metrics, find, text, lines)
+        return sweep
+
+    @property
+    def sha256(self) -> str:
+        return hashlib.sha256(self.text.encode()).hexdigest()
+
+    def where(self, *keys) -> str:
+        line = self.lines.get(tuple(keys))
+        return f"{shown(self.path)}:{line}: {'.'.join(keys)}" if line else f"{shown(self.path)}: {'.'.join(keys)}"
+
+    # -- cases ----------------------------------------------------------------------------------
+    def case(self, key: str, values: dict, extra: dict | None = None) -> Case:
+        items = list(self.fixed)
+        for a in self.axes:
+            if a.label in values:
+                items += a.overrides(values[a.label])
+        return Case(key, dict(values), items, dict(extra or {}))
+
+    def cases(self) -> list[Case]:
+        """The cases of a grid or sampled sweep, in table order (not a threshold search's)."""
+        method, n, seed = self.sampling
+        return [self.case(str(k), v) for k, v in enumerate(points(self.axes, method, n, seed))]
+
+    def groups(self) -> list[dict]:
+        """A threshold search: the values of the other axes, one bisection each."""
+        others = [a for a in self.axes if a.label != self.find.axis]
+        return points(others, "grid")
+
+    def search_axis(self) -> Axis:
+        return next(a for a in self.axes if a.label == self.find.axis)
+
+    def planned(self) -> list[Case]:
+        """What check() covers: every case; for a search, both ends of every bisection (the points
+        between lie inside the range)."""
+        if self.find is None:
+            return self.cases()
+        ax = self.search_axis()
+        return [self.case(f"g{g}.s{s}", {**vals, ax.label: end}) for g, vals in enumerate(self.groups())
+                for s, end in enumerate(ax.bounds)]
+
+    # -- checks ---------------------------------------------------------------------------------
+    def scenario(self, overrides) -> Scenario:
+        data, origins = copy.deepcopy(self.base), Origins(source=self.base_source)
+        for item in overrides:
+            apply_override(data, origins, item, ScenarioModel)
+        return Scenario.from_dict(data, self.base_source, list(overrides), origins)
+
+    def split(self, overrides) -> tuple[dict, list[str]]:
+        """(parameter name -> value, structural overrides) of a case. A numeric component override is
+        a parameter value when the structure's flattened system has that parameter, else structural
+        (an integer choice, or the controller's own value of a bound knowledge parameter)."""
+        cand, rest = candidates(overrides)
+        known = self.structure(tuple(rest))
+        moved = {item for name, (_, item) in cand.items() if name not in known["names"]}
+        if moved:
+            rest = [item for item in overrides if item in moved or item in rest]
+            self.structure(tuple(rest))
+        return {n: v for n, (v, item) in cand.items() if item not in moved}, rest
+
+    def structure(self, key: tuple) -> dict:
+        """The base with structural overrides `key`, prepared once (build, flatten; no compiling):
+        its parameter names and units."""
+        if key not in self._checked:
+            from blindgrasp.runner import prepare
+            prepared = prepare(self.scenario(list(key)))
+            self._checked[key] = {"names": set(prepared.parameters),
+                                  "units": {r["name"]: r["unit"] for r in prepared.system.parameter_table()}}
+        return self._checked[key]
+
+    def task(self, case: Case) -> dict:
+        """What a worker needs to run a case: no file, so that a remote worker needs only the package."""
+        params, structural = self.split(case.overrides)
+        return {"base": self.base, "base_sha": self.base_sha, "source": self.base_source,
+                "structural": structural, "params": params, "overrides": list(case.overrides)}
+
+    @property
+    def base_sha(self) -> str:
+        import json
+        return hashlib.sha256(json.dumps(self.base, sort_keys=True, default=str).encode()).hexdigest()
+
+    def check(self):
+        """Check every planned case before any runs: its overrides against the schema, its values
+        against the components (built), its parameter names against the flattened system. The first
+        bad case raises a ScenarioError naming the sweep file, the axis and the case."""
+        built = {}
+        for case in self.planned():
+            try:
+                scenario = self.scenario(case.overrides)
+                params, _ = self.split(case.overrides)
+                _build_touched(scenario, params, built)
+            except ScenarioError as err:
+                raise ScenarioError(self._case_error(case, err)) from None
+        for a in self.axes:
+            units = {s["units"].get(p.removeprefix("components."), "") for s in self._checked.values() for p in a.paths}
+            self.units[a.label] = units.pop() if len(units) == 1 else ""
+
+    def _case_error(self, case: Case, err) -> str:
+        msg = str(err)
+        culprit = None
+        for a in self.axes:
+            if a.label in case.values and any(item in msg for item in a.overrides(case.values[a.label])):
+                culprit = a
+        if culprit is None:                       # find the axis whose value alone is refused
+            for a in self.axes:
+                if a.label not in case.values:
+                    continue
+                try:
+                    sc = self.scenario(self.fixed + a.overrides(case.values[a.label]))
+                    _build_touched(sc, candidates(sc.overrides)[0], {})
+                except ScenarioError:
+                    culprit = a
+                    break
+        axis = f"axis '{culprit.label}' = {case.values[culprit.label]!r}" if culprit else "the sweep's set:"
+        at = self.where("axes", culprit.label) if culprit else shown(self.path)
+        return f"{at}: {axis}, case {case.key} ({', '.join(case.overrides) or 'no overrides'}): {msg}"
+
+
+def _build_touched(scenario: Scenario, params: dict, built: dict):
+    """Construct the components a case changes (their values checked by the components), once per
+    distinct set of values; structural changes were built whole by check()."""
+    touched = sorted({name.split(".")[0] for name in params})
+    if not touched:
+        return
+    key = tuple((c, repr(sorted(scenario.model.components[c].items()))) for c in touched)
+    if key in built:
+        return
+    built[key] = True
+    system = scenario.build()      # references (a controller's fingers) need the others built
+    del system
+
+
+def _path(name: str, where: str, components: dict) -> str:
+    """An axis's parameter name -> its override key: tip1.k -> components.tip1.k; a section path
+    (simulation.stop_time, components.tip1.k) as it is."""
+    if not isinstance(name, str) or "." not in name.strip("."):
+        raise ScenarioError(f"{where}: '{name}': expected a parameter name component.parameter (e.g. tip1.k) or "
+                            "a scenario path (e.g. simulation.stop_time)")
+    head = name.split(".")[0]
+    if head in components:
+        return f"components.{name}"
+    if head in SECTIONS:
+        return name
+    raise ScenarioError(f"{where}: '{name}': no component '{head}'{suggest(head, list(components) + list(SECTIONS))}"
+                        f" in the base scenario (components: {', '.join(components)}; or a section: "
+                        f"{', '.join(SECTIONS[:-1])})")
+
+
+def _fixed(spec, where, components) -> list[str]:
+    if spec is None:
+        return []
+    if not isinstance(spec, dict):
+        raise ScenarioError(f"{where('set')}: expected a mapping key.path: value (as --set), got {spec!r}")
+    from .axes import format_value
+    return [f"{_path(k, where('set', k), components)}={format_value(v)}" for k, v in spec.items()]
+
+
+def _find(spec, where) -> Find | None:
+    if spec is None:
+        return None
+    if not isinstance(spec, dict):
+        raise ScenarioError(f"{where('find')}: expected {{axis: label, holds: converged, tolerance: 1e-4, "
+                            f"max_runs: 14}}, got {spec!r}")
+    for k in spec:
+        if k not in FIND_KEYS:
+            raise ScenarioError(f"{where('find', k)}: unknown key '{k}'{suggest(k, FIND_KEYS)}; expected "
+                                f"{', '.join(FIND_KEYS)}")
+    from blindgrasp.solver.outcome import OUTCOMES
+    holds = spec.get("holds", "converged")
+    holds = [holds] if isinstance(holds, str) else holds
+    if not isinstance(holds, list) or not holds or any(h not in OUTCOMES for h in holds):
+        raise ScenarioError(f"{where('find', 'holds')}: expected an outcome or a list of them "
+                            f"({', '.join(OUTCOMES)}), got {spec.get('holds')!r}")
+    tol, runs = spec.get("tolerance"), spec.get("max_runs", 30)
+    if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not tol > 0:
+        raise ScenarioError(f"{where('find', 'tolerance')}: expected a number > 0, got {tol!r}")
+    if isinstance(runs, bool) or not isinstance(runs, int) or runs < 2:
+        raise ScenarioError(f"{where('find', 'max_runs')}: expected an integer >= 2, got {runs!r}")
+    if not isinstance(spec.get("axis"), str):
+        raise ScenarioError(f"{where('find', 'axis')}: expected the label of one axis, got {spec.get('axis')!r}")
+    return Find(spec["axis"], tuple(holds), float(tol), runs)
+
+
+def _run(self, executor=None, out=None, resume: bool = False, progress: bool = False):
+    """Run every case (checked first) on executor (default: a process pool of 2) into out (default: a
+    temporary directory): -> the pyarrow Table (results.parquet). Sweep.run_summary has the rest."""
+    from .run import run
+    table, self.run_summary = run(self, executor, out, resume, progress)
+    return table
+
+
+Sweep.run = _run

@@ -1,0 +1,12 @@
+# Where does the paper's 2-D grasp work? Both tips' stiffness k (linked: the tips are alike) against the
+# object's mass M, 8 x 8 cases on a 5 s horizon; everything else is paper_2d.yaml (Tables I-II).
+#   blindgrasp sweep scenarios/sweeps/paper_2d_stiffness_mass.yaml -o out/k_M -j 2
+name: paper_2d_stiffness_mass
+description: "paper_2d: tip stiffness k (both tips) against object mass M"
+extends: ../paper_2d.yaml
+axes:
+  k:
+    linked: [tip1.k, tip2.k]
+    log: [1.0e4, 1.0e7]
+    n: 8
+  object.M: {lin: [0.01, 0.08], n: 8}

@@ -1,0 +1,121 @@
+"""Sweep files: axes, linked parameters, sampling, the checks before any case runs, and that a case
+run through the sweep's cached structure is the case `blindgrasp run` would run."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from blindgrasp.errors import ScenarioError
+from blindgrasp.runner import prepare
+from blindgrasp.scenario import Scenario
+from blindgrasp.sweep import Sweep, is_sweep_file
+from blindgrasp.sweep.case import metrics, run_case
+
+SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+PAPER = SCENARIOS / "paper_2d.yaml"
+
+
+def sweep_file(tmp_path, body: str, name="s.yaml") -> Path:
+    path = tmp_path / name
+    path.write_text(f"extends: {PAPER}\n" + body)
+    return path
+
+
+def test_grid_lists_ranges_and_linked_axes(tmp_path):
+    s = Sweep.load(sweep_file(tmp_path, """
+set: {simulation.stop_time: 0.2}
+axes:
+  k: {linked: [tip1.k, tip2.k], log: [1.0e4, 1.0e6], n: 3}
+  object.M: [0.02, 0.04]
+  controller.f_d: {lin: [1.0, 2.0], n: 2}
+"""))
+    cases = s.cases()
+    assert len(cases) == 3 * 2 * 2
+    assert [c.values["k"] for c in cases[::4]] == pytest.approx([1e4, 1e5, 1e6], rel=1e-12)
+    last = cases[-1]
+    assert last.values == {"k": pytest.approx(1e6), "object.M": 0.04, "controller.f_d": 2.0}
+    assert last.overrides[0] == "simulation.stop_time=0.2"
+    assert "components.tip1.k=1000000.0" in last.overrides and "components.tip2.k=1000000.0" in last.overrides
+    params, structural = s.split(last.overrides)
+    assert params == {"tip1.k": 1e6, "tip2.k": 1e6, "object.M": 0.04, "controller.f_d": 2.0}
+    assert structural == ["simulation.stop_time=0.2"]
+    assert is_sweep_file(s.path) and not is_sweep_file(PAPER)
+
+
+def test_latin_hypercube_one_point_per_stratum_and_seeded(tmp_path):
+    body = """
+axes:
+  tip1.k: {log: [1.0e4, 1.0e6]}
+  object.M: {lin: [0.02, 0.06]}
+sampling: {latin: 10, seed: SEED}
+"""
+    s = Sweep.load(sweep_file(tmp_path, body.replace("SEED", "3")))
+    k = np.array([c.values["tip1.k"] for c in s.cases()])
+    m = np.array([c.values["object.M"] for c in s.cases()])
+    # one point in each tenth of each range (log10 for the log axis)
+    assert sorted(np.floor((np.log10(k) - 4) / 2 * 10).astype(int)) == list(range(10))
+    assert sorted(np.floor((m - 0.02) / 0.04 * 10).astype(int)) == list(range(10))
+    again = Sweep.load(sweep_file(tmp_path, body.replace("SEED", "3"), "a.yaml"))
+    other = Sweep.load(sweep_file(tmp_path, body.replace("SEED", "4"), "b.yaml"))
+    assert [c.values for c in again.cases()] == [c.values for c in s.cases()]
+    assert [c.values for c in other.cases()] != [c.values for c in s.cases()]
+    rnd = Sweep.load(sweep_file(tmp_path, body.replace("latin: 10, seed: SEED", "random: 50, seed: 1"), "r.yaml"))
+    k = np.array([c.values["tip1.k"] for c in rnd.cases()])
+    assert len(k) == 50 and k.min() >= 1e4 and k.max() <= 1e6
+
+
+@pytest.mark.parametrize("body, expected", [
+    ("axes: {tip1.kk: [1, 2]}\nbogus: 1\n", "unknown key 'bogus'"),
+    ("axes: {tipp1.k: [1.0e5]}\n", "no component 'tipp1' (did you mean 'tip1'?)"),
+    ("axes: {tip1.k: {log: [1.0e5, 1.0e4], n: 3}}\n", "expected a < b"),
+    ("axes: {tip1.k: {log: [0, 1.0e4], n: 3}}\n", "needs a > 0"),
+    ("axes: {tip1.k: {lin: [1.0e4, 1.0e5]}}\n", "needs n: an integer >= 2"),
+    ("axes: {tip1.k: [1.0e5]}\nmetrics: [settle]\n", "unknown metric 'settle'"),
+    ("axes: {tip1.k: [1.0e5]}\nsampling: {latin: 4}\n", "need a range"),
+    ("axes: {tip1.mu: {lin: [0.1, 0.9]}}\nfind: {axis: mu, tolerance: 1.0e-4}\n", "'mu' is not an axis"),
+    ("axes: {mu: {lin: [0.1, 0.9], linked: [tip1.k]}}\nfind: {axis: mu, tolerance: 1.0e-4, max_runs: 10}\n",
+     "takes 15 runs, more than max_runs = 10"),
+])
+def test_bad_sweep_files_name_the_file_and_entry(tmp_path, body, expected):
+    path = sweep_file(tmp_path, body)
+    with pytest.raises(ScenarioError) as err:
+        Sweep.load(path)
+    assert expected in str(err.value) and "s.yaml" in str(err.value)
+
+
+def test_every_case_checked_before_the_first_runs(tmp_path):
+    """A value the component refuses (k < 0), deep in the grid: the error names the sweep file, the
+    axis, the case and its overrides, and nothing was run (no table)."""
+    s = Sweep.load(sweep_file(tmp_path, """
+axes:
+  object.M: [0.02, 0.04]
+  k: {linked: [tip1.k, tip2.k], values: [1.0e5, -1.0]}
+"""))
+    out = tmp_path / "out"
+    with pytest.raises(ScenarioError) as err:
+        s.run(out=out)
+    msg = str(err.value)
+    assert "s.yaml" in msg and "axis 'k' = -1.0" in msg and "case 1 " in msg and "components.tip1.k=-1.0" in msg
+    assert not out.exists()
+    bad = Sweep.load(sweep_file(tmp_path, "axes: {tip1.kay: [1.0]}\n", "n.yaml"))
+    with pytest.raises(ScenarioError, match=r"n.yaml.*axis 'tip1.kay'.*unknown parameter 'kay'"):
+        bad.check()
+
+
+def test_a_case_is_the_run_it_names(tmp_path):
+    """The worker's cached structure with parameter values (p) gives the run a fresh scenario with the
+    same overrides gives (bit for bit: the same DAE, the same p)."""
+    s = Sweep.load(sweep_file(tmp_path, """
+set: {simulation.stop_time: 0.1}
+axes:
+  k: {linked: [tip1.k, tip2.k], values: [1.0e5, 3.0e5]}
+  tip1.r: [0.012]
+"""))
+    s.check()
+    rows = [run_case(s.task(c)) for c in s.cases()]           # the second reuses the first's structure
+    for case, row in zip(s.cases(), rows):
+        fresh = prepare(Scenario.load(PAPER, case.overrides)).simulate()
+        expected = metrics(fresh.summary(), fresh)
+        for key in ("outcome", "reason", "min_normal_force", "max_friction_ratio", "rest_friction_ratio", "final_theta"):
+            assert row[key] == expected[key], key
+    assert rows[0]["final_theta"] != rows[1]["final_theta"]
