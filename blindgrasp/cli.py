@@ -1,5 +1,5 @@
 """Command line: `blindgrasp run SCENARIO.yaml -o OUTDIR`, `blindgrasp cosim ...`, `blindgrasp export-controller ...`,
-`blindgrasp export-plant ...`."""
+`blindgrasp export-plant ...`, `blindgrasp sweep ...`."""
 from __future__ import annotations
 
 import argparse
@@ -193,6 +193,8 @@ def main(argv=None) -> int:
     st.epilog = ("examples:\n"
                  "  blindgrasp stability scenarios/paper_2d.yaml --step 1e-3\n"
                  "  blindgrasp stability scenarios/paper_2d.yaml --step 1.4e-3 --algorithm gauss-seidel --at initial")
+    from .sweep.cli import add_command as add_sweep
+    add_sweep(sub)
     discover.add_commands(ap, sub)
     args = ap.parse_args(argv)
     warnings.showwarning = _show_warning

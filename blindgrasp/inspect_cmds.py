@@ -67,6 +67,12 @@ def check(path, overrides=(), initial: bool = True) -> Checked:
 
 
 def validate(args) -> int:
+    from .sweep import is_sweep_file
+    if is_sweep_file(args.scenario):
+        if args.set:
+            raise ScenarioError(f"{args.scenario}: a sweep file takes no --set (write it in the file's set:)")
+        from .sweep.cli import validate_sweep
+        return validate_sweep(args.scenario)
     checked = check(args.scenario, args.set)
     print(f"OK {checked.scenario.source} ({checked.scenario.model.name}): {checked.summary()}")
     return 0

@@ -6,6 +6,11 @@ plans), driver.py (the one code path), executors.py (pool, Dask), table.py (jour
 Face: spec.py (the sweep file, its cases and their checks), case.py (one case in a worker),
 run.py (Sweep.run), maps.py (figures), cli.py (the command).
 """
-from .spec import Sweep, is_sweep_file
-
 __all__ = ["Sweep", "is_sweep_file"]
+
+
+def __getattr__(name):          # the CLI's parser imports blindgrasp.sweep.cli: no casadi for --help
+    if name in __all__:
+        from . import spec
+        return getattr(spec, name)
+    raise AttributeError(name)

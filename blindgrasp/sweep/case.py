@@ -31,7 +31,7 @@ DESCRIPTIONS = {
     "sim_time": "the simulation alone (integration) [s]",
     "wall_time": "the whole case in its worker: prepare (first of a structure), simulate, judge [s]",
 }
-TEST_ABORT = "BLINDGRASP_SWEEP_TEST_ABORT"      # tests only: a case with this override aborts its worker
+TEST_ABORT = "BLINDGRASP_SWEEP_TEST_ABORT"      # tests only: "abort:ITEM" / "hang:ITEM", the case with override ITEM
 
 _PREPARED: OrderedDict = OrderedDict()          # (base sha256, structural overrides) -> Prepared
 _KEEP = 4                                       # structures kept per worker process
@@ -53,12 +53,13 @@ def candidates(overrides) -> tuple[dict, list[str]]:
 
 def run_case(task: dict) -> dict:
     """task: base (the resolved base scenario), base_sha, source, structural (overrides), params
-    (name -> value), overrides (all, for the test hook). -> the metrics row (outcome failed with the
+    (name -> value), test_abort (tests: the case named by $BLINDGRASP_SWEEP_TEST_ABORT). -> the metrics row (outcome failed with the
     reason if the case cannot be run)."""
     t0 = time.perf_counter()
-    hook = os.environ.get(TEST_ABORT)
-    if hook and hook in task["overrides"]:
+    if task.get("test_abort") == "abort":
         os.abort()
+    if task.get("test_abort") == "hang":
+        time.sleep(3600)
     try:
         prepared = _prepared(task)
         result = prepared.simulate(task["params"] or None)

@@ -12,7 +12,8 @@ dask.distributed cluster. One interface, so that the driver has one code path:
 
 A worker that dies (a segfault in compiled code, os.abort, SIGKILL) costs only the case it ran:
 the pool's other cases are resubmitted and the dead one is retried once on a fresh worker; if it
-kills that one too it is a failed row. Dask retries on its own (distributed.scheduler.allowed-failures,
+kills that one too it is a failed row. A case running longer than the pool's case_timeout (hung in
+code that never checks simulation.max_wall_time) has its worker killed and is a failed row at once. Dask retries on its own (distributed.scheduler.allowed-failures,
 1 for --dask-local) and then raises KilledWorker: the same failed row.
 Engine layer: imports nothing of scenarios or the solver.
 """
@@ -53,7 +54,9 @@ class PoolExecutor:
 
     name = "process pool"
 
-    def __init__(self, workers: int = 2, context: str | None = None):
+    def __init__(self, workers: int = 2, context: str | None = None, case_timeout: float | None = None):
+        """case_timeout [s]: a case still running after this long hangs (in code that never checks its
+        wall budget): its worker is killed and the case is a failed row (not retried)."""
         if workers < 1:
             raise ValueError(f"-j {workers}: expected at least 1 worker")
         self.workers = workers
@@ -64,6 +67,8 @@ class PoolExecutor:
         self._of: dict = {}          # future -> (generation, key)
         self._lost: dict = {}        # generation -> {key: reason} of the cases whose worker died
         self._markers = None
+        self.case_timeout = case_timeout
+        self._killed: dict = {}      # pid -> reason, workers killed for hanging
 
     def start(self):
         self._markers = tempfile.TemporaryDirectory(prefix="blindgrasp-sweep-")
@@ -85,7 +90,25 @@ class PoolExecutor:
     def wait(self, handles, timeout: float):
         self._processes.update(getattr(self._pool, "_processes", None) or {})
         done, _ = cf.wait(handles, timeout=timeout, return_when=cf.FIRST_COMPLETED)
+        if self.case_timeout is not None:
+            self._kill_hung()
         return done
+
+    def _kill_hung(self):
+        import time
+        now = time.time()
+        for mark in Path(self._markers.name).iterdir():
+            try:
+                age, pid = now - mark.stat().st_mtime, int(mark.name)
+            except (OSError, ValueError):
+                continue
+            proc = self._processes.get(pid)
+            if age > self.case_timeout and pid not in self._killed and proc is not None and proc.exitcode is None:
+                self._killed[pid] = f"hung: no answer after {self.case_timeout:g} s (--case-timeout); worker killed"
+                try:
+                    os.kill(pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
 
     def outcome(self, handle):
         generation, key = self._of.pop(handle)
@@ -98,6 +121,8 @@ class PoolExecutor:
                     self._pool.shutdown(wait=False, cancel_futures=True)
                     self._new_pool()
             reason = self._lost[generation].get(key)
+            if reason and reason.startswith("hung"):
+                return "dead", reason
             return ("lost", reason) if reason else ("again", "its pool lost another worker")
 
     def _culprits(self) -> dict:
@@ -109,7 +134,7 @@ class PoolExecutor:
             code = proc.exitcode
             mark = Path(self._markers.name) / str(pid)
             if code is not None and code != -signal.SIGTERM and mark.exists():
-                out[mark.read_text()] = _describe(code)
+                out[mark.read_text()] = self._killed.get(pid) or _describe(code)
         return out
 
     def close(self):
@@ -169,10 +194,12 @@ class DaskExecutor:
             self.cluster.close()
 
 
-def executor(jobs: int = 2, dask_local: int | None = None, scheduler: str | None = None):
-    """The CLI's choice: -j N (pool), --dask-local N, --scheduler tcp://HOST:PORT."""
+def executor(jobs: int = 2, dask_local: int | None = None, scheduler: str | None = None,
+             case_timeout: float | None = None):
+    """The CLI's choice: -j N (pool), --dask-local N, --scheduler tcp://HOST:PORT. case_timeout: the
+    pool's (Dask's workers cannot be killed per task: there the wall budget is the only limit)."""
     if scheduler:
         return DaskExecutor(address=scheduler)
     if dask_local:
         return DaskExecutor(local_workers=dask_local)
-    return PoolExecutor(jobs)
+    return PoolExecutor(jobs, case_timeout=case_timeout)

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import copy
 import hashlib
+import os
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,7 +38,7 @@ from blindgrasp.overrides import apply_override
 from blindgrasp.scenario import Scenario, ScenarioModel
 
 from .axes import Axis, SweepError, parse_axis, parse_sampling, points
-from .case import METRICS, candidates
+from .case import METRICS, TEST_ABORT, candidates
 
 KEYS = ("name", "description", "extends", "set", "axes", "sampling", "metrics", "find")
 FIND_KEYS = ("axis", "holds", "tolerance", "max_runs")
@@ -243,7 +244,8 @@ class Sweep:
         """What a worker needs to run a case: no file, so that a remote worker needs only the package."""
         params, structural = self.split(case.overrides)
         return {"base": self.base, "base_sha": self.base_sha, "source": self.base_source,
-                "structural": structural, "params": params, "overrides": list(case.overrides)}
+                "structural": structural, "params": params,
+                "test_abort": _test_hook(case.overrides)}
 
     @property
     def base_sha(self) -> str:
@@ -287,18 +289,28 @@ class Sweep:
         return f"{at}: {axis}, case {case.key} ({', '.join(case.overrides) or 'no overrides'}): {msg}"
 
 
+def _test_hook(overrides) -> str | None:
+    """Tests only: $BLINDGRASP_SWEEP_TEST_ABORT = abort:ITEM or hang:ITEM, for the case with override ITEM."""
+    what, _, item = os.environ.get(TEST_ABORT, "").partition(":")
+    return what if item and item in overrides else None
+
+
 def _build_touched(scenario: Scenario, params: dict, built: dict):
-    """Construct the components a case changes (their values checked by the components), once per
-    distinct set of values; structural changes were built whole by check()."""
+    """Construct the components a case changes, so that the components check its values (a negative
+    stiffness, mu_k > mu_s), each once per distinct set of its values; references (a controller's
+    fingers) are taken from the base system, built once. Structural changes are built whole by
+    Sweep.structure."""
     touched = sorted({name.split(".")[0] for name in params})
     if not touched:
         return
-    key = tuple((c, repr(sorted(scenario.model.components[c].items()))) for c in touched)
-    if key in built:
-        return
-    built[key] = True
-    system = scenario.build()      # references (a controller's fingers) need the others built
-    del system
+    specs = scenario.model.components
+    for name in touched:                  # a component's checks see its own values only
+        key = (name, repr(sorted(specs[name].items())))
+        if key not in built:
+            if "system" not in built:
+                built["system"] = scenario.build()
+            scenario._component(name, specs[name], built["system"])
+            built[key] = True
 
 
 def _path(name: str, where: str, components: dict) -> str:
