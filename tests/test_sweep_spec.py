@@ -119,3 +119,10 @@ axes:
         for key in ("outcome", "reason", "min_normal_force", "max_friction_ratio", "rest_friction_ratio", "final_theta"):
             assert row[key] == expected[key], key
     assert rows[0]["final_theta"] != rows[1]["final_theta"]
+
+
+@pytest.mark.parametrize("path", sorted((SCENARIOS / "sweeps").glob("*.yaml")), ids=lambda p: p.name)
+def test_shipped_sweep_files_are_valid(path):
+    s = Sweep.load(path)
+    s.check()
+    assert s.planned() and all(s.units[a.label] for a in s.axes if a.label != "simulation.stop_time")
