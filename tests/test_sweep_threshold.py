@@ -69,3 +69,8 @@ def test_threshold_curve_over_mass(tmp_path):
     mus = [b["boundary"] for b in curve]
     assert mus in (sorted(mus), sorted(mus, reverse=True)) and abs(mus[-1] - mus[0]) > 10e-3
     assert (tmp_path / "curve" / "boundary.json").exists()
+    from blindgrasp.sweep import maps
+    ((path, fig),) = maps.figures(tmp_path / "curve")
+    ax = fig.axes[0]
+    assert path.name == "boundary.png" and ax.get_xlabel() == "object.M [kg]" and ax.get_ylabel() == "mu [1]"
+    assert list(ax.lines[0].get_ydata()) == mus

@@ -45,7 +45,11 @@ def sweep_command(args) -> int:
     if args.plot:
         if args.sweep or args.output:
             raise UsageError("--plot DIR redraws an existing sweep's maps; give no sweep file and no -o")
-        for path in maps.draw(args.plot):
+        try:
+            drawn = maps.draw(args.plot)
+        except FileNotFoundError as err:
+            raise UsageError(f"--plot {args.plot}: {err}") from None
+        for path in drawn:
             print(f"wrote {path}")
         return 0
     if not args.sweep or not args.output:

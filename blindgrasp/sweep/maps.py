@@ -26,6 +26,18 @@ def _label(name, unit):
 
 
 def draw(out) -> list[Path]:
+    """Draw every figure of the sweep in `out` into `out`; -> the files written."""
+    import matplotlib.pyplot as plt
+    written = []
+    for path, fig in figures(out):
+        fig.savefig(path, dpi=90)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def figures(out) -> list[tuple[Path, object]]:
+    """(path, matplotlib Figure) of every figure of the sweep in `out`, not yet saved."""
     import matplotlib
     matplotlib.use("Agg")
     out = Path(out)
@@ -96,10 +108,7 @@ def _map(out, a, b, rows, manifest, units, fixed):
     ax.set_ylabel(_label(b["label"], units.get(b["label"], "")))
     _legend(ax, {r["outcome"] for r in rows})
     fig.tight_layout()
-    path = out / f"map_{_safe(a['label'])}_{_safe(b['label'])}.png"
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return out / f"map_{_safe(a['label'])}_{_safe(b['label'])}.png", fig
 
 
 def _bands(ax, x, outcomes, log):
@@ -130,10 +139,7 @@ def _lines(out, a, rows, manifest, units):
         ax.set_title(f"{manifest['name']}: {m} (bands: outcome)", fontsize=9)
         _legend(ax, {r["outcome"] for r in rows})
         fig.tight_layout()
-        path = out / f"{_safe(m)}.png"
-        fig.savefig(path, dpi=90)
-        plt.close(fig)
-        written.append(path)
+        written.append((out / f"{_safe(m)}.png", fig))
     return written
 
 
@@ -167,10 +173,7 @@ def _boundary(out, manifest, boundary, units):
         ax.set_yticks([])
     ax.set_title(f"{manifest['name']}: where {' / '.join(manifest['find']['holds'])} begins", fontsize=9)
     fig.tight_layout()
-    path = out / "boundary.png"
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return out / "boundary.png", fig
 
 
 def _safe(name: str) -> str:
