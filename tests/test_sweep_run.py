@@ -55,6 +55,18 @@ def test_pool_and_dask_give_the_same_table(grid, tmp_path):
     assert len({r["final_theta"] for r in pool.to_pylist()}) == 64
 
 
+def test_an_existing_scheduler(tmp_path, capsys):
+    """--scheduler tcp://HOST:PORT: a cluster started elsewhere (here a LocalCluster of 1 worker)."""
+    from distributed import LocalCluster
+    path = write(tmp_path, "four.yaml", "set: {simulation.stop_time: 0.05}\naxes: {tip1.k: [1.0e5, 2.0e5, 3.0e5]}\n")
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        assert main(["sweep", str(path), "-o", str(tmp_path / "o"), "--scheduler", cluster.scheduler_address,
+                     "-q", "--no-plots"]) == 0
+    assert f"3 cases (0 failed)" in capsys.readouterr().out
+    local = Sweep.load(path).run(PoolExecutor(1), tmp_path / "pool")
+    assert rows(pq.read_table(tmp_path / "o" / "results.parquet")) == rows(local)
+
+
 def _journal(out: Path) -> int:
     return len(list((out / "parts").glob("*.parquet"))) if (out / "parts").exists() else 0
 

@@ -50,6 +50,10 @@ def test_smallest_mu_that_holds_is_the_friction_demand_at_rest(tmp_path):
     assert max(demands) - min(demands) < 1e-3
     assert all(r["rest_friction_ratio"] <= r["mu"] + 1e-9 for r in rows.values() if r["outcome"] == "converged")
     assert 0.3164 < b["boundary"] < 0.3203          # docs/contact-modes.md's bracket, found by hand
+    # --resume replays the search from the table: no run, the same boundary
+    again = sweep.run(PoolExecutor(2), tmp_path / "mu", resume=True)
+    assert sweep.run_summary["resumed"] == b["runs"] and sweep.run_summary["boundary"] == [b]
+    assert again.to_pylist() == table.to_pylist()
 
 
 def test_threshold_curve_over_mass(tmp_path):

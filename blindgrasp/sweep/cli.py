@@ -63,7 +63,12 @@ def sweep_command(args) -> int:
     budget = (sweep.base.get("simulation") or {}).get("max_wall_time", 3600.0)
     timeout = args.case_timeout or (1.5 * budget + 60 if budget else None)
     ex = executor(args.jobs, args.dask_local, args.scheduler, timeout)
-    sweep.run(ex, args.output, resume=args.resume, progress=not args.quiet and sys.stderr.isatty())
+    try:
+        sweep.run(ex, args.output, resume=args.resume, progress=not args.quiet and sys.stderr.isatty())
+    except KeyboardInterrupt:
+        print(f"interrupted: the finished cases are in {args.output}/parts; `blindgrasp sweep {args.sweep} -o "
+              f"{args.output} --resume` continues", file=sys.stderr)
+        return 130
     summary = sweep.run_summary
     text = verdict(sweep, summary)
     if not args.no_plots:

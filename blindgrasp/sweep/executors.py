@@ -61,7 +61,7 @@ class PoolExecutor:
             raise ValueError(f"-j {workers}: expected at least 1 worker")
         self.workers = workers
         self.context = context or ("forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn")
-        self.capacity = workers
+        self.capacity = 2 * workers       # one queued behind each running case: no idle worker while the driver writes
         self._pool = None
         self._generation = 0
         self._of: dict = {}          # future -> (generation, key)
@@ -137,9 +137,13 @@ class PoolExecutor:
                 out[mark.read_text()] = self._killed.get(pid) or _describe(code)
         return out
 
-    def close(self):
+    def close(self, kill: bool = False):
+        """Stop the workers: after their running cases, or (kill: Ctrl-C) at once."""
         if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
+            if kill:
+                for proc in list((getattr(self._pool, "_processes", None) or {}).values()):
+                    proc.kill()
+            self._pool.shutdown(wait=not kill, cancel_futures=True)
         if self._markers is not None:
             self._markers.cleanup()
 
@@ -153,6 +157,7 @@ class DaskExecutor:
         self.name = f"dask LocalCluster ({local_workers} workers)" if address is None else f"dask scheduler {address}"
         self.client = self.cluster = None
         self.capacity = 1
+        self._pending = set()
 
     def start(self):
         import dask
@@ -166,11 +171,13 @@ class DaskExecutor:
         else:
             self.client = Client(self.address, timeout=30)
         threads = sum(w.get("nthreads", 1) for w in self.client.scheduler_info()["workers"].values())
-        self.capacity = max(threads, 1)
+        self.capacity = 2 * max(threads, 1)
 
     def submit(self, fn, task, key: str):
         import uuid
-        return self.client.submit(fn, task, key=f"case-{key}-{uuid.uuid4().hex[:8]}", pure=False)
+        f = self.client.submit(fn, task, key=f"case-{key}-{uuid.uuid4().hex[:8]}", pure=False)
+        self._pending.add(f)
+        return f
 
     def wait(self, handles, timeout: float):
         from distributed import wait
@@ -182,13 +189,16 @@ class DaskExecutor:
 
     def outcome(self, handle):
         from distributed import KilledWorker
+        self._pending.discard(handle)
         try:
             return "ok", handle.result()
         except KilledWorker as err:
             return "dead", f"worker process died running it (dask KilledWorker: {err})"
 
-    def close(self):
+    def close(self, kill: bool = False):
         if self.client is not None:
+            if kill:
+                self.client.cancel(list(self._pending))
             self.client.close()
         if self.cluster is not None:
             self.cluster.close()

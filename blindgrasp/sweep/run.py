@@ -60,7 +60,8 @@ def manifest_of(sweep, schema, executor_name: str) -> dict:
 
 def run(sweep, executor=None, out=None, resume: bool = False, progress: bool = False):
     """Run every case of `sweep` (checked first) on `executor` (default: a pool of 2) into `out`
-    (default: a temporary directory); -> (pyarrow Table, summary dict)."""
+    (default: a temporary directory); -> (pyarrow Table, summary dict). progress: show a bar, or an
+    object like driver.Progress (called with each row; close(); resumed)."""
     sweep.check()
     out = Path(out) if out is not None else Path(tempfile.mkdtemp(prefix="blindgrasp-sweep-"))
     out.mkdir(parents=True, exist_ok=True)
@@ -87,14 +88,16 @@ def run(sweep, executor=None, out=None, resume: bool = False, progress: bool = F
     def make_task(point):
         return sweep.task(sweep.case(point.key, point.values, point.extra))
 
-    bar = Progress(plan.total, progress, sweep.name)
+    bar = progress if callable(progress) else Progress(plan.total, progress, sweep.name)
     t0 = time.perf_counter()
     executor.start()
+    interrupted = True
     try:
         rows = execute(plan, executor, journal, make_task, run_case, row_of, bar)
+        interrupted = False
     finally:
         bar.close()
-        executor.close()
+        executor.close(kill=interrupted)        # Ctrl-C: the journal has every finished case
     elapsed = time.perf_counter() - t0
     order = [p.key for p in plan.points] if isinstance(plan, GridPlan) else sorted(
         rows, key=lambda k: tuple(int(x[1:]) for x in k.split(".")))

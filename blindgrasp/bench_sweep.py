@@ -1,0 +1,97 @@
+"""Sweep throughput and the per-case overhead beyond the simulation, for paper_2d.
+
+One grid of cases (both tips' k against the object's mass, the paper's own 5 s horizon; the compile
+cache warm: a first, unmeasured sweep loads or compiles the DAE) run through Sweep.run on a process
+pool of 1 and of 2 workers and on a Dask LocalCluster of 2, interleaved (1, 2, dask, 1, 2, dask, ...)
+so that the other agents' load on the shared cores falls on all alike; min and median of each.
+
+  rate        cases per minute in the steady state: (cases - 1) / (time between the first and the
+              last finished case); `whole` adds the checks, the workers' start and the first case
+  scaling     rate(2) / (2 rate(1))
+  overhead    per case, what is not the simulation (IDA's integration, summary.json's
+              timing.integrate): workers x steady time / cases - mean integrate time, absolute and
+              relative to integrate; `in worker`: the worker's wall_time - integrate (consistent
+              initial state, judging, metrics)
+
+    python -m blindgrasp.bench_sweep [--n 4] [--repeat 3] [--stop-time 5]
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+from blindgrasp.sweep import Sweep
+from blindgrasp.sweep.executors import DaskExecutor, PoolExecutor
+
+PAPER = Path(__file__).resolve().parent.parent / "scenarios" / "paper_2d.yaml"
+
+
+class Clock:
+    """A progress callback recording when each case finished."""
+
+    def __init__(self):
+        self.times, self.resumed, self.failed = [], 0, 0
+
+    def __call__(self, row, resumed=False):
+        self.times.append(time.perf_counter())
+        self.failed += row.get("outcome") == "failed"
+
+    def close(self):
+        pass
+
+
+def measure(path: Path, make, workers: int, tmp: Path) -> dict:
+    sweep = Sweep.load(path)
+    clock = Clock()
+    t0 = time.perf_counter()
+    table = sweep.run(make(), tmp / f"run{time.monotonic_ns()}", progress=clock)
+    whole = time.perf_counter() - t0
+    rows = table.to_pylist()
+    n = len(rows)
+    steady = clock.times[-1] - clock.times[0]
+    sim = statistics.mean(r["sim_time"] for r in rows if r["sim_time"] is not None)
+    in_worker = statistics.mean(r["wall_time"] - (r["sim_time"] or 0) for r in rows)
+    per_case = workers * steady / (n - 1)
+    return {"rate": 60 * (n - 1) / steady, "whole": 60 * n / whole, "sim": sim, "overhead": per_case - sim,
+            "relative": (per_case - sim) / sim, "in_worker": in_worker, "failed": clock.failed}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=4, help="values per axis (n x n cases, default 4)")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--stop-time", type=float, default=5.0, help="horizon [s] (default: paper_2d's 5 s)")
+    args = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
+        tmp = Path(tmp)
+        path = tmp / "bench.yaml"
+        path.write_text(f"name: bench_sweep\nextends: {PAPER}\nset: {{simulation.stop_time: {args.stop_time}}}\n"
+                        f"axes:\n  k: {{linked: [tip1.k, tip2.k], log: [1.0e5, 1.0e6], n: {args.n}}}\n"
+                        f"  object.M: {{lin: [0.03, 0.05], n: {args.n}}}\n")
+        modes = {"pool 1": (lambda: PoolExecutor(1), 1), "pool 2": (lambda: PoolExecutor(2), 2),
+                 "dask 2": (lambda: DaskExecutor(local_workers=2), 2)}
+        measure(path, modes["pool 2"][0], 2, tmp)                 # warm the compile cache
+        got = {m: [] for m in modes}
+        for _ in range(args.repeat):
+            for m, (make, w) in modes.items():
+                got[m].append(measure(path, make, w, tmp))
+        print(f"paper_2d, {args.n * args.n} cases of {args.stop_time:g} s, {args.repeat} interleaved repeats "
+              "(min / median)")
+        print(f"{'':8} {'cases/min':>17} {'whole':>15} {'sim/case ms':>15} {'overhead/case ms':>18} "
+              f"{'overhead %':>13} {'in worker ms':>15}")
+        for m, rs in got.items():
+            def mm(key, scale=1.0, fmt="{:.1f}"):
+                vals = sorted(r[key] * scale for r in rs)
+                return f"{fmt.format(vals[0])} / {fmt.format(statistics.median(vals))}"
+            print(f"{m:8} {mm('rate'):>17} {mm('whole'):>15} {mm('sim', 1e3):>15} {mm('overhead', 1e3):>18} "
+                  f"{mm('relative', 100):>13} {mm('in_worker', 1e3):>15}")
+        r1 = statistics.median(r["rate"] for r in got["pool 1"])
+        r2 = statistics.median(r["rate"] for r in got["pool 2"])
+        print(f"scaling 1 -> 2 workers (medians): {r2 / (2 * r1):.0%}")
+
+
+if __name__ == "__main__":
+    main()
