@@ -126,3 +126,18 @@ def test_shipped_sweep_files_are_valid(path):
     s = Sweep.load(path)
     s.check()
     assert s.planned() and all(s.units[a.label] for a in s.axes if a.label != "simulation.stop_time")
+
+
+def test_the_engine_imports_no_scenario_files():
+    """DESIGN.md's layers: the sweep engine (axes, plans, driver, executors, table) sits below the face
+    and imports neither scenario files nor the CLI; only spec, case, run, maps and cli are the face's."""
+    import ast
+    folder = Path(__file__).resolve().parent.parent / "blindgrasp" / "sweep"
+    face = {"spec", "case", "run", "maps", "cli"}
+    for module in ("axes", "threshold", "driver", "executors", "table"):
+        tree = ast.parse((folder / f"{module}.py").read_text())
+        names = [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
+        names += [("." * n.level) + (n.module or "") for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
+        for name in names:
+            assert not name.startswith("blindgrasp") and name.lstrip(".") not in face, (module, name)
+            assert name.split(".")[0] not in ("matplotlib", "yaml", "pydantic"), (module, name)

@@ -38,6 +38,25 @@ def _marked_call(markers: str, fn, task, key: str):
         mark.unlink(missing_ok=True)
 
 
+def _watch(driver: int):
+    """In each pool worker: exit when the driver is gone (SIGKILL, a crashed machine's session), so
+    that no idle worker outlives it (a worker holds both ends of its task queue: it sees no EOF)."""
+    import threading
+    import time
+
+    def loop():
+        while True:
+            time.sleep(1.0)
+            try:
+                os.kill(driver, 0)
+            except ProcessLookupError:
+                os._exit(1)
+            except PermissionError:
+                pass
+
+    threading.Thread(target=loop, daemon=True, name="blindgrasp-driver-watch").start()
+
+
 def _describe(code) -> str:
     if code is None:
         return "worker process died"
@@ -78,7 +97,8 @@ class PoolExecutor:
         self._generation += 1
         for m in Path(self._markers.name).iterdir():
             m.unlink(missing_ok=True)
-        self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context(self.context))
+        self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context(self.context),
+                                            initializer=_watch, initargs=(os.getpid(),))
         self._processes = {}
 
     def submit(self, fn, task, key: str):
