@@ -8,7 +8,7 @@
 # - Initial pose: finger 1 at (-20, 80) deg (the thinner card needs the tips 4 mm closer), contacts
 #   5 mm above the card's mass centre: y = l (cos 20 + cos 60) deg + 0.005 = 0.062588 m; yawed 10 deg.
 #
-# Finding (python -m blindgrasp.study_3d; docs/derivation-3d.md sec. 8): contact is kept (f_i >=
+# Finding (scenarios/sweeps/card_stiff_factors.yaml; docs/derivation-3d.md sec. 8): contact is kept (f_i >=
 # 0.10 N once loaded) but the card does not settle on any horizon a figure would show. It keeps a
 # roll swing about the line through the contacts (a pendulum, period 0.48 s) whose peak-to-peak
 # decays from 0.15 to 0.085 rad over 300 s: an e-folding time tau of ~550 s (judged: not_settled).

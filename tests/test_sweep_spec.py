@@ -125,7 +125,8 @@ axes:
 def test_shipped_sweep_files_are_valid(path):
     s = Sweep.load(path)
     s.check()
-    assert s.planned() and all(s.units[a.label] for a in s.axes if a.label != "simulation.stop_time")
+    assert s.planned() and all(s.units[a.label] for a in s.axes if a.numeric and a.paths[0].startswith(("components.",
+                                                                                                        "initial.")))
 
 
 def test_the_engine_imports_no_scenario_files():
@@ -141,3 +142,19 @@ def test_the_engine_imports_no_scenario_files():
         for name in names:
             assert not name.startswith("blindgrasp") and name.lstrip(".") not in face, (module, name)
             assert name.split(".")[0] not in ("matplotlib", "yaml", "pydantic"), (module, name)
+
+
+def test_one_factor_at_a_time(tmp_path):
+    """The base case, then each axis's values alone (the others at the base's own)."""
+    s = Sweep.load(sweep_file(tmp_path, """
+sampling: one_at_a_time
+axes:
+  k: {linked: [tip1.k, tip2.k], values: [1.0e5, 3.0e5]}
+  initial.values.object.theta: [0.1]
+  spin: {linked: [tip1.contact, tip2.contact], values: [coulomb]}
+"""))
+    cases = s.cases()
+    assert [c.values for c in cases] == [{}, {"k": 1e5}, {"k": 3e5}, {"initial.values.object.theta": 0.1},
+                                         {"spin": "coulomb"}]
+    assert cases[0].overrides == [] and cases[3].overrides == ["initial.values.object.theta=0.1"]
+    assert cases[4].overrides == ['components.tip1.contact="coulomb"', 'components.tip2.contact="coulomb"']

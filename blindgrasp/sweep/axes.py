@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-SAMPLINGS = ("grid", "random", "latin")
+SAMPLINGS = ("grid", "random", "latin", "one_at_a_time")
 
 
 class SweepError(ValueError):
@@ -113,9 +113,9 @@ def parse_axis(label: str, spec, paths: tuple[str, ...], where: str, ranged: boo
 
 
 def parse_sampling(spec, where: str) -> tuple[str, int, int]:
-    """grid | {random: N, seed: S} | {latin: N, seed: S} -> (method, n, seed)."""
-    if spec is None or spec == "grid":
-        return "grid", 0, 0
+    """grid | one_at_a_time | {random: N, seed: S} | {latin: N, seed: S} -> (method, n, seed)."""
+    if spec is None or spec in ("grid", "one_at_a_time"):
+        return spec or "grid", 0, 0
     if isinstance(spec, dict) and len([k for k in spec if k in SAMPLINGS]) == 1:
         method = next(k for k in spec if k in SAMPLINGS)
         unknown = [k for k in spec if k not in (method, "seed")]
@@ -123,15 +123,18 @@ def parse_sampling(spec, where: str) -> tuple[str, int, int]:
         if method != "grid" and not unknown and isinstance(n, int) and not isinstance(n, bool) and n >= 1 \
                 and isinstance(seed, int) and not isinstance(seed, bool):
             return method, n, seed
-    raise SweepError(f"{where}: expected grid, {{random: N, seed: S}} or {{latin: N, seed: S}} (N cases, "
-                     f"an integer seed), got {spec!r}")
+    raise SweepError(f"{where}: expected grid, one_at_a_time, {{random: N, seed: S}} or {{latin: N, seed: S}} "
+                     f"(N cases, an integer seed), got {spec!r}")
 
 
 def points(axes: list[Axis], method: str = "grid", n: int = 0, seed: int = 0) -> list[dict]:
-    """The cases, each label -> value. grid: every combination; random: n points uniform in each range
+    """The cases, each label -> value. grid: every combination; one_at_a_time: the base (no axis set),
+    then each axis's values with the others at the base's; random: n points uniform in each range
     (log-uniform on a log axis); latin: n points, each axis's range cut in n strata, one point in each."""
     if not axes:
         return [{}]
+    if method == "one_at_a_time":
+        return [{}] + [{a.label: v} for a in axes for v in a.values]
     if method == "grid":
         return [dict(zip([a.label for a in axes], combo)) for combo in itertools.product(*[a.values for a in axes])]
     rng = np.random.default_rng(seed)

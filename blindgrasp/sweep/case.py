@@ -15,12 +15,14 @@ import os
 import time
 from collections import OrderedDict
 
+import numpy as np
+
 from blindgrasp import yamlfile
 
 # metric -> unit; `outcome` and `reason` are always kept
 METRICS = {"outcome": "", "settling_time": "s", "min_normal_force": "N", "max_friction_ratio": "1",
-           "rest_friction_ratio": "1", "slip_distance": "m", "final_theta": "rad", "sim_time": "s",
-           "wall_time": "s"}
+           "rest_friction_ratio": "1", "slip_distance": "m", "final_theta": "rad", "roll_swing": "rad",
+           "roll_efold": "s", "sim_time": "s", "wall_time": "s"}
 DESCRIPTIONS = {
     "settling_time": "the time the last paper quantity settled (null unless every one did)",
     "min_normal_force": "smallest normal force of any tip over t > 0",
@@ -28,6 +30,8 @@ DESCRIPTIONS = {
     "rest_friction_ratio": "largest |lambda_i|/f_i at the end: the friction the grasp at rest needs",
     "slip_distance": "largest distance a Coulomb tip slipped (0 for rolling tips)",
     "final_theta": "object angle theta at the end",
+    "roll_swing": "3-D: peak-to-peak of the roll phi over the last 10 % of the horizon",
+    "roll_efold": "3-D: e-folding time of the roll swing, from its swing over the second and the last tenth",
     "sim_time": "the simulation alone (integration) [s]",
     "wall_time": "the whole case in its worker: prepare (first of a structure), simulate, judge [s]",
 }
@@ -97,8 +101,11 @@ def metrics(s: dict, result) -> dict:
     settled = s.get("settled") or {}
     done = times and all(settled.values()) and all(v is not None for v in times.values())
     final = s.get("final") or {}
+    c = result.columns if len(result.time) else {}
     rest = [abs(final[f"lambda{i}"]) / final[f"f{i}"] for i in (1, 2)
             if f"lambda{i}" in final and final.get(f"f{i}", 0) > 0]
+    rest += [math.hypot(c[f"lambdaY{i}"][-1], c[f"lambdaZ{i}"][-1]) / c[f"f{i}"][-1] for i in (1, 2)
+             if f"lambdaY{i}" in c and f"lambdaZ{i}" in c and f"f{i}" in c and c[f"f{i}"][-1] > 0]
     slips = [c.get("slip_distance") for c in (s.get("contacts") or {}).values() if c.get("slip_distance") is not None]
     return {"outcome": s["outcome"], "reason": s["reason"],
             "settling_time": max(times.values()) if done else None,
@@ -107,8 +114,20 @@ def metrics(s: dict, result) -> dict:
             "rest_friction_ratio": max(rest) if rest else None,
             "slip_distance": max(slips) if slips else None,
             "final_theta": final.get("theta"),
+            **roll(result),
             "sim_time": (s.get("timing") or {}).get("integrate")}
 
 
-def finite_or_none(v):
-    return None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v
+def roll(result) -> dict:
+    """3-D: the plate's roll phi about the line through the contacts, its swing (peak-to-peak) over
+    the last tenth of the horizon and the e-folding time of the swing between the second tenth and
+    the last (inf if it does not decay); None without phi or with fewer than 20 samples."""
+    t = np.asarray(result.time)
+    if "phi" not in result.columns or len(t) < 20:
+        return {"roll_swing": None, "roll_efold": None}
+    phi, T = np.asarray(result.columns["phi"]), float(t[-1])
+    swing = lambda a, b: float(np.ptp(phi[(t >= a * T) & (t <= b * T)]))   # noqa: E731
+    early, late = swing(0.1, 0.2), swing(0.9, 1.0)
+    tau = 0.8 * T / math.log(early / late) if late > 0 and early > late else math.inf
+    return {"roll_swing": late, "roll_efold": tau}
+

@@ -3,7 +3,8 @@
 - 2-D (two numeric axes): map_<x>_<y>.png, the cases coloured by outcome with the contours of a
   metric (settling time if any case settled, else the smallest normal force); with more axes, one
   map per pair at the first value of the others;
-- 1-D: <metric>.png, each metric against the parameter, the outcomes as bands behind it;
+- 1-D: <metric>.png, each metric against the parameter, the outcomes as bands behind it (one at a
+  time: <axis>_<metric>.png, each axis's own cases);
 - a threshold search: boundary.png, the boundary (with its bracket) against the other axis.
 Units on every axis, log axes where the axis is log-spaced. The face's (matplotlib).
 """
@@ -49,7 +50,12 @@ def figures(out) -> list[tuple[Path, object]]:
     if manifest.get("find") and (out / "boundary.json").exists():
         written.append(_boundary(out, manifest, json.loads((out / "boundary.json").read_text()), units))
         return written
-    if len(axes) >= 2:
+    if manifest["sampling"][0] == "one_at_a_time":          # each axis alone: its cases, 1-D
+        for a in axes:
+            mine = [r for r in rows if r[a["label"]] is not None]
+            if len(mine) > 1:
+                written += _lines(out, a, mine, manifest, units, prefix=f"{_safe(a['label'])}_")
+    elif len(axes) >= 2:
         for a, b in itertools.combinations(axes, 2):
             rest = [c for c in axes if c["label"] not in (a["label"], b["label"])]
             firsts = {c["label"]: min(r[c["label"]] for r in rows) for c in rest}
@@ -121,7 +127,7 @@ def _bands(ax, x, outcomes, log):
         ax.axvspan(l, h, color=COLOURS.get(o, "k"), alpha=0.25, lw=0)
 
 
-def _lines(out, a, rows, manifest, units):
+def _lines(out, a, rows, manifest, units, prefix=""):
     import matplotlib.pyplot as plt
     x = np.array([r[a["label"]] for r in rows], float)
     written = []
@@ -129,6 +135,8 @@ def _lines(out, a, rows, manifest, units):
         if m == "outcome":
             continue
         y = np.array([np.nan if r.get(m) is None else r[m] for r in rows], float)
+        if not np.isfinite(y).any():
+            continue
         fig, ax = plt.subplots(figsize=(7, 4))
         _bands(ax, x, [r["outcome"] for r in rows], a.get("scale") == "log")
         order = np.argsort(x)
@@ -139,7 +147,7 @@ def _lines(out, a, rows, manifest, units):
         ax.set_title(f"{manifest['name']}: {m} (bands: outcome)", fontsize=9)
         _legend(ax, {r["outcome"] for r in rows})
         fig.tight_layout()
-        written.append((out / f"{_safe(m)}.png", fig))
+        written.append((out / f"{prefix}{_safe(m)}.png", fig))
     return written
 
 

@@ -82,7 +82,8 @@ def run(sweep, executor=None, out=None, resume: bool = False, progress: bool = F
     numeric = {a.label: a.numeric for a in sweep.axes}
 
     def row_of(point, m):
-        vals = {k: (float(v) if numeric[k] else format_value(v)) for k, v in point.values.items()}
+        vals = {k: float(v) if numeric[k] else v if isinstance(v, str) else format_value(v)
+                for k, v in point.values.items()}
         return {"case": point.key, **vals, **point.extra, **m}
 
     def make_task(point):

@@ -12,7 +12,8 @@ case's overrides against the scenario schema and the components before the first
         linked: [tip1.c, tip2.c]
         lin: [0.5, 2.0]
         n: 4
-    sampling: grid                     # or {random: N, seed: S}, {latin: N, seed: S} (axes are ranges)
+    sampling: grid                     # or one_at_a_time (the base, then each axis alone),
+                                       # {random: N, seed: S}, {latin: N, seed: S} (axes are ranges)
     metrics: [settling_time, min_normal_force]   # default: all of case.METRICS
     find:                              # a threshold search along one axis (the others: a curve)
       axis: mu
@@ -143,7 +144,7 @@ class Sweep:
                                        or not all(isinstance(p, str) for p in linked)):
                 raise ScenarioError(f"{at}: linked: expected a list of parameter names, got {linked!r}")
             paths = tuple(_path(p, at, components) for p in (linked or [label]))
-            ranged = sampling[0] != "grid" or (find is not None and find.axis == label)
+            ranged = sampling[0] in ("random", "latin") or (find is not None and find.axis == label)
             try:
                 axes.append(parse_axis(label, spec, paths, at, ranged))
             except SweepError as err:
@@ -236,8 +237,9 @@ class Sweep:
         if key not in self._checked:
             from blindgrasp.runner import prepare
             prepared = prepare(self.scenario(list(key)))
-            self._checked[key] = {"names": set(prepared.parameters),
-                                  "units": {r["name"]: r["unit"] for r in prepared.system.parameter_table()}}
+            units = {f"initial.values.{k}": u for k, u in prepared.units.items()}        # states' units
+            units.update({f"components.{r['name']}": r["unit"] for r in prepared.system.parameter_table()})
+            self._checked[key] = {"names": set(prepared.parameters), "units": units}
         return self._checked[key]
 
     def task(self, case: Case) -> dict:
@@ -265,7 +267,7 @@ class Sweep:
             except ScenarioError as err:
                 raise ScenarioError(self._case_error(case, err)) from None
         for a in self.axes:
-            units = {s["units"].get(p.removeprefix("components."), "") for s in self._checked.values() for p in a.paths}
+            units = {s["units"].get(p, "") for s in self._checked.values() for p in a.paths}
             self.units[a.label] = units.pop() if len(units) == 1 else ""
 
     def _case_error(self, case: Case, err) -> str:
