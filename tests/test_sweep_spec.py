@@ -131,10 +131,10 @@ def test_shipped_sweep_files_are_valid(path):
 
 def test_the_engine_imports_no_scenario_files():
     """DESIGN.md's layers: the sweep engine (axes, plans, driver, executors, table) sits below the face
-    and imports neither scenario files nor the CLI; only spec, case, run, maps and cli are the face's."""
+    and imports neither scenario files nor the CLI; only spec, check, case, run, maps and cli are the face's."""
     import ast
     folder = Path(__file__).resolve().parent.parent / "blindgrasp" / "sweep"
-    face = {"spec", "case", "run", "maps", "cli"}
+    face = {"spec", "check", "case", "run", "maps", "cli"}
     for module in ("axes", "threshold", "driver", "executors", "table"):
         tree = ast.parse((folder / f"{module}.py").read_text())
         names = [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
