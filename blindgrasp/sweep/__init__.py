@@ -3,9 +3,8 @@ a Dask cluster, into one Parquet table. `Sweep.load(path).run(executor=...)` or 
 
 Engine (imports nothing of scenario files): axes.py (axes and sampling), threshold.py (bisection
 plans), driver.py (the one code path), executors.py (pool, Dask), table.py (journal, Parquet).
-Face: spec.py (the sweep file and its cases), check.py (the checks before any runs), case.py (one case
-in a worker),
-run.py (Sweep.run), maps.py (figures), cli.py (the command).
+Face: spec.py (the sweep file and its cases), check.py (the checks before any runs), case.py (one
+case in a worker), run.py (Sweep.run), maps.py (figures), cli.py (the command).
 """
 __all__ = ["Sweep", "is_sweep_file"]
 
