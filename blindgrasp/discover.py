@@ -21,6 +21,7 @@ EXAMPLES = {
   blindgrasp show scenarios/paper_2d.yaml                # components, parameters and their origin
   blindgrasp run scenarios/paper_2d.yaml -o out/paper_2d
   blindgrasp components SoftTip                          # a component type's ports and parameters
+  blindgrasp sweep scenarios/sweeps/friction_threshold.yaml -o out/mu   # many runs, a threshold search
   blindgrasp COMMAND --help                              # one command's options and examples""",
     "run": """examples:
   blindgrasp run scenarios/paper_2d.yaml -o out/paper_2d

@@ -490,6 +490,8 @@ def test_readme_usage_lines_parse_and_name_the_venv(monkeypatch):
         monkeypatch.setattr(cli, name, lambda args: calls.append(args.command) or 0)
     for name in ("_validate", "_show", "_components", "_schema", "check_output"):
         monkeypatch.setattr(discover, name, lambda args: calls.append(args.command) or 0)
+    from blindgrasp.sweep import cli as sweep_cli
+    monkeypatch.setattr(sweep_cli, "sweep_command", lambda args: calls.append(args.command) or 0)
     for c in commands:
         args = [a.strip("'\"") for a in c.split()[1:]]
         if args[0] != "--version":

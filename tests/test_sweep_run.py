@@ -164,7 +164,9 @@ axes:
             assert got[(0.02, k)]["outcome"] != "failed", got[(0.02, k)]["reason"]
             overrun = got[(200.0, k)]
             assert overrun["outcome"] == "failed" and "exceeded max_wall_time = 0.1 s" in overrun["reason"]
-            assert overrun["wall_time"] < 3
+            # stopped at its budget: the integration ran 0.1 s (+ the step that crossed it), not 0.45 s
+            # (wall_time may hold the DAE's compile: the first case of its structure in a worker)
+            assert overrun["sim_time"] < 0.3, overrun["sim_time"]
 
 
 def test_cli_validate_and_bad_sweep_files(tmp_path, capsys):
