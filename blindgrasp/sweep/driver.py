@@ -9,6 +9,7 @@ import time
 from collections import deque
 
 RETRIES = 1        # a case whose worker died is run once more on a fresh worker
+BESIDE = 5         # ... and one running beside a dying worker this often fails (a culprit never named)
 
 
 def execute(plan, executor, journal, make_task, fn, row_of, progress=None) -> dict:
@@ -17,7 +18,7 @@ def execute(plan, executor, journal, make_task, fn, row_of, progress=None) -> di
     finished = journal.finished()
     queue = deque(plan.start())
     inflight = {}
-    deaths = {}
+    deaths, beside = {}, {}
     while queue or inflight:
         while queue and len(inflight) < executor.capacity:
             point = queue.popleft()
@@ -32,7 +33,11 @@ def execute(plan, executor, journal, make_task, fn, row_of, progress=None) -> di
         for handle in executor.wait(list(inflight), timeout=0.5):
             point = inflight.pop(handle)
             kind, value = executor.outcome(handle)
-            if kind == "again" or (kind == "lost" and deaths.get(point.key, 0) < RETRIES):
+            if kind == "again":              # it ran beside a worker that died
+                beside[point.key] = beside.get(point.key, 0) + 1
+                if beside[point.key] > BESIDE:
+                    kind, value = "dead", f"the pool broke {beside[point.key]} times ({value})"
+            if kind in ("again", "queued") or (kind == "lost" and deaths.get(point.key, 0) < RETRIES):
                 deaths[point.key] = deaths.get(point.key, 0) + (kind == "lost")
                 queue.appendleft(point)
                 continue

@@ -6,8 +6,9 @@ dask.distributed cluster. One interface, so that the driver has one code path:
     submit(fn, task, key) -> handle  run fn(task) somewhere
     wait(handles, timeout) -> done   the handles finished (at least one, or none after timeout)
     outcome(handle) -> (kind, value) ("ok", row) | ("lost", reason): the worker died running it, retry
-                                     once | ("dead", reason): died, retried already (a failed row) |
-                                     ("again", reason): it died beside another case (resubmit)
+                                     once | ("dead", reason): a failed row at once | ("again", reason):
+                                     it ran beside a worker that died | ("queued", reason): it had not
+                                     started (both resubmitted)
     close()
 
 A worker that dies (a segfault in compiled code, os.abort, SIGKILL) costs only the case it ran:
@@ -141,20 +142,24 @@ class PoolExecutor:
                     self._pool.shutdown(wait=False, cancel_futures=True)
                     self._new_pool()
             reason = self._lost[generation].get(key)
-            if reason and reason.startswith("hung"):
+            if reason is None:
+                return "queued", "not started when its pool broke"
+            if reason.startswith("hung"):
                 return "dead", reason
-            return ("lost", reason) if reason else ("again", "its pool lost another worker")
+            return ("lost", reason) if reason else ("again", "running beside the worker that died")
 
     def _culprits(self) -> dict:
-        """{case key: reason} of the workers that died by themselves (the pool then terminates the
-        rest with SIGTERM: those cases are innocent)."""
+        """{case key: reason} of the cases running when the pool broke: the reason for a worker that
+        died by itself, "" for one the pool then terminated (SIGTERM: innocent)."""
         out = {}
         for pid, proc in list(self._processes.items()):
             proc.join(timeout=2)
             code = proc.exitcode
             mark = Path(self._markers.name) / str(pid)
-            if code is not None and code != -signal.SIGTERM and mark.exists():
-                out[mark.read_text()] = self._killed.get(pid) or _describe(code)
+            if not mark.exists():
+                continue
+            culprit = code is not None and code != -signal.SIGTERM
+            out[mark.read_text()] = (self._killed.get(pid) or _describe(code)) if culprit else ""
         return out
 
     def close(self, kill: bool = False):
