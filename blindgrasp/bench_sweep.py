@@ -13,7 +13,7 @@ so that the other agents' load on the shared cores falls on all alike; min and m
               relative to integrate; `in worker`: the worker's wall_time - integrate (consistent
               initial state, judging, metrics)
 
-    python -m blindgrasp.bench_sweep [--n 4] [--repeat 3] [--stop-time 5]
+    python -m blindgrasp.bench_sweep [--n 4] [--repeat 3] [--stop-time 5] [--scenario FILE] [--modes "pool 1" ...]
 """
 from __future__ import annotations
 
@@ -64,21 +64,24 @@ def main(argv=None):
     ap.add_argument("--n", type=int, default=4, help="values per axis (n x n cases, default 4)")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--stop-time", type=float, default=5.0, help="horizon [s] (default: paper_2d's 5 s)")
+    ap.add_argument("--scenario", default=str(PAPER), help="base scenario (default scenarios/paper_2d.yaml)")
+    ap.add_argument("--modes", nargs="*", default=["pool 1", "pool 2", "dask 2"])
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
         tmp = Path(tmp)
         path = tmp / "bench.yaml"
-        path.write_text(f"name: bench_sweep\nextends: {PAPER}\nset: {{simulation.stop_time: {args.stop_time}}}\n"
+        path.write_text(f"name: bench_sweep\nextends: {Path(args.scenario).resolve()}\nset: {{simulation.stop_time: {args.stop_time}}}\n"
                         f"axes:\n  k: {{linked: [tip1.k, tip2.k], log: [1.0e5, 1.0e6], n: {args.n}}}\n"
                         f"  object.M: {{lin: [0.03, 0.05], n: {args.n}}}\n")
         modes = {"pool 1": (lambda: PoolExecutor(1), 1), "pool 2": (lambda: PoolExecutor(2), 2),
                  "dask 2": (lambda: DaskExecutor(local_workers=2), 2)}
+        modes = {m: modes[m] for m in args.modes}
         measure(path, modes["pool 2"][0], 2, tmp)                 # warm the compile cache
         got = {m: [] for m in modes}
         for _ in range(args.repeat):
             for m, (make, w) in modes.items():
                 got[m].append(measure(path, make, w, tmp))
-        print(f"paper_2d, {args.n * args.n} cases of {args.stop_time:g} s, {args.repeat} interleaved repeats "
+        print(f"{Path(args.scenario).stem}, {args.n * args.n} cases of {args.stop_time:g} s, {args.repeat} interleaved repeats "
               "(min / median)")
         print(f"{'':8} {'cases/min':>17} {'whole':>15} {'sim/case ms':>15} {'overhead/case ms':>18} "
               f"{'overhead %':>13} {'in worker ms':>15}")
@@ -88,9 +91,10 @@ def main(argv=None):
                 return f"{fmt.format(vals[0])} / {fmt.format(statistics.median(vals))}"
             print(f"{m:8} {mm('rate'):>17} {mm('whole'):>15} {mm('sim', 1e3):>15} {mm('overhead', 1e3):>18} "
                   f"{mm('relative', 100):>13} {mm('in_worker', 1e3):>15}")
-        r1 = statistics.median(r["rate"] for r in got["pool 1"])
-        r2 = statistics.median(r["rate"] for r in got["pool 2"])
-        print(f"scaling 1 -> 2 workers (medians): {r2 / (2 * r1):.0%}")
+        if "pool 1" in got and "pool 2" in got:
+            r1 = statistics.median(r["rate"] for r in got["pool 1"])
+            r2 = statistics.median(r["rate"] for r in got["pool 2"])
+            print(f"scaling 1 -> 2 workers (medians): {r2 / (2 * r1):.0%}")
 
 
 if __name__ == "__main__":
