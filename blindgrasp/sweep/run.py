@@ -103,7 +103,10 @@ def run(sweep, executor=None, out=None, resume: bool = False, progress: bool = F
     order = [p.key for p in plan.points] if isinstance(plan, GridPlan) else sorted(
         rows, key=lambda k: tuple(int(x[1:]) for x in k.split(".")))
     result = journal.gather(order)
-    summary = {"cases": result.num_rows, "failed": sum(r["outcome"] == "failed" for r in rows.values()),
+    outcomes = {}
+    for r in rows.values():
+        outcomes[r["outcome"]] = outcomes.get(r["outcome"], 0) + 1
+    summary = {"cases": result.num_rows, "failed": outcomes.get("failed", 0), "outcomes": outcomes,
                "resumed": bar.resumed, "elapsed": elapsed, "executor": executor.name, "out": str(out)}
     if isinstance(plan, SearchPlan):
         summary["boundary"] = plan.results()
@@ -118,6 +121,7 @@ def verdict(sweep, summary: dict) -> str:
     lines = [f"{sweep.name}: {s['cases']} cases ({s['failed']} failed"
              + (f", {s['resumed']} from the earlier run" if s["resumed"] else "") + f") in {s['elapsed']:.1f} s on "
              f"{s['executor']}"]
+    lines.append("  outcomes  " + ", ".join(f"{o} {n}" for o, n in sorted(s["outcomes"].items(), key=lambda x: -x[1])))
     for b in s.get("boundary", []):
         others = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in b.items()
                            if k not in ("group", "axis", "boundary", "not_holding", "runs", "width", "holds_above",
