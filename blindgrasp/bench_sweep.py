@@ -8,10 +8,11 @@ so that the other agents' load on the shared cores falls on all alike; min and m
   rate        cases per minute in the steady state: (cases - 1) / (time between the first and the
               last finished case); `whole` adds the checks, the workers' start and the first case
   scaling     rate(2) / (2 rate(1))
-  overhead    per case, what is not the simulation (IDA's integration, summary.json's
-              timing.integrate): workers x steady time / cases - mean integrate time, absolute and
-              relative to integrate; `in worker`: the worker's wall_time - integrate (consistent
-              initial state, judging, metrics)
+  overhead    per case, what is not the simulation: workers x steady time / cases - the mean
+              simulation, absolute and relative to it. "run": the simulation is Prepared.simulate
+              (consistent initial state, integration, events, outputs: what `blindgrasp run` pays
+              too), so the overhead is the sweep's (judging, metrics, the pool's round trip, the
+              driver's journal); "ida": the simulation is IDA's integration alone (timing.integrate)
 
     python -m blindgrasp.bench_sweep [--n 4] [--repeat 3] [--stop-time 5] [--scenario FILE] [--modes "pool 1" ...]
 """
@@ -52,11 +53,12 @@ def measure(path: Path, make, workers: int, tmp: Path) -> dict:
     rows = table.to_pylist()
     n = len(rows)
     steady = clock.times[-1] - clock.times[0]
-    sim = statistics.mean(r["sim_time"] for r in rows if r["sim_time"] is not None)
-    in_worker = statistics.mean(r["wall_time"] - (r["sim_time"] or 0) for r in rows)
     per_case = workers * steady / (n - 1)
-    return {"rate": 60 * (n - 1) / steady, "whole": 60 * n / whole, "sim": sim, "overhead": per_case - sim,
-            "relative": (per_case - sim) / sim, "in_worker": in_worker, "failed": clock.failed}
+    ida = statistics.mean(r["sim_time"] for r in rows if r["sim_time"] is not None)
+    run = statistics.mean(r["simulate_time"] for r in rows if r["simulate_time"] is not None)
+    return {"rate": 60 * (n - 1) / steady, "whole": 60 * n / whole, "ida": ida, "run": run,
+            "over_run": per_case - run, "rel_run": (per_case - run) / run, "rel_ida": (per_case - ida) / ida,
+            "failed": clock.failed}
 
 
 def main(argv=None):
@@ -83,14 +85,14 @@ def main(argv=None):
                 got[m].append(measure(path, make, w, tmp))
         print(f"{Path(args.scenario).stem}, {args.n * args.n} cases of {args.stop_time:g} s, {args.repeat} interleaved repeats "
               "(min / median)")
-        print(f"{'':8} {'cases/min':>17} {'whole':>15} {'sim/case ms':>15} {'overhead/case ms':>18} "
-              f"{'overhead %':>13} {'in worker ms':>15}")
+        print(f"{'':8} {'cases/min':>17} {'whole':>15} {'ida ms':>13} {'run ms':>13} {'overhead ms':>13} "
+              f"{'% of run':>13} {'% of ida':>13}")
         for m, rs in got.items():
             def mm(key, scale=1.0, fmt="{:.1f}"):
                 vals = sorted(r[key] * scale for r in rs)
                 return f"{fmt.format(vals[0])} / {fmt.format(statistics.median(vals))}"
-            print(f"{m:8} {mm('rate'):>17} {mm('whole'):>15} {mm('sim', 1e3):>15} {mm('overhead', 1e3):>18} "
-                  f"{mm('relative', 100):>13} {mm('in_worker', 1e3):>15}")
+            print(f"{m:8} {mm('rate'):>17} {mm('whole'):>15} {mm('ida', 1e3):>13} {mm('run', 1e3):>13} "
+                  f"{mm('over_run', 1e3):>13} {mm('rel_run', 100):>13} {mm('rel_ida', 100):>13}")
         if "pool 1" in got and "pool 2" in got:
             r1 = statistics.median(r["rate"] for r in got["pool 1"])
             r2 = statistics.median(r["rate"] for r in got["pool 2"])

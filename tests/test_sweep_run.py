@@ -16,7 +16,7 @@ from blindgrasp.sweep.case import TEST_ABORT
 from blindgrasp.sweep.executors import DaskExecutor, PoolExecutor
 
 PAPER = Path(__file__).resolve().parent.parent / "scenarios" / "paper_2d.yaml"
-TIMING = {"wall_time", "sim_time"}          # the only columns that depend on the machine's load
+TIMING = {"wall_time", "sim_time", "simulate_time"}          # the only columns that depend on the machine's load
 
 
 def write(tmp_path, name, body):

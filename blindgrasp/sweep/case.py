@@ -22,7 +22,7 @@ from blindgrasp import yamlfile
 # metric -> unit; `outcome` and `reason` are always kept
 METRICS = {"outcome": "", "settling_time": "s", "min_normal_force": "N", "max_friction_ratio": "1",
            "rest_friction_ratio": "1", "slip_distance": "m", "final_theta": "rad", "roll_swing": "rad",
-           "roll_efold": "s", "sim_time": "s", "wall_time": "s"}
+           "roll_efold": "s", "sim_time": "s", "simulate_time": "s", "wall_time": "s"}
 DESCRIPTIONS = {
     "settling_time": "the time the last paper quantity settled (null unless every one did)",
     "min_normal_force": "smallest normal force of any tip over t > 0",
@@ -32,7 +32,8 @@ DESCRIPTIONS = {
     "final_theta": "object angle theta at the end",
     "roll_swing": "3-D: peak-to-peak of the roll phi over the last 10 % of the horizon",
     "roll_efold": "3-D: e-folding time of the roll swing, from its swing over the second and the last tenth",
-    "sim_time": "the simulation alone (integration) [s]",
+    "sim_time": "IDA's integration alone (summary.json's timing.integrate) [s]",
+    "simulate_time": "the whole run: consistent initial state, integration, events, outputs [s]",
     "wall_time": "the whole case in its worker: prepare (first of a structure), simulate, judge [s]",
 }
 TEST_ABORT = "BLINDGRASP_SWEEP_TEST_ABORT"      # tests only: "abort:ITEM" / "hang:ITEM", the case with override ITEM
@@ -66,8 +67,10 @@ def run_case(task: dict) -> dict:
         time.sleep(3600)
     try:
         prepared = _prepared(task)
+        t1 = time.perf_counter()
         result = prepared.simulate(task["params"] or None)
-        row = metrics(result.summary(), result)
+        t2 = time.perf_counter()
+        row = {**metrics(result.summary(), result), "simulate_time": t2 - t1}
     except Exception as err:      # noqa: BLE001 - a case that cannot run is a failed row, the sweep goes on
         row = {"outcome": "failed", "reason": f"{type(err).__name__}: {str(err).strip()[:500]}"}
     row["wall_time"] = time.perf_counter() - t0

@@ -67,7 +67,7 @@ def figures(out) -> list[tuple[Path, object]]:
 
 
 def _metric(manifest, rows):
-    names = [m for m in manifest["metrics"] if m not in ("outcome", "wall_time", "sim_time")]
+    names = [m for m in manifest["metrics"] if m not in ("outcome", "wall_time", "sim_time", "simulate_time")]
     for m in ("settling_time", "min_normal_force"):
         if m in names and any(r.get(m) is not None for r in rows):
             return m
