@@ -18,6 +18,7 @@ import numpy as np
 
 from . import table as tables
 
+TIMES = ("sim_time", "simulate_time", "wall_time")       # the machine's, not the physics': not drawn
 COLOURS = {"converged": "#2ca02c", "not_settled": "#ff7f0e", "friction_exceeded": "#9467bd",
            "contact_lost": "#d62728", "failed": "#7f7f7f"}
 
@@ -67,7 +68,7 @@ def figures(out) -> list[tuple[Path, object]]:
 
 
 def _metric(manifest, rows):
-    names = [m for m in manifest["metrics"] if m not in ("outcome", "wall_time", "sim_time", "simulate_time")]
+    names = [m for m in manifest["metrics"] if m not in ("outcome", *TIMES)]
     for m in ("settling_time", "min_normal_force"):
         if m in names and any(r.get(m) is not None for r in rows):
             return m
@@ -132,7 +133,7 @@ def _lines(out, a, rows, manifest, units, prefix=""):
     x = np.array([r[a["label"]] for r in rows], float)
     written = []
     for m in manifest["metrics"]:
-        if m == "outcome":
+        if m in ("outcome", *TIMES):
             continue
         y = np.array([np.nan if r.get(m) is None else r[m] for r in rows], float)
         if not np.isfinite(y).any():
