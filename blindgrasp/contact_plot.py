@@ -38,6 +38,14 @@ def coulomb_tips(result) -> list[str]:
     return [t for t in result.info.get("tips", []) if f"{t}.slip_distance" in result.columns and t in logged]
 
 
+def series(cols, tip, suffix):
+    """(samples, y label override) of a row: a 3-D tip's slip velocity (columns .slip[1], .slip[2]
+    along t_Y, t_Z) is drawn as its speed |s|."""
+    if tip + suffix in cols:
+        return cols[tip + suffix], None
+    return np.hypot(cols[f"{tip}{suffix}[1]"], cols[f"{tip}{suffix}[2]"]), "slip speed $|s|$ [mm/s]"
+
+
 def mode_spans(result, tip) -> list[tuple[float, float, str]]:
     """(start, end, mode) of the tip's modes from t = 0 to the end of the run, from the event log."""
     start = result.stats["contacts"][tip]["mode_at_start"]
@@ -100,7 +108,9 @@ def contact_figure(prepared, result, title: str = "", summary: dict | None = Non
                 for a, b, m in modes:
                     if m == "slip":
                         ax.axvspan(a, b, color=MODE_COLOURS["slip"], alpha=0.12, lw=0)
-                y = cols[tip + suffix] * scale
+                y, relabel = series(cols, tip, suffix)
+                y = y * scale
+                label = relabel or label
                 ax.plot(t, y, "-", lw=1.1, color="k")
                 ax.set_ylim(*_limits(y[(t >= spans[j][0]) & (t <= spans[j][1])]))   # what the column shows
                 if j == 0:          # what was computed: the samples (when few) and this tip's switches

@@ -8,7 +8,7 @@ import math
 import casadi as ca
 
 from .errors import ModelError
-from .parameters import positive
+from .parameters import non_negative, positive
 
 LAWS = {"paper": (2.0, "N/m2"), "hertz": (1.5, "N/m1.5"), "linear": (1.0, "N/m")}   # exponent, unit of k
 CONTACTS = ("rolling", "coulomb")
@@ -22,6 +22,17 @@ def check_law(where: str, law: str):
     """ModelError naming the tip unless `law` is one of LAWS."""
     if law not in LAWS:
         raise ModelError(f"{where}: parameter 'law' = {law!r}: expected one of {', '.join(LAWS)}")
+
+
+def check_contact(where: str, contact: str, mu_s, mu_k):
+    """ModelError naming the tip unless `contact` is one of CONTACTS, with mu_s given for coulomb only."""
+    if contact not in CONTACTS:
+        raise ModelError(f"{where}: parameter 'contact' = {contact!r}: expected one of {', '.join(CONTACTS)}")
+    if contact == "rolling" and (mu_s is not None or mu_k is not None):
+        raise ModelError(f"{where}: parameters 'mu_s', 'mu_k' apply to contact: coulomb only "
+                         "(rolling is the paper's no-slip contact)")
+    if contact == "coulomb" and mu_s is None:
+        raise ModelError(f"{where}: contact: coulomb needs parameter 'mu_s' (static friction coefficient)")
 
 
 def normal_force(k, c, expo, dx, dxd, off):
@@ -53,11 +64,30 @@ def face_of(system, path: str):
     return None
 
 
+def _norm(v) -> float:
+    return math.sqrt(sum(x * x for x in v))
+
+
+def _unit(v, sign=1.0) -> tuple:
+    n = _norm(v)
+    return tuple(sign * x / n for x in v)
+
+
+def _shown(v) -> str:
+    return f"{v[0]:.3g}" if len(v) == 1 else "(" + ", ".join(f"{x:.3g}" for x in v) + ")"
+
+
 class ContactModes:
     """The discrete side of a soft tip (mixin of a Component with `contact` = rolling | coulomb and
-    observed dx, dxd, lambda, f, slip; coulomb: discrete slip_dir, parameters mu_s, mu_k):
-    separated when dx reaches 0, touching again when dx becomes > 0; a coulomb tip sticks or slips;
+    observed dx, dxd, f and the tangential force and slip velocity, a scalar in 2-D, two components
+    in 3-D; coulomb: parameters mu_s, mu_k): separated when dx reaches 0, touching again when dx
+    becomes > 0; a coulomb tip sticks, or slips along a unit direction d of its tangent plane (2-D:
+    d = +-1, the sign of the slip; 3-D: a 2-vector along t_Y, t_Z), chosen at the switch into slip;
     off the face (separated for good) when the contact point crosses the face's edge.
+
+    A tip class gives `_tangent(ctx, key)` (key lambda | slip -> a tuple over its tangent axes),
+    `_modes(direction)` (the states that say stick (direction None) or slip along direction) and
+    `_direction(ctx)` (the d it slips along, None while it sticks).
 
     Edges. The face's centre is the surface frame's origin (the objects put it at the foot of the
     normal from the mass centre); the face extends extent_k/2 either side of it along each tangent
@@ -119,6 +149,14 @@ class ContactModes:
             self.observed.update(observed)
             self.observed_units.update({k: "m" for k in observed})
 
+    def friction_parameters(self, mu_s, mu_k):
+        """Declare mu_s, mu_k (mu_k defaults to mu_s), check them -> their symbols."""
+        mu_k = mu_s if mu_k is None else mu_k
+        mu_s = self.parameter("mu_s", mu_s, "1", "static friction coefficient", non_negative)
+        mu_k = self.parameter("mu_k", mu_k, "1", "kinetic friction coefficient (<= mu_s)", non_negative)
+        self.check_friction(self.value("mu_s"), self.value("mu_k"))
+        return mu_s, mu_k
+
     def check_friction(self, mu_s, mu_k):
         """ModelError naming this tip unless 0 <= mu_k <= mu_s (checked again at every run's start)."""
         if not 0 <= mu_k <= mu_s:
@@ -131,33 +169,45 @@ class ContactModes:
             return "separated"
         if self.contact == "rolling":
             return "rolling"
-        return "stick" if ctx.discrete("slip_dir") == 0 else "slip"
+        return "stick" if self._direction(ctx) is None else "slip"
 
     def _free(self) -> dict:
         """The discrete states of a separated tip."""
-        return {"separated": 1} if self.contact == "rolling" else {"separated": 1, "slip_dir": 0}
+        return {"separated": 1} if self.contact == "rolling" else {"separated": 1, **self._modes(None)}
+
+    def _slip(self, direction, why):
+        return {"separated": 0, **self._modes(direction)}, why
 
     def _off_face(self, ctx, why):
         """Off the face for good: free, with the deformation energy it held kept in its account."""
         return {**self._free(), "off_face": 1, "edge_energy": ctx.value("elastic_energy")}, why
 
     def _sliding(self, ctx):
-        """A coulomb tip's slip velocity in contact, if it slides (|s| > _SLIDING); else None."""
+        """A coulomb tip's slip velocity in contact (a tuple), if it slides (|s| > _SLIDING); else None."""
         if self.contact != "coulomb":
             return None
-        v = ctx.trial({"separated": 0, "slip_dir": 0}).value("slip")
-        return v if abs(v) > _SLIDING else None
+        v = self._tangent(ctx.trial({"separated": 0, **self._modes(None)}), "slip")
+        return v if _norm(v) > _SLIDING else None
 
     def _tangential(self, ctx, why_stick):
-        """Stick if the constraint's force is inside the static cone, else slip against it."""
+        """Stick if the constraint's force is inside the static cone, else slip against it (along
+        -lambda/|lambda|: the direction the constraint force held the tip against)."""
         if self.contact == "rolling":
             return {"separated": 0}, why_stick
-        stick = ctx.trial({"separated": 0, "slip_dir": 0})
-        lam, f, mu_s = stick.value("lambda"), stick.value("f"), ctx.param("mu_s")
-        if abs(lam) <= mu_s * f + _GRIP:
-            return {"separated": 0, "slip_dir": 0}, why_stick
-        return ({"separated": 0, "slip_dir": -1.0 if lam > 0 else 1.0},
-                f"sticking would need |lambda| = {abs(lam):.3g} N > mu_s f = {mu_s * f:.3g} N")
+        stick = ctx.trial({"separated": 0, **self._modes(None)})
+        lam, f, mu_s = self._tangent(stick, "lambda"), stick.value("f"), ctx.param("mu_s")
+        if _norm(lam) <= mu_s * f + _GRIP:
+            return {"separated": 0, **self._modes(None)}, why_stick
+        return self._slip(_unit(lam, -1.0), f"sticking would need |lambda| = {_norm(lam):.3g} N > "
+                                            f"mu_s f = {mu_s * f:.3g} N")
+
+    def _turned(self, ctx, d):
+        """At s . d = 0 in slip: the slip velocity if it has turned across d and still slides
+        (its component across d above _SLIDING), else None. Never in 2-D (there s is along d)."""
+        v = self._tangent(ctx, "slip")
+        along = sum(a * b for a, b in zip(v, d))
+        across = [a - along * b for a, b in zip(v, d)]
+        return v if _norm(across) > _SLIDING else None
 
     def initial_modes(self, ctx):
         """Mode at t = 0: separated if dx < 0 (or 0 and opening); a coulomb tip slides if its initial
@@ -174,13 +224,13 @@ class ContactModes:
                              f"{', '.join(p.binding for p in self._edge[0])}): start the tip on the face")
         v = self._sliding(ctx)
         if v is not None:
-            return {"separated": 0, "slip_dir": 1.0 if v > 0 else -1.0}, \
-                f"the initial velocities slide (slip velocity {v:.3g} m/s)"
+            return self._slip(_unit(v), f"the initial velocities slide (slip velocity {_shown(v)} m/s)")
         return self._tangential(ctx, "in contact; the rolling constraint's force is inside the friction cone"
                                 if self.contact == "coulomb" else "in contact, rolling (the paper's model)")
 
     def switch(self, event, ctx):
-        """The next mode at a located crossing of `contact` (dx = 0) or `friction` (cone / s = 0)."""
+        """The next mode at a located crossing of `contact` (dx = 0), `friction` (the cone, or
+        s . d = 0 in slip) or `edge` (the contact point leaves the face)."""
         if event.startswith("edge"):
             axis = event.partition("_")[2] or "Y"
             verb = "slid" if self.mode_name(ctx) == "slip" else "rolled"
@@ -195,15 +245,20 @@ class ContactModes:
                                       "face's edge: no face to touch there; free for the rest of the run")
             v = self._sliding(ctx)
             if v is not None:
-                return ({"separated": 0, "slip_dir": 1.0 if v > 0 else -1.0},
-                        f"dx became > 0: the tip touched the surface again, sliding at {v:.3g} m/s")
+                return self._slip(_unit(v), f"dx became > 0: the tip touched the surface again, sliding at "
+                                            f"{_shown(v)} m/s")
             mode, why = self._tangential(ctx, "dx became > 0: the tip touched the surface again")
             return mode, why if why.startswith("dx") else f"dx became > 0: the tip touched again; {why}"
         if event == "friction":
-            if ctx.discrete("slip_dir") == 0:
-                lam = ctx.value("lambda")
-                return ({"separated": 0, "slip_dir": -1.0 if lam > 0 else 1.0},
-                        f"|lambda| reached mu_s f = {abs(lam):.3g} N: the static friction limit")
+            d = self._direction(ctx)
+            if d is None:
+                lam = self._tangent(ctx, "lambda")
+                return self._slip(_unit(lam, -1.0), f"|lambda| reached mu_s f = {_norm(lam):.3g} N: the static "
+                                                    "friction limit")
+            v = self._turned(ctx, d)
+            if v is not None:
+                return self._slip(_unit(v), f"the slip velocity {_shown(v)} m/s turned across the slip "
+                                            f"direction {_shown(d)}: slipping on along it")
             mode, why = self._tangential(ctx, "the slip velocity reached 0 with |lambda| <= mu_s f")
             return mode, why if why.startswith("the slip") else f"the slip velocity reached 0 but {why}"
         raise ModelError(f"component '{self.name}': unknown event {event!r}")

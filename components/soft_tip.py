@@ -4,8 +4,8 @@ from __future__ import annotations
 import casadi as ca
 
 from .component import Component
-from .contact import _GRIP, CONTACTS, LAWS, MODE_CODES, ContactModes, check_law, normal_force, stored_energy
-from .errors import ModelError
+from .contact import (_GRIP, CONTACTS, LAWS, MODE_CODES, ContactModes, check_contact, check_law, normal_force,
+                      stored_energy)
 from .frames import moment, omega, r_X, r_Y
 from .parameters import non_negative, positive
 from .ports import Frame2D
@@ -66,13 +66,7 @@ class SoftTip(ContactModes, Component):
         super().__init__(name)
         where = f"component '{name}' (SoftTip)"
         check_law(where, law)
-        if contact not in CONTACTS:
-            raise ModelError(f"{where}: parameter 'contact' = {contact!r}: expected one of {', '.join(CONTACTS)}")
-        if contact == "rolling" and (mu_s is not None or mu_k is not None):
-            raise ModelError(f"{where}: parameters 'mu_s', 'mu_k' apply to contact: coulomb only "
-                             "(rolling is the paper's no-slip contact)")
-        if contact == "coulomb" and mu_s is None:
-            raise ModelError(f"{where}: contact: coulomb needs parameter 'mu_s' (static friction coefficient)")
+        check_contact(where, contact, mu_s, mu_k)
         self.law, self.contact = law, contact
         expo, k_unit = LAWS[law]
         # parameters
@@ -82,10 +76,7 @@ class SoftTip(ContactModes, Component):
         alpha = self.parameter("alpha", alpha, "1/s", "Baumgarte gain of the rolling constraint",
                                non_negative)
         if contact == "coulomb":
-            mu_k = mu_s if mu_k is None else mu_k
-            mu_s = self.parameter("mu_s", mu_s, "1", "static friction coefficient", non_negative)
-            mu_k = self.parameter("mu_k", mu_k, "1", "kinetic friction coefficient (<= mu_s)", non_negative)
-            self.check_friction(self.value("mu_s"), self.value("mu_k"))
+            mu_s, mu_k = self.friction_parameters(mu_s, mu_k)
         # ports
         a = self.port(Frame2D, "frame_a", description="tip hemisphere centre (finger side)")
         b = self.port(Frame2D, "frame_b", description="surface frame, X axis = outward normal")
@@ -152,3 +143,14 @@ class SoftTip(ContactModes, Component):
             stick_margin = mu_s * f + _GRIP - ca.fabs(lam)
             self.zero_crossing("friction", (1 - sep) * (sticking * stick_margin + sdir ** 2 * sdir * slip) + sep,
                                "|lambda| reaches mu_s f (stick -> slip), or the slip velocity reaches 0")
+
+    # ContactModes' tangent plane is the line along t here: a slip's direction is slip_dir = +-1
+    def _tangent(self, ctx, key):
+        return (ctx.value(key),)
+
+    def _modes(self, direction):
+        return {"slip_dir": 0 if direction is None else direction[0]}
+
+    def _direction(self, ctx):
+        sdir = ctx.discrete("slip_dir")
+        return None if sdir == 0 else (sdir,)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import casadi as ca
 
 from .component import Component
-from .contact import LAWS, ContactModes, check_law, normal_force, stored_energy
+from .contact import _GRIP, LAWS, ContactModes, check_contact, check_law, normal_force, stored_energy
 from .errors import ModelError
 from .frames3d import flat, skew, unflat
 from .parameters import non_negative, positive
@@ -49,8 +49,20 @@ class SoftTip3D(ContactModes, Component):
     the face (separated for good) once the contact centre's face coordinates (Y, Z) = (c - r_b) .
     (t_Y, t_Z) leave the face, |Y| > extent[1]/2 or |Z| > extent[2]/2 (the plate's h, depth: ContactModes).
 
+    contact: coulomb, the isotropic cone |lambda| <= mu_s f (docs/contact-modes.md, 3-D cone):
+      stick  the rolling rows above while |lambda| <= mu_s f; when |lambda| reaches mu_s f the tip
+             slips along d = -lambda/|lambda| (the direction the constraint force held it against);
+      slip   lambda = -mu_k f d with d the unit 2-vector slip_dir, held over the slip episode (set at
+             the switch: -lambda/|lambda| from stick, s/|s| when the tip touches down or starts
+             sliding); the episode ends when s . d reaches 0: at rest (|s| ~ 0) it sticks if the
+             cone holds, else slips along the new -lambda/|lambda|; still sliding across d, it slips
+             on along d = s/|s|. In planar motion (d = (+-1, 0)) this is SoftTip's coulomb exactly.
+
     States:     separated [1] (discrete: 0 in contact, 1 free), off_face [1] (discrete: 1 once off the
-                face), edge_energy [J] (the deformation energy held when it left the face).
+                face), edge_energy [J] (the deformation energy held when it left the face); coulomb only:
+                slipping [1] (discrete: 0 stick, 1 slip), slip_dir [1] (2: d along t_Y, t_Z while
+                slipping, 0 sticking; held, x' = 0, set at the switches), slip_distance [m] (the integral
+                of s . d over the slip episodes), friction_work [J].
     Algebraic:  lambda [N] (2) tangential force on the finger along t_Y, t_Z; spin: locked only,
                 lambda_spin [N.m] the moment on the finger about n.
     Connectors: frame_a (Frame3D, to the finger tip frame: the hemisphere centre x_0),
@@ -58,24 +70,20 @@ class SoftTip3D(ContactModes, Component):
     Parameters: r [m] radius, k [N/m^n] stiffness, c [N.s/m2] viscosity c_Delta, alpha [1/s] Baumgarte
                 gain of the rolling (and locked-spin) constraint; viscous spin: c_spin [N.s/m2]
                 (default c: the same material); extent [m] (2) of the face along t_Y, t_Z, bound to the
-                plate's (h, depth) through frame_b.
-    Structural: law (paper | hertz | linear), contact (rolling; coulomb is not built in 3-D),
-                spin (viscous | free | locked).
+                plate's (h, depth) through frame_b; coulomb: mu_s, mu_k [1] (0 <= mu_k <= mu_s; mu_k
+                defaults to mu_s).
+    Structural: law (paper | hertz | linear), contact (rolling | coulomb), spin (viscous | free | locked).
     """
 
     type_name = "SoftTip3D"
     structural = ("law", "contact", "spin")     # words, not numbers: they change the equations
 
-    def __init__(self, name, r, k, c, alpha=50.0, law="paper", contact="rolling", spin="viscous", c_spin=None):
+    def __init__(self, name, r, k, c, alpha=50.0, law="paper", contact="rolling", spin="viscous", c_spin=None,
+                 mu_s=None, mu_k=None):
         super().__init__(name)
         where = f"component '{name}' (SoftTip3D)"
         check_law(where, law)
-        if contact == "coulomb":
-            raise ModelError(f"{where}: parameter 'contact' = 'coulomb' is not built in 3-D (it needs a "
-                             "friction cone over (lambda_Y, lambda_Z) with stick/slip events); use "
-                             "contact: rolling (the paper's model)")
-        if contact != "rolling":
-            raise ModelError(f"{where}: parameter 'contact' = {contact!r}: expected rolling")
+        check_contact(where, contact, mu_s, mu_k)
         if spin not in SPINS:
             raise ModelError(f"{where}: parameter 'spin' = {spin!r}: expected one of {', '.join(SPINS)} "
                              "(the moment about the contact normal)")
@@ -92,6 +100,8 @@ class SoftTip3D(ContactModes, Component):
             c_spin = self.value("c") if c_spin is None else c_spin
             c_spin = self.parameter("c_spin", c_spin, "N.s/m2",
                                     "torsional viscosity: spin moment c_spin r dx^2 omega_n", non_negative)
+        if contact == "coulomb":
+            mu_s, mu_k = self.friction_parameters(mu_s, mu_k)
         # ports
         a = self.port(Frame3D, "frame_a", description="tip hemisphere centre (finger side)")
         b = self.port(Frame3D, "frame_b", description="surface frame, X axis = outward normal")
@@ -101,6 +111,12 @@ class SoftTip3D(ContactModes, Component):
             lam_n = self.algebraic("lambda_spin", 1, "N.m", "moment on the finger about the normal")
         sep = self.discrete("separated", "1", "1 while the tip is off the surface, else 0")
         off, released = self._face_states()
+        if contact == "coulomb":
+            slipping = self.discrete("slipping", "1", "0 sticking, 1 slipping along slip_dir")
+            d = self.state("slip_dir", 2, "1", "unit slip direction along t_Y, t_Z while slipping (0 sticking)")
+            self.der(d, ca.SX.zeros(2))          # held: set at the switches
+            dist = self.state("slip_distance", 1, "m", "distance slipped along the slip directions")
+            work = self.state("friction_work", 1, "J", "work dissipated by friction")
 
         # equations
         rate = _rate(a, b)
@@ -114,8 +130,14 @@ class SoftTip3D(ContactModes, Component):
         cp = a.r - rho * n
         slip = T.T @ (a.v + ca.cross(a.w, cp - a.r) - b.v - ca.cross(b.w, cp - b.r))
         self._edges(ca.vertsplit(T.T @ (cp - b.r)), ("Y", "Z"), sep)
-        self.equation((1 - sep) * (rate(slip) + alpha * slip) + sep * lam,
-                      "rolling of the contact centre along t_Y, t_Z (eq. 51, CSM) / free")
+        rolling = rate(slip) + alpha * slip
+        if contact == "rolling":
+            tangential = rolling
+        else:
+            tangential = (1 - slipping) * rolling + slipping * (lam + mu_k * f * d)    # Coulomb in slip
+        self.equation((1 - sep) * tangential + sep * lam,
+                      "tangential contact: rolling of the contact centre along t_Y, t_Z (eq. 51, CSM) / "
+                      "Coulomb slip / free")
         spin_rate = ca.dot(a.w - b.w, n)
         if spin == "viscous":
             m_n = -ca.if_else(touching, c_spin * r * ca.fmax(dx, 0) ** 2, 0) * spin_rate
@@ -133,7 +155,8 @@ class SoftTip3D(ContactModes, Component):
         self.define(b.t, ca.cross(cp - b.r, F) + m_n * n)
         deformation = stored_energy(k, expo, dx, touching)
         self.energy = deformation + off * released
-        self.dissipation = ca.if_else(touching, (f - elastic) * dxd, 0) - ca.dot(lam, slip) - m_n * spin_rate
+        friction_power = -ca.dot(lam, slip)
+        self.dissipation = ca.if_else(touching, (f - elastic) * dxd, 0) + friction_power - m_n * spin_rate
         ratio = ca.if_else(f > 0, ca.norm_2(lam) / f, float("nan"))      # friction coefficient needed
         for key, expr, unit in (("dx", dx, "m"), ("dxd", dxd, "m/s"), ("f", f, "N"), ("slip", slip, "m/s"),
                                 ("slip_Y", slip[0], "m/s"), ("slip_Z", slip[1], "m/s"),
@@ -141,16 +164,39 @@ class SoftTip3D(ContactModes, Component):
                                 ("tangent_Z", t_Z, "1"), ("force", F, "N"),
                                 ("lambda_Y", lam[0], "N"), ("lambda_Z", lam[1], "N"),
                                 ("spin", spin_rate, "rad/s"), ("spin_moment", m_n, "N.m"),
-                                ("friction_ratio", ratio, "1"), ("mode", 3 * sep, "1"),
-                                ("elastic_energy", deformation, "J")):
+                                ("friction_ratio", ratio, "1"), ("elastic_energy", deformation, "J")):
             self.observe(key, expr, unit)
         self.monitor("f", f, "contact lost")     # for callers that do not run the events (co-simulation)
-        for key in ("slip_Y", "slip_Z"):
-            self.invariant(key, self.observed[f"{name}.{key}"], "the initial velocities must roll without slip")
+        if contact == "rolling":
+            for key in ("slip_Y", "slip_Z"):
+                self.invariant(key, self.observed[f"{name}.{key}"], "the initial velocities must roll without slip")
+            self.observe("mode", 3 * sep, "1")
+        else:
+            self.der(dist, (1 - sep) * ca.dot(slip, d))          # d = 0 while sticking
+            self.der(work, (1 - sep) * friction_power)
+            self.observe("mode", (1 - sep) * (1 + slipping) + 3 * sep, "1")   # MODE_CODES
         if spin == "locked":
             self.invariant("spin", spin_rate, "the initial angular velocities must not spin about the normal")
         # events
         self.zero_crossing("contact", (1 - off) * (1 - 2 * sep) * dx + off, "dx reaches 0: separation or re-contact")
+        if contact == "coulomb":
+            self.frequent_events = True
+            stick_margin = mu_s * f + _GRIP - ca.norm_2(lam)
+            self.zero_crossing("friction", (1 - sep) * ((1 - slipping) * stick_margin + slipping * ca.dot(slip, d))
+                               + sep, "|lambda| reaches mu_s f (stick -> slip), or s . d reaches 0 (the slip ends)")
+
+    # ContactModes' tangent plane: (t_Y, t_Z); a slip's direction is the state slip_dir
+    def _tangent(self, ctx, key):
+        return (ctx.value(f"{key}_Y"), ctx.value(f"{key}_Z"))
+
+    def _modes(self, direction):
+        d = (0.0, 0.0) if direction is None else direction
+        return {"slipping": 0 if direction is None else 1, "slip_dir[1]": d[0], "slip_dir[2]": d[1]}
+
+    def _direction(self, ctx):
+        if ctx.discrete("slipping") == 0:
+            return None
+        return (ctx.value("slip_dir[1]"), ctx.value("slip_dir[2]"))
 
 
 def _rate(a: Frame3D, b: Frame3D):

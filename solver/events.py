@@ -5,6 +5,8 @@ Each mode switch in Result.events (from Hybrid.switch, in time order) is a dict:
   f [N], slip [m/s], slip_distance [m]     the component's values at the instant (continuous there)
   lambda_before, lambda_after [N]          its tangential force on both sides (tipK.lambda's sign)
   slip_dir_before, slip_dir_after [1]      0 sticking, +1/-1 slipping along +t/-t
+                                           (3-D tips: slip, lambda and slip_dir are [t_Y, t_Z] lists,
+                                           slip_dir the unit slip direction, [0, 0] sticking)
   episode_slip_distance [m]                a switch that ends a slip episode: the distance slipped in it
   x_before, z_before, x_after, z_after     the states on both sides (STATES: not in summary.json)
   q                                        the quadratures at the instant (continuous)

@@ -42,6 +42,20 @@ class ModeContext:
     def discrete(self, name: str) -> float:
         return float(np.round(self.x[self.hybrid.x_index[f"{self.component}.{name}"]]))
 
+    def values(self, name: str):
+        """The variable `name` as a float, or a list of its components (a vector: name[1], ...);
+        + 0.0: no -0.0 in the event log."""
+        hybrid, k, full = self.hybrid, 1, f"{self.component}.{name}"
+        if hybrid.x_index.get(full, -1) in hybrid.discrete_index:
+            return self.discrete(name) + 0.0
+        if full in hybrid.flat.observed:
+            return self.value(name) + 0.0
+        out = []
+        while f"{self.component}.{name}[{k}]" in hybrid.flat.observed:
+            out.append(self.value(f"{name}[{k}]") + 0.0)
+            k += 1
+        return out
+
     def param(self, name: str) -> float:
         return float(self.p[self.hybrid.flat.p_index(f"{self.component}.{name}")])
 
@@ -118,7 +132,8 @@ class Hybrid:
 
         The event records the states on both sides (x_before, z_before, x_after, z_after: the rows
         of results.csv, solver/events.py) and, where the component has them, its f, slip velocity
-        and slip distance at the instant, lambda and slip_dir on both sides (tipK.lambda's sign)."""
+        and slip distance at the instant, lambda and slip_dir on both sides (tipK.lambda's sign;
+        a 3-D tip's lambda, slip and slip_dir are lists of their (t_Y, t_Z) components)."""
         comp, event = self.owners[k]
         ctx = ModeContext(self, comp, t, np.array(x, float), np.array(z, float), p)
         before = self.mode(comp, ctx.x, ctx.z, p)
@@ -129,13 +144,17 @@ class Hybrid:
                   "after": self.mode(comp, x, z, p), "why": why,
                   "x_before": ctx.x, "z_before": ctx.z, "x_after": x.copy(), "z_after": np.array(z, float)}
         for name in ("f", "slip", "slip_distance"):            # continuous across the switch
-            if f"{comp}.{name}" in self.flat.observed:
-                record[name] = ctx.value(name)
-        for name, side in (("lambda", "value"), ("slip_dir", "discrete")):   # may jump
-            if f"{comp}.{name}" in self.flat.observed or f"{comp}.{name}" in self.x_index:
-                record[f"{name}_before"] = getattr(ctx, side)(name) + 0.0       # + 0.0: no -0.0
-                record[f"{name}_after"] = getattr(later, side)(name) + 0.0
+            if self._has(comp, name):
+                record[name] = ctx.values(name)
+        for name in ("lambda", "slip_dir"):                    # may jump
+            if self._has(comp, name):
+                record[f"{name}_before"] = ctx.values(name)
+                record[f"{name}_after"] = later.values(name)
         return x, z, record
+
+    def _has(self, comp, name) -> bool:
+        """Whether the component has variable `name`, a scalar or a vector (name[1], ...)."""
+        return any(f"{comp}.{n}" in self.flat.observed for n in (name, f"{name}[1]"))
 
 
 @dataclass

@@ -431,8 +431,8 @@ def test_drop_bounce_separation_and_recontact_events():
 
 # -- bad input ---------------------------------------------------------------------------------------
 @pytest.mark.parametrize("kw, words", [
-    ({"contact": "coulomb"}, ["'tip7' (SoftTip3D)", "coulomb", "not built in 3-D", "rolling"]),
-    ({"contact": "sticky"}, ["'tip7' (SoftTip3D)", "'contact'", "'sticky'", "rolling"]),
+    ({"contact": "coulomb"}, ["'tip7' (SoftTip3D)", "coulomb", "needs parameter 'mu_s'"]),
+    ({"contact": "sticky"}, ["'tip7' (SoftTip3D)", "'contact'", "'sticky'", "rolling, coulomb"]),
     ({"spin": "twist"}, ["'tip7' (SoftTip3D)", "'spin'", "'twist'", "viscous, free, locked"]),
     ({"spin": "free", "c_spin": 10.0}, ["'tip7' (SoftTip3D)", "'c_spin'", "spin: viscous only"]),
     ({"c_spin": -1.0}, ["'tip7'", "'c_spin'", ">= 0"]),
