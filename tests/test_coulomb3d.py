@@ -8,6 +8,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
+import yaml
 
 from blindgrasp.components import ModelError, SoftTip3D
 from blindgrasp.runner import prepare
@@ -17,6 +18,7 @@ from blindgrasp.solver import SolverOptions
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from contact_systems import G, bisect, incline, incline3d  # noqa: E402
 from conftest import SCENARIOS  # noqa: E402
+from test_grasp3d import OUT_OF_PLANE, SAME, planar_3d_of  # noqa: E402
 
 MU_S, MU_K = 0.5, 0.4
 M, R_TIP = 0.1, 0.01
@@ -79,6 +81,34 @@ def test_planar_3d_cone_is_the_2d_coulomb_run(shaken):
     for r in (r2, r3):
         check_energy(r, (M + SHAKER[0]) * G * R_TIP)
         assert r.stats["contacts"]["tip"]["slip_distance"] > 5e-3       # it moved: the comparison sees the slip
+
+
+def test_planar_paper_grasp_with_coulomb_tips_is_the_2d_run():
+    """paper_2d_parallel with coulomb tips (mu = 1) over 1 s, and the same grasp built of 3-D
+    components in z = 0 (tests/test_grasp3d.py's planar_3d_of): both tips start in slip and stick
+    after 4.4 and 6.2 ms in both; switch times to 1e-9 s, joints, plate, forces, every Delta and
+    the slip distances to 1e-8, nothing out of the plane (as the rolling comparison there)."""
+    mu = [f"components.{t}.{k}={v}" for t in ("tip1", "tip2") for k, v in (("contact", "coulomb"), ("mu_s", 1.0),
+                                                                            ("mu_k", 1.0))]
+    two = Scenario.load(SCENARIOS / "paper_2d_parallel.yaml", overrides=["simulation.stop_time=1.0", *mu])
+    doc = planar_3d_of(yaml.safe_load((SCENARIOS / "paper_2d_parallel.yaml").read_text()))
+    for tip in ("tip1", "tip2"):
+        doc["components"][tip].update(contact="coulomb", mu_s=1.0, mu_k=1.0)
+    r2 = prepare(two).simulate()
+    r3 = prepare(Scenario.from_dict(doc, source="<paper_2d_parallel coulomb in 3-D>")).simulate()
+    assert r2.status == r3.status == "ok" and np.array_equal(r2.time, r3.time)
+    seq = [(e["component"], e["before"], e["after"]) for e in r2.events]
+    assert seq == [("tip1", "slip", "stick"), ("tip2", "slip", "stick")]
+    assert [(e["component"], e["before"], e["after"]) for e in r3.events] == seq
+    for e2, e3 in zip(r2.events, r3.events):
+        assert abs(e2["time"] - e3["time"]) < 1e-9
+    same = {**SAME, "tip1.slip_distance": "tip1.slip_distance", "tip2.slip_distance": "tip2.slip_distance",
+            "tip1.mode": "tip1.mode", "tip2.mode": "tip2.mode"}
+    for a, b in same.items():
+        assert np.abs(r2.columns[a] - r3.columns[b]).max() < 1e-8, (a, np.abs(r2.columns[a] - r3.columns[b]).max())
+    for name in OUT_OF_PLANE + ["tip1.slip_dir[2]", "tip2.slip_dir[2]"]:
+        assert np.abs(r3.columns[name]).max() < 1e-10, name
+    assert min(r2.stats["contacts"][t]["slip_distance"] for t in ("tip1", "tip2")) > 1e-4   # it slipped
 
 
 # ------------------------------------------------------------------ a diagonal incline in space
@@ -155,7 +185,7 @@ def _run(name, *overrides):
 
 def test_plate_with_mu_1_keeps_its_grasp():
     """paper_3d_coulomb (5 s): the tips start just touching, so both slip (f = 0 while rolling would
-    need tangential force), stick within 50 ms and stick to the end; contact kept, the slip under a
+    need tangential force), stick within 50 ms (35 ms) and stick to the end; contact kept, the slip under a
     millimetre, |lambda|/f below mu_s in stick; not yet settled at 5 s (paper_3d needs 284 s)."""
     r = _run("paper_3d_coulomb")
     assert r.status == "ok"
