@@ -18,6 +18,7 @@ from blindgrasp.solver import SolverOptions
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from contact_systems import G, bisect, incline, incline3d  # noqa: E402
 from conftest import SCENARIOS  # noqa: E402
+from test_edges import check_edge_event, check_energy_identity, edge_events, load, parameter  # noqa: E402
 from test_grasp3d import OUT_OF_PLANE, SAME, planar_3d_of  # noqa: E402
 
 MU_S, MU_K = 0.5, 0.4
@@ -109,6 +110,22 @@ def test_planar_paper_grasp_with_coulomb_tips_is_the_2d_run():
     for name in OUT_OF_PLANE + ["tip1.slip_dir[2]", "tip2.slip_dir[2]"]:
         assert np.abs(r3.columns[name]).max() < 1e-10, name
     assert min(r2.stats["contacts"][t]["slip_distance"] for t in ("tip1", "tip2")) > 1e-4   # it slipped
+
+
+def test_pull_off_and_push_back_in_the_plane():
+    """Launched off a floor at 0.6 m/s, sliding at 0.2 m/s: separation at dx = 0, a ballistic
+    flight (no force), re-contact sliding (slip along s/|s|), friction stops it (stick); the 3-D
+    tip's switches are the 2-D tip's to 1e-9 s (tests/test_contact_modes.py checks the 2-D run)."""
+    r2, r3 = (incline(0.0, v_normal=0.6, v_along=0.2, stop_time=0.3, space=space, contact="coulomb", mu_s=MU_S,
+                      mu_k=MU_K)[0].simulate() for space in (False, True))
+    assert [e["after"] for e in r3.events][:3] == ["separated", "slip", "stick"]
+    assert [(e["before"], e["after"]) for e in r3.events] == [(e["before"], e["after"]) for e in r2.events]
+    for e2, e3 in zip(r2.events, r3.events):
+        assert abs(e2["time"] - e3["time"]) < 1e-9
+    free = r3["tip.mode"] == 3
+    assert free.sum() > 10 and np.all(r3["tip.f"][free] == 0)
+    assert r3.stats["contacts"]["tip"]["slip_distance"] == pytest.approx(r2.stats["contacts"]["tip"]["slip_distance"],
+                                                                         abs=1e-10)
 
 
 # ------------------------------------------------------------------ a diagonal incline in space
@@ -205,20 +222,32 @@ def test_plate_with_mu_1_keeps_its_grasp():
         assert np.all(r[f"{tip}.friction_ratio"][stick] <= 1.0 + 1e-9)
 
 
-def test_card_with_mu_1_slips_out():
-    """paper_3d_card_coulomb: at rest the card needs |lambda|/f = 3 (paper_3d_card), the start more;
-    with mu = 1 both tips slip from t = 0, at |lambda| = mu_k f, and the card slides down through
-    the fingers until tip 1's contact leaves the face: not converged, the slip in the stats."""
-    r = _run("paper_3d_card_coulomb")
+def test_card_with_mu_1_slips_out_over_the_faces_edges():
+    """paper_3d_card_coulomb (0.1 s, on_contact_loss: continue, 0.1 ms samples): at rest the card
+    needs |lambda|/f = 3 (paper_3d_card), the start more; with mu = 1 both tips slip from t = 0, at
+    |lambda| = mu_k f, the card slides down through the fingers ~20 mm until tip 1's contact leaves
+    its face over the edge (64.8 ms), then tip 2's: not converged, the slip in the stats and the
+    event log; each edge event against a bisection, the energy identity across them
+    (tests/test_edges.py's checks)."""
+    prepared = load("paper_3d_card_coulomb.yaml", "simulation.stop_time=0.1")
+    r = prepared.simulate()
     s = r.summary()
-    assert s["outcome"] == "contact_lost" and "slid off the face" in s["reason"]
+    assert s["outcome"] == "contact_lost" and s["reason"].startswith("tip1 slid off the face at t = 0.06476 s")
+    edges = edge_events(r)
+    assert [(e["component"], e["before"], e["after"]) for e in edges] == [("tip1", "slip", "separated"),
+                                                                           ("tip2", "slip", "separated")]
+    h = parameter(prepared, r, "object.h")
+    for e in edges:
+        check_edge_event(prepared, r, e, h)
+        assert e["episode_slip_distance"] == e["slip_distance"] > 0.015          # one episode from t = 0
+    check_energy_identity(r, ["tip1", "tip2"])
     for tip in ("tip1", "tip2"):
         c = s["contacts"][tip]
-        assert c["mode_at_start"] == "slip" and c["slip_distance"] > 0.01
+        assert c["mode_at_start"] == "slip" and c["slip_distance"] > 0.015 and c["mode_at_end"] == "separated"
         slip = (r[f"{tip}.mode"] == 2) & (r.time > 0)
-        assert slip.sum() > 3
-        assert np.allclose(r[f"{tip}.friction_ratio"][slip], 1.0, rtol=1e-9)      # |lambda| = mu_k f
-    assert s["contacts"]["tip1"]["mode_at_end"] == "separated"
+        assert slip.sum() > 100
+        lam = np.hypot(r[f"{tip}.lambda_Y"], r[f"{tip}.lambda_Z"])
+        assert np.abs(lam - r[f"{tip}.f"])[slip].max() < 1e-12     # |lambda| = mu_k f to abstol (measured 6e-15 N)
 
 
 # ------------------------------------------------------------------ bad input, and who refuses it
