@@ -158,23 +158,23 @@ class SoftTip3D(ContactModes, Component):
         friction_power = -ca.dot(lam, slip)
         self.dissipation = ca.if_else(touching, (f - elastic) * dxd, 0) + friction_power - m_n * spin_rate
         ratio = ca.if_else(f > 0, ca.norm_2(lam) / f, float("nan"))      # friction coefficient needed
+        mode = 3 * sep if contact == "rolling" else (1 - sep) * (1 + slipping) + 3 * sep   # MODE_CODES
         for key, expr, unit in (("dx", dx, "m"), ("dxd", dxd, "m/s"), ("f", f, "N"), ("slip", slip, "m/s"),
                                 ("slip_Y", slip[0], "m/s"), ("slip_Z", slip[1], "m/s"),
                                 ("contact", cp, "m"), ("normal", n, "1"), ("tangent_Y", t_Y, "1"),
                                 ("tangent_Z", t_Z, "1"), ("force", F, "N"),
                                 ("lambda_Y", lam[0], "N"), ("lambda_Z", lam[1], "N"),
                                 ("spin", spin_rate, "rad/s"), ("spin_moment", m_n, "N.m"),
-                                ("friction_ratio", ratio, "1"), ("elastic_energy", deformation, "J")):
+                                ("friction_ratio", ratio, "1"), ("mode", mode, "1"),
+                                ("elastic_energy", deformation, "J")):
             self.observe(key, expr, unit)
         self.monitor("f", f, "contact lost")     # for callers that do not run the events (co-simulation)
         if contact == "rolling":
             for key in ("slip_Y", "slip_Z"):
                 self.invariant(key, self.observed[f"{name}.{key}"], "the initial velocities must roll without slip")
-            self.observe("mode", 3 * sep, "1")
         else:
             self.der(dist, (1 - sep) * ca.dot(slip, d))          # d = 0 while sticking
             self.der(work, (1 - sep) * friction_power)
-            self.observe("mode", (1 - sep) * (1 + slipping) + 3 * sep, "1")   # MODE_CODES
         if spin == "locked":
             self.invariant("spin", spin_rate, "the initial angular velocities must not spin about the normal")
         # events

@@ -163,10 +163,11 @@ class FixedPlane3D(Component):
 
 
 def incline3d(alpha, azimuth=0.6, twist=0.8, m=0.1, r=0.01, k=3e5, stop_time=0.2, dt=0.001, v_down=0.0,
-              **contact):
+              v_across=0.0, **contact):
     """The block on a plane tilted by alpha about the horizontal axis (cos azimuth, 0, sin azimuth),
     its tangents t_Y, t_Z turned by `twist` about the normal (the downhill direction lies along
-    neither), resting at the normal equilibrium, sliding at v_down downhill.
+    neither), resting at the normal equilibrium, sliding at v_down downhill and v_across along the
+    horizontal n x downhill.
     -> (Prepared, R: the plane's axes (n, t_Y, t_Z) as columns, the downhill unit vector in space)."""
     floor = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])   # n = -y (up), t_Y = +x, t_Z = +z
     R = axis_rotation(alpha * np.array([math.cos(azimuth), 0.0, math.sin(azimuth)])) @ floor \
@@ -175,7 +176,7 @@ def incline3d(alpha, azimuth=0.6, twist=0.8, m=0.1, r=0.01, k=3e5, stop_time=0.2
     down = np.array([0.0, 1.0, 0.0]) - n[1] * n          # gravity's part along the plane
     down /= np.linalg.norm(down)
     dx0 = (m * G * math.cos(alpha) / k) ** 0.5
-    centre, vel = (r - dx0) * n, v_down * down
+    centre, vel = (r - dx0) * n, v_down * down + v_across * np.cross(n, down)
 
     def build():
         s = System("incline3d")

@@ -194,6 +194,35 @@ def test_diagonal_slide_sticks_again_at_the_analytic_time():
     check_energy(r, 0.5 * M * 0.3 ** 2)
 
 
+def test_a_slide_across_the_slope_turns_downhill_once_then_sticks():
+    """Sliding horizontally at 0.3 m/s across a slope with tan alpha = 0.3 < mu_k: the friction holds
+    the direction of the start, d = across, so the episode decelerates across at g mu_k cos alpha
+    while the weight's g sin alpha speeds the block downhill unopposed (the lag of a held d,
+    docs/contact-modes.md); at s . d = 0 (t1 = 0.3 / (g mu_k cos alpha)) the slip has turned
+    downhill: slip on along d = downhill, decelerating at g (mu_k cos - sin) to stick at
+    t2 = t1 + g sin alpha t1 / (g (mu_k cos - sin)). Times to 1e-9 s, the distance slipped
+    (0.3 t1 + g sin alpha t1 (t2 - t1)) / 2 to 1e-8, the energy identity across both switches."""
+    alpha = math.atan(0.3)
+    prepared, R, down = incline3d(alpha, contact="coulomb", mu_s=MU_S, mu_k=MU_K, v_across=0.3, stop_time=0.5)
+    r = prepared.simulate()
+    assert r.ok and [(e["before"], e["after"]) for e in r.events] == [("slip", "slip"), ("slip", "stick")]
+    turn, rest = r.events
+    n = R[:, 0]
+    plane = R[:, 1:].T
+    t1 = 0.3 / (G * MU_K * math.cos(alpha))
+    v1 = G * math.sin(alpha) * t1
+    t2 = t1 + v1 / (G * (MU_K * math.cos(alpha) - math.sin(alpha)))
+    assert abs(turn["time"] - t1) < 1e-9 and abs(rest["time"] - t2) < 1e-9
+    assert turn["why"].startswith("the slip velocity") and "turned across the slip direction" in turn["why"]
+    assert turn["slip_dir_before"] == pytest.approx(list(plane @ np.cross(n, down)), abs=1e-12)
+    assert turn["slip_dir_after"] == pytest.approx(list(plane @ down), abs=1e-9)
+    assert np.linalg.norm(turn["slip"]) == pytest.approx(v1, rel=1e-8)
+    contacts = r.stats["contacts"]["tip"]
+    assert contacts["slip_distance"] == pytest.approx((0.3 * t1 + v1 * (t2 - t1)) / 2, rel=1e-8)
+    assert contacts["mode_at_end"] == "stick" and contacts["time_in_slip"] == pytest.approx(t2, abs=1e-9)
+    check_energy(r, 0.5 * M * 0.3 ** 2)
+
+
 # ------------------------------------------------------------------ the paper's plate and card
 
 def _run(name, *overrides):
