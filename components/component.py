@@ -144,14 +144,16 @@ class Component:
         """expr must vanish in the initial state (e.g. a velocity-level constraint): checked at t = 0."""
         self.invariants.append((f"{self.name}.{name}", ca.SX(expr), meaning))
 
-    def discrete(self, name, unit, description, integral=True):
+    def discrete(self, name, unit, description, integral=True, size=1):
         """A discrete state: constant between events (x' = 0), changed only by `switch`; integral:
-        a mode or flag that takes integer values only (snapped to them after each segment)."""
-        x = self.state(name, 1, unit, description)
-        self.der(x, ca.SX(0))
-        self.discretes.append(f"{self.name}.{name}")
+        a mode or flag that takes integer values only (snapped to them after each segment); size > 1:
+        a vector (name[1], name[2], ...; a 3-D tip's slip direction)."""
+        x = self.state(name, size, unit, description)
+        self.der(x, ca.SX.zeros(size))
+        names = [f"{self.name}.{name}"] if size == 1 else [f"{self.name}.{name}[{k + 1}]" for k in range(size)]
+        self.discretes += names
         if integral:
-            self.integral.add(f"{self.name}.{name}")
+            self.integral.update(names)
         return x
 
     def zero_crossing(self, name, indicator, meaning):

@@ -60,8 +60,8 @@ class SoftTip3D(ContactModes, Component):
 
     States:     separated [1] (discrete: 0 in contact, 1 free), off_face [1] (discrete: 1 once off the
                 face), edge_energy [J] (the deformation energy held when it left the face); coulomb only:
-                slipping [1] (discrete: 0 stick, 1 slip), slip_dir [1] (2: d along t_Y, t_Z while
-                slipping, 0 sticking; held, x' = 0, set at the switches), slip_distance [m] (the integral
+                slipping [1] (discrete: 0 stick, 1 slip), slip_dir [1] (2, discrete, real-valued: d along
+                t_Y, t_Z while slipping, 0 sticking; set at the switches), slip_distance [m] (the integral
                 of s . d over the slip episodes), friction_work [J].
     Algebraic:  lambda [N] (2) tangential force on the finger along t_Y, t_Z; spin: locked only,
                 lambda_spin [N.m] the moment on the finger about n.
@@ -113,8 +113,8 @@ class SoftTip3D(ContactModes, Component):
         off, released = self._face_states()
         if contact == "coulomb":
             slipping = self.discrete("slipping", "1", "0 sticking, 1 slipping along slip_dir")
-            d = self.state("slip_dir", 2, "1", "unit slip direction along t_Y, t_Z while slipping (0 sticking)")
-            self.der(d, ca.SX.zeros(2))          # held: set at the switches
+            d = self.discrete("slip_dir", "1", "unit slip direction along t_Y, t_Z while slipping (0 sticking)",
+                              integral=False, size=2)
             dist = self.state("slip_distance", 1, "m", "distance slipped along the slip directions")
             work = self.state("friction_work", 1, "J", "work dissipated by friction")
 
@@ -185,7 +185,7 @@ class SoftTip3D(ContactModes, Component):
             self.zero_crossing("friction", (1 - sep) * ((1 - slipping) * stick_margin + slipping * ca.dot(slip, d))
                                + sep, "|lambda| reaches mu_s f (stick -> slip), or s . d reaches 0 (the slip ends)")
 
-    # ContactModes' tangent plane: (t_Y, t_Z); a slip's direction is the state slip_dir
+    # ContactModes' tangent plane: (t_Y, t_Z); a slip's direction is the discrete slip_dir
     def _tangent(self, ctx, key):
         return (ctx.value(f"{key}_Y"), ctx.value(f"{key}_Z"))
 
