@@ -25,8 +25,11 @@ RUN_EPILOG = """exit status: 0 converged; 1 did not settle or needed more fricti
 def _show_warning(message, category, filename, lineno, file=None, line=None, _default=warnings.showwarning):
     """A scenario's warning as one `warning: ...` line on stderr; any other warning as Python shows it."""
     from blindgrasp.errors import ScenarioWarning
+    from blindgrasp.solver.cache import CompileNotice
     if issubclass(category, ScenarioWarning):
         print(f"warning: {message}", file=sys.stderr)
+    elif issubclass(category, CompileNotice):
+        print(f"note: {message}", file=sys.stderr, flush=True)
     else:
         _default(message, category, filename, lineno, file, line)
 

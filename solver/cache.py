@@ -55,6 +55,16 @@ BACKGROUND = True           # on a miss compile in the background; False: always
 
 # What the cache did in this process (tests and benchmarks read it; no timing depends on it).
 stats = {"hits": 0, "misses": 0, "generated": 0, "compiles": 0, "background": 0, "failures": 0}
+
+
+class CompileNotice(UserWarning):
+    """A compile the caller waits for (a first run of a structure): said before it starts, so that a
+    silent half minute is not mistaken for a hang (the CLI shows it as one `note:` line)."""
+
+
+def _notice(what: str):
+    warnings.warn(f"{what}: generating and compiling C code, once for this structure (cached in "
+                  f"{cache_dir()})", CompileNotice, stacklevel=3)
 _pending: dict[int, tuple] = {}      # id(VM integrator) -> its background compile (see upgrade);
                                      # the entry goes with the integrator
 _children: list[int] = []            # background workers not reaped yet
@@ -253,10 +263,11 @@ def produce(directory: Path, F: ca.Function, alias: str | None) -> dict[str, ca.
     return functions
 
 
-def library_by_alias(what: str, source) -> Path:
+def library_by_alias(what: str, source, label: str = "a compiled library") -> Path:
     """library(source()) through an alias over `what` (a cheap description that determines the
     source, e.g. serialized functions and the template): a warm build skips generating the code
-    (for the IDA driver of paper_3d, most of a warm build). source: a callable -> the C source."""
+    (for the IDA driver of paper_3d, most of a warm build). source: a callable -> the C source;
+    label: what is built, for the CompileNotice on a miss."""
     alias = alias_key("library", what, {})
     directory = cache_dir()
     if alias is not None:
@@ -268,6 +279,7 @@ def library_by_alias(what: str, source) -> Path:
         if meta is not None:
             stats["hits"] += 1
             return directory / meta["library"]
+    _notice(label)
     path = library(source())
     if alias is not None:
         _write_quietly(directory / f"{alias}.alias", path.name.split("-")[0])

@@ -282,6 +282,22 @@ def test_cli_run_fills_the_cache_for_the_next(scenario_dir, cache_dir, tmp_path_
     assert entry_files(cache_dir, ".json") == [manifest]
 
 
+def test_a_compile_the_run_waits_for_is_announced_once(scenario_dir, cache_dir, tmp_path_factory):
+    """A first run of a structure compiles its IDA driver before integrating (tens of seconds for
+    paper_3d): it says so on stderr before it starts; the next run loads it and says nothing."""
+    notes = []
+    for k in range(2):
+        out = tmp_path_factory.mktemp(f"run{k}")
+        cmd = [sys.executable, "-m", "blindgrasp.cli", "run", str(scenario_dir / "paper_2d.yaml"), "-o", str(out),
+               "--set", "simulation.stop_time=0.05"]
+        done = subprocess.run(cmd, capture_output=True, text=True)
+        assert done.returncode == 1, done.stderr                  # 0.05 s: not settled, complete
+        notes.append([line for line in done.stderr.splitlines() if line.startswith("note: ")])
+    assert notes[0] == [f"note: the DAE's IDA driver with its event search: generating and compiling C code, "
+                        f"once for this structure (cached in {cache_dir})"]
+    assert notes[1] == []
+
+
 # -- CSV -----------------------------------------------------------------------------------------
 def test_csv_reads_back_the_same_numbers(tmp_path):
     rng = np.random.default_rng(1)
