@@ -44,13 +44,14 @@ def compile_cache(tmp_path_factory):
 
 
 def _compile_paper_2d(path):
-    """paper_2d's DAE (most tests run it, with other parameters and horizons: one library) compiled
-    now, once for all workers (a file lock; the others then load it): a miss would run on the VM and
+    """paper_2d's IDA driver and DAE (most tests run it, with other parameters and horizons: one
+    library each) compiled now, once for all workers (a file lock; the others then load it): a miss would run on the VM and
     compile at idle priority, which gets no CPU while the workers keep every core busy."""
     with open(path / ".paper_2d.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         prepared = prepare(Scenario.load(SCENARIOS / "paper_2d.yaml"))
-        prepared.simulator.integrator(prepared.problem.output_interval, 1, restart=True, wait=True)
+        prepared.simulator.driver()          # what runs use (events on IDA's steps)
+        prepared.simulator.integrator(prepared.problem.output_interval, 1, restart=True, wait=True)   # engine idas
 
 
 @pytest.fixture(scope="session")
