@@ -106,6 +106,7 @@ enum { IDA_ONE_STEP_ = 2 };
 #define BG_STUCK_REL 1e-9
 #define BG_BAND(g0) (BG_STUCK_ABS + BG_STUCK_REL * fabs(g0))
 #define BG_SUBSTEPS 4         /* points of each step's interpolant at which the indicators are checked */
+#define BG_FAR 2.0            /* ... unless all are this many (step x end rate) away from 0 (bg_check) */
 #define BG_ROOT_ITER 100      /* trials of the refinement at most */
 #define BG_DIP_ITER 40        /* trials of the search for a dip below 0 at most */
 
@@ -428,9 +429,30 @@ static double bg_refine(bg_ida *m, int i, double a, double ga, double b, double 
 static int bg_check(bg_ida *m, double t, double h, double *t_root, int *roots) {
     double g[BG_NG1], gd[BG_NG1], tcross[BG_NG1], width = 100 * 2.220446049250313e-16 * (fabs(t) + fabs(h));
     double t_start = m->tlo;
-    for (int j = 1; j <= BG_SUBSTEPS; j++) {
-        double tj = j == BG_SUBSTEPS ? t : t_start + (t - t_start) * j / BG_SUBSTEPS;
-        if (bg_g_rate_at(m, tj, g, gd)) return -1;
+    /* The step's end first. Where every indicator stays farther from 0 at both ends than BG_FAR times
+     * the step times its larger end rate, nothing short of a sharp turn inside brings it to 0, and the
+     * dip check on the whole step looks for that: the in-step points are skipped (most steps; the
+     * checks cost as much as the rest of the integration of paper_2d, measured). */
+    int substeps = BG_SUBSTEPS;
+    double g_end[BG_NG1], gd_end[BG_NG1];
+    if (bg_g_rate_at(m, t, g_end, gd_end)) return -1;
+    if (m->npending == 0) {
+        int near = 0;
+        for (int i = 0; i < BG_NG && !near; i++) {
+            double rate = fabs(m->gdlo[i]) > fabs(gd_end[i]) ? fabs(m->gdlo[i]) : fabs(gd_end[i]);
+            double low = m->glo[i] < g_end[i] ? m->glo[i] : g_end[i];
+            near = !(low > BG_FAR * (t - t_start) * rate);
+        }
+        if (!near) substeps = 1;
+    }
+    for (int j = 1; j <= substeps; j++) {
+        double tj = j == substeps ? t : t_start + (t - t_start) * j / substeps;
+        if (j == substeps) {
+            memcpy(g, g_end, sizeof(double) * BG_NG1);
+            memcpy(gd, gd_end, sizeof(double) * BG_NG1);
+        } else if (bg_g_rate_at(m, tj, g, gd)) {
+            return -1;
+        }
         double first = tj;
         int found = 0;
         for (int i = 0; i < BG_NG; i++) {
