@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench bench-run clean
+.PHONY: demo test bench bench-anchor bench-run clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -23,6 +23,9 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m blindgrasp.bench
+
+bench-anchor: $(STAMP)  # paper_2d: the project's integration vs the hand-derived DAE, rtol 1e-10 and 1e-6
+	$(BIN)/python -m blindgrasp.bench_anchor
 
 bench-run: $(STAMP)    # whole `blindgrasp run`: cold cache, warm cache, jit=false
 	$(BIN)/python -m blindgrasp.bench_run
