@@ -1,6 +1,7 @@
 """Benchmark (not a test): paper_2d's integration against the hand-derived DAE of the same system.
 
-    python -m blindgrasp.bench_anchor [--stop T] [--pairs N] [--rtol 1e-10 1e-6] [--expect THETA]
+    python -m blindgrasp.bench_anchor [--stop T] [--pairs N] [--rtol 1e-10 1e-6] [--no-driver]
+                                      [--breakdown ROUNDS] [--expect THETA]
 
 The anchor is the paper's 2-D closed loop (scenarios/paper_2d.yaml) written out by hand as one
 CasADi SX DAE, without the component library: the joint-space Lagrange equations of the two
@@ -13,10 +14,12 @@ the blind-grasp law (18) with the closed-form estimators (19)-(20). It is the mi
     z (10)  qdd1 (3), qdd2 (2), lambda1, lambda2, object a (2), dw      (as the project's z)
 
 no quadratures, no energy bookkeeping, no discrete states (the paper's rolling mode throughout:
-the project's contact modes, its max(0, f) and dx > 0 guards never act on this trajectory; the
-theta check below would tell). Parameters are symbols (as in the project's DAE), their values and
-the initial state taken by name from blindgrasp's consistent initial state (the first row of
-`prepare(Scenario.load(...)).simulate()`), so it starts where `blindgrasp run` starts.
+the project's contact modes, its max(0, f) and dx > 0 guards do not act on this trajectory, which
+has dx_i >= 0.86 mm and f_i >= 0.49 N at every sample after t = 0 and starts at dx_i ~ -1e-15 m,
+where k dx^2 ~ 1e-24 N; the theta check below would tell). Parameters are symbols (as in the
+project's DAE), their values and the initial state taken by name from blindgrasp's consistent
+initial state (the first row of `prepare(Scenario.load(...)).simulate()`), so it starts where
+`blindgrasp run` starts.
 
 Before anything is timed, the anchor's theta(t) must equal `blindgrasp run`'s at every output
 sample to the run's tolerance (bench_check.tolerance: steps x (reltol |theta| + abstol), ~2e-8 rad
@@ -32,6 +35,9 @@ abstol/reltol, 1e-2):
       indicators): the same integrator as (a).
 
 Every timed run's theta(T) is checked against blindgrasp run's before a figure is printed.
+--breakdown ROUNDS adds where (a) spends its time beyond (c): the project's DAE on its driver
+without its indicators, without indicators and quadratures, and the anchor with the project's
+quadratures and indicators, each in interleaved pairs with (c).
 """
 from __future__ import annotations
 
@@ -98,7 +104,7 @@ class Chain:
 
     def __init__(self, q, qd, qdd, lengths, masses, inertias, com, base, h, g):
         n = len(q)
-        self.l, self.h, self.n, self.base = lengths, h, n, base
+        self.q, self.qd, self.l, self.h, self.n, self.base = q, qd, lengths, h, n, base
         self.phi = [h * s for s in cumsum(q)]
         self.w = [h * s for s in cumsum(qd)]
         self.dw = [h * s for s in cumsum(qdd)]
@@ -154,13 +160,12 @@ def anchor_dae():
         lengths, masses, inertias = P(f"{f}.lengths", n), P(f"{f}.masses", n), P(f"{f}.inertias", n)
         com, base = P(f"{f}.com", n), ca.vertcat(*P(f"{f}.base", 2))
         chains.append(Chain(q, qd, qdd, lengths, masses, inertias, com, base, h, P(f"{f}.g")))
-        chains[-1].q, chains[-1].qd = q, qd
     r, k, c, alpha = ([P(f"{t}.{v}") for t in TIPS] for v in ("r", "k", "c", "alpha"))
     M, I, l1, l2, theta0, g_obj = (P(f"object.{v}") for v in ("M", "I", "l1", "l2", "theta0", "g"))
     f_d, c_ctrl, gamma_M, gamma_N = P("controller.f_d"), P("controller.c", 2), P("controller.gamma_M"), \
         P("controller.gamma_N", 2)
     M_hat0, g_ctrl = P("controller.M_hat0"), P("controller.g")
-    for (f, n, _), ch in zip(FINGERS, chains):
+    for f, n, _ in FINGERS:
         q0s.append(P(f"controller.{f}.q0", n))          # q_i(0), captured at t = 0 (eqs. 19-20)
 
     # object: mass centre X, angle theta; surface i's outward normal n_i = r_X(phi_i), tangent r_Y(phi_i),
@@ -260,28 +265,37 @@ class Anchor:
             return seconds, theta, int(F.stats()["nsteps"])
         return run
 
-    def driver(self, options):
-        """The project's C IDA driver (solver/ida.py) on the anchor: no quadratures, no indicators."""
-        from blindgrasp.solver.ida import DONE, IdaDriver
-        from blindgrasp.solver.segments import Z_ABSTOL
+    def driver(self, options, quad=None, g=None):
+        """The project's C IDA driver (solver/ida.py) on the anchor: no quadratures, no indicators
+        (unless given: expressions of the anchor's x, z, p)."""
         d = self.dae
-        drv = IdaDriver(d["x"], d["z"], d["p"], d["ode"], d["alg"], ca.SX(0, 1), ca.SX(0, 1))
-        M = self.n_out - 1
-        X, Z, Q = np.zeros((self.n_out, drv.nx)), np.zeros((self.n_out, drv.nz)), np.zeros((self.n_out, 0))
-        y0 = np.concatenate([self.x0, self.z0])
-        o = options
+        return on_driver(d["x"], d["z"], d["p"], d["ode"], d["alg"], quad, g, self.p, self.x0, self.z0,
+                         options, self.T, self.n_out, self.theta)
 
-        def run():
-            drv.set_options(atol_z=max(o.abstol, Z_ABSTOL) if o.suppress_algebraic else o.abstol)  # as SegmentRun
-            X[0] = self.x0
-            t = time.perf_counter()
-            rc, k, message = drv.run(self.p, True, 0.0, y0, self.T / M, 1, M, M, self.T, X, Z, Q, o.reltol, o.abstol,
-                                     o.suppress_algebraic, o.max_num_steps, None)
-            seconds = time.perf_counter() - t
-            if rc != DONE or k != M + 1:
-                raise Refused(f"the anchor on the IDA driver ended with code {rc} at sample {k}: {message}")
-            return seconds, X[:, self.theta].copy(), drv.read_counters()["steps"]
-        return run
+
+def on_driver(x, z, p, ode, alg, quad, g, p_value, x0, z0, options, T, n_out, theta):
+    """run() -> (seconds, theta at the samples, steps) of the DAE on the project's C IDA driver over
+    the output grid, called as SegmentRun calls it (one call for the horizon)."""
+    from blindgrasp.solver.ida import DONE, IdaDriver
+    from blindgrasp.solver.segments import Z_ABSTOL
+    none = ca.SX(0, 1)
+    drv = IdaDriver(x, z, p, ode, alg, none if quad is None else quad, none if g is None else g)
+    M = n_out - 1
+    X, Z, Q = np.zeros((n_out, drv.nx)), np.zeros((n_out, drv.nz)), np.zeros((n_out, drv.nq))
+    y0 = np.concatenate([x0, z0, np.zeros(drv.nq)])
+    o = options
+
+    def run():
+        drv.set_options(atol_z=max(o.abstol, Z_ABSTOL) if o.suppress_algebraic else o.abstol)   # as SegmentRun
+        X[0] = x0
+        t = time.perf_counter()
+        rc, k, message = drv.run(p_value, True, 0.0, y0, T / M, 1, M, M, T, X, Z, Q, o.reltol, o.abstol,
+                                 o.suppress_algebraic, o.max_num_steps, None)
+        seconds = time.perf_counter() - t
+        if rc != DONE or k != M + 1:
+            raise Refused(f"the IDA driver ended with code {rc} at sample {k}: {message}")
+        return seconds, X[:, theta].copy(), drv.read_counters()["steps"]
+    return run
 
 
 class Timed:
@@ -322,7 +336,7 @@ def project_run(prepared, ref):
     return run
 
 
-def level(path, rtol, ratio_atol, stop, n_pairs, expect, want_driver):
+def level(path, rtol, ratio_atol, stop, n_pairs, expect, want_driver, rounds=0):
     """Everything at one rtol: reference, anchor check, the interleaved pairs; -> lines to print."""
     overrides = [f"solver.reltol={rtol}", f"solver.abstol={rtol * ratio_atol}"]
     if stop:
@@ -359,6 +373,55 @@ def level(path, rtol, ratio_atol, stop, n_pairs, expect, want_driver):
     lines += [t.line(T) for t in runs]
     for label, ta, tb in ratios:
         lines.append(f"  ratio project / anchor {label}: {ratio(ta, tb)}")
+    if rounds:
+        lines += breakdown(prepared, result, anchor, ref, tol, rounds)
+    return lines
+
+
+def breakdown(prepared, result, anchor, ref, tol, rounds):
+    """Where the project's integration goes (--breakdown): its DAE on its own C IDA driver with its
+    parts removed, and the anchor with the project's parts added, each in interleaved pairs with the
+    anchor -> lines."""
+    flat, sim, o = prepared.flat, prepared.simulator, prepared.problem.solver
+    quad = ca.substitute(sim.dae["quad"], sim.dae["u"], ca.SX(1))        # the run's quadratures, u = 1
+    g = ca.vertcat(*[e for _, e, _ in flat.zero_crossings])
+    c = result.columns
+    x0, z0 = (np.array([c[n][0] for n in names]) for names in (flat.x_names, flat.z_names))
+    th = flat.x_names.index("object.theta")
+    args = (anchor.T, anchor.n_out)
+
+    def project(q, gg):
+        return on_driver(flat.x, flat.z, flat.p, flat.ode, flat.alg, q, gg, result.p, x0, z0, o, *args, th)
+
+    d = anchor.dae                   # the project's quadratures and indicators in the anchor's variables
+    mine = ca.vertcat(*[flat.x[flat.x_names.index(n)] for n in X_NAMES],
+                      *[flat.z[flat.z_names.index(n)] for n in Z_NAMES],
+                      *[flat.p[flat.p_index(n)] for n in anchor.p_names])
+    others = [flat.x[k] for k, n in enumerate(flat.x_names) if n not in X_NAMES]     # the modes' discrete states: 0
+
+    def on_anchor(e):
+        e = ca.substitute(e, ca.vertcat(*others), ca.DM.zeros(len(others)))
+        e = ca.substitute(e, mine, ca.vertcat(d["x"], d["z"], d["p"]))
+        return ca.substitute(e, flat.p, ca.DM(result.p))    # the rest (the faces' extents): numbers
+
+    n_q, n_g, n_x = quad.numel(), g.numel(), flat.x.numel()
+    variants = [Timed(f"project's DAE ({n_x} x, {n_q} quadratures, {n_g} indicators)", project(quad, g)),
+                Timed("  without its indicators", project(quad, None)),
+                Timed("  without indicators and quadratures", project(None, None)),
+                Timed("anchor (16 x)", anchor.driver(o)),
+                Timed("anchor + the project's quadratures, indicators",
+                      anchor.driver(o, on_anchor(quad), on_anchor(g)))]
+    base = variants[3]
+    paired = {id(t): pairs(t, base, rounds) for t in variants if t is not base}
+    lines = [f"  breakdown on the project's C IDA driver (rtol {o.reltol:g}; ratios to the anchor from {rounds} "
+             "interleaved pairs each):"]
+    for timed in variants:
+        for theta in timed.thetas:
+            ref.check(timed.label.strip(), float(theta[-1]), tol)
+        best = min(timed.times)
+        vs = f"/ anchor: {ratio(*paired[id(timed)]).split(' (')[0]}" if timed is not base else ""
+        lines.append(f"    {timed.label:52} {timed.steps[-1]:6d} steps {best * 1e3:7.2f} ms (median "
+                     f"{statistics.median(timed.times) * 1e3:7.2f})  {best / timed.steps[-1] * 1e6:5.2f} us/step  {vs}")
     return lines
 
 
@@ -368,8 +431,12 @@ def main(argv=None):
     ap.add_argument("scenario", nargs="?", default=str(DEFAULT))
     ap.add_argument("--stop", type=float, help="horizon [s] (default: the scenario's)")
     ap.add_argument("--pairs", type=int, default=7, help="interleaved pairs per comparison (default 7)")
-    ap.add_argument("--rtol", type=float, nargs="+", default=list(RTOLS), help="relative tolerances (default 1e-10 1e-6)")
+    ap.add_argument("--rtol", type=float, nargs="+", default=list(RTOLS),
+                    help="relative tolerances (default 1e-10 1e-6)")
     ap.add_argument("--no-driver", action="store_true", help="skip (c), the anchor on the project's IDA driver")
+    ap.add_argument("--breakdown", type=int, default=0, metavar="ROUNDS",
+                    help="also time the project's DAE on its driver without its indicators / quadratures, and the "
+                         "anchor with them (ROUNDS rounds; 0: not)")
     ap.add_argument("--expect", type=float, help="theta(T) [rad] at the first rtol to check besides blindgrasp run's")
     args = ap.parse_args(argv)
     import os
@@ -379,7 +446,8 @@ def main(argv=None):
     ratio_atol = sc.abstol / sc.reltol
     out = []
     for rtol in args.rtol:
-        out += level(args.scenario, rtol, ratio_atol, args.stop, args.pairs, args.expect, not args.no_driver)
+        out += level(args.scenario, rtol, ratio_atol, args.stop, args.pairs, args.expect, not args.no_driver,
+                     args.breakdown)
     print(f"checked: theta(t) of every anchor run = blindgrasp run's at every sample, theta(T) of every run timed "
           f"(to the run's steps x (reltol |theta| + abstol))")
     print("\n".join(out))
