@@ -10,9 +10,9 @@ object's Newton-Euler equations, the soft tips' normal force f = k dx^2 + c dx d
 and rolling constraints at acceleration level with Baumgarte's gain alpha (eqs. 5-7, CSM), and
 the blind-grasp law (18) with the closed-form estimators (19)-(20). Derived from the Lagrangian,
 not transcribed: the viscous force is the Rayleigh function's (eq. 13 as printed gives a static
-one); lambda_i is the tangential force on finger i along the face's tangent t_i = r_Y(phi_si) (for
-theta0 = 0 and finger 1 that is -r_Y(theta) of eq. 14), the moment it exerts about the tip centre rho_i lambda_i.
-It is the minimal DAE:
+one); lambda_i is the tangential force on finger i along the face's tangent t_i = r_Y(phi_si)
+(for theta0 = 0 and finger 1 that is -r_Y(theta) of eq. 14), its moment about the tip centre
+rho_i lambda_i. It is the minimal DAE:
 
     x (16)  q1 (3), qd1 (3), q2 (2), qd2 (2), object x (2), theta, v (2), w
     z (10)  qdd1 (3), qdd2 (2), lambda1, lambda2, object a (2), dw      (as the project's z)
