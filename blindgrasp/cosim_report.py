@@ -25,6 +25,10 @@ stability is checked (cosim.stability.check: critical step, limiting mode), a wa
 summary and on the console, a refusal with --strict. jacobian attaches cosim.coupling.
 JacobianCoupling to the plant slave: it integrates with u(t) = u_k + du/dy (y(t) - y_k), du/dy
 from the controller FMU's directional derivatives.
+
+Coulomb tips: the plant slave switches their modes inside its steps (cosim/plant_modes.py; on IDA,
+also with the Jacobian coupling); the switches are the result's events (summary.json `events`),
+not extra rows of results.csv.
 """
 from __future__ import annotations
 
@@ -99,11 +103,14 @@ def setup(scenario: Scenario, step=None, algorithm=None, coupling=None, fmi=None
     coupling = coupling or sec.coupling
     problem = scenario.problem()
     slaves, plant, ctrl = [], None, None
+    # the LIMEX step locates no events: a plant whose contact modes switch (coulomb tips) steps on IDA
+    switching = any(c.frequent_events for c in problem.build().components.values())
     for name, spec in sec.slaves.items():
         try:
             if spec.source == "components":
                 # with the Jacobian coupling the plant steps in generated C (cosim/limex_c.py, issue 7.5)
-                slaves.append(PlantSlave(problem, name, method="limex" if coupling == "jacobian" else "idas"))
+                method = "limex" if coupling == "jacobian" and not switching else "idas"
+                slaves.append(PlantSlave(problem, name, method=method))
                 plant = name
             elif spec.source == "controller":
                 version = fmi or spec.fmi or 2
@@ -270,6 +277,7 @@ def run(path, overrides, out, step=None, algorithm=None, coupling=None, fmi=None
     p = consistent_state(prepared.flat, prepared.flat.p_vector(None), prepared.problem.initial)[2]
     missing = [n for n in prepared.flat.x_names if n not in cosim.columns]
     result = (recorded_columns(prepared, cosim, p, missing) if missing else monolithic_columns(prepared, cosim, p))
+    result.events = list(cosim.events)       # contact mode switches located in the plant slave's steps
     result.stats.update(load_time=load_time, prepare_time=prepared.prepare_time,
                         solver={"kind": "co-simulation", "algorithm": cs.algorithm, "coupling": cs.coupling,
                                 "step": cs.step, "steps": cosim.stats.get("steps"), "fmi": cs.fmi or None,

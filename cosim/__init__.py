@@ -2,7 +2,7 @@
 
 Slaves: FmuSlave (an FMI 2.0 / 3.0 Co-Simulation FMU through fmpy), MeSlave (a Model Exchange
 FMU with CVode and its events; `fmu_slave` picks one of the two), PlantSlave (a scenario's
-fingers, tips and object stepped with IDAS), FunctionSlave (a CasADi law evaluated in Python).
+fingers, tips and object stepped with IDAS; coulomb tips switch modes inside its steps), FunctionSlave (a CasADi law evaluated in Python).
 `cosimulate` runs a problem with its controller exported as an FMU.
 """
 if __name__ != "blindgrasp.cosim":

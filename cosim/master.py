@@ -49,7 +49,8 @@ Results: the recorded outputs at every communication point, in a blindgrasp.solv
 `time` first. A column is named like the output (finger1.q[1], object.theta, ...: the monolithic
 names) unless two recorded slaves have an output of that name; then both are "slave.output".
 Jacobi records the outputs read at the end of the step (before they are passed on); Gauss-Seidel
-records after the sweep.
+records after the sweep. Result.events: the slaves' contact mode switches (`Slave.mode_switches`,
+located inside their steps: the plant slave with coulomb tips) in time order.
 """
 from __future__ import annotations
 
@@ -430,7 +431,9 @@ class Master:
                  "steps": max(n - 1, 0), "slave_time": dict(self.slave_time)}
         if failure:
             stats["failure"] = dict(failure)
-        return Result(cols["time"], cols, status, message, stats)
+        result = Result(cols["time"], cols, status, message, stats)
+        result.events = sorted((e for s in self.order for e in self.slaves[s].mode_switches), key=lambda e: e["time"])
+        return result
 
     def _reporter(self, t_end, n):
         if not self.progress:

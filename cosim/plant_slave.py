@@ -16,6 +16,12 @@ Jacobian coupling (below) without being rebuilt. Two integrators:
            function through ctypes (cosim/limex_c.py: ~20 us for paper_2d's 4 ms step, against
            ~100 us for the CasADi graph), compiled once into the cache; without, on CasADi's graph.
 
+Contact modes (coulomb tips, cosim/plant_modes.py): a plant whose tips switch stick / slip /
+separated steps on IDA with root finding instead (method "idas"; "limex" refuses it): the modes are
+chosen at exit_initialization with the inputs of t0, switched at located crossings inside each step
+and at a communication point where the inputs' jump crossed an indicator; they persist across steps
+(discrete states), and `mode_switches` lists the switches (the master's Result.events).
+
 Affine input (Jacobian coupling, cosim/coupling.py): the torque input over the step is
 u(t) = u_k + D (x(t) - x_ref), D = du/dx from the controller's directional derivatives, x_ref the
 state the controller's u_k was evaluated at; D = 0 is the zero-order hold.
@@ -55,6 +61,7 @@ from blindgrasp.solver.simulate import SolverOptions, first_line
 from .fastcall import FastCall
 from .limex import LimexStep, NotAffineInZ, basic_steps, ode_form
 from .limex_c import CompiledLimex
+from .plant_modes import ModeSteps
 from .slave import ContactLost, CosimError, Slave, SlaveError
 
 
@@ -77,7 +84,7 @@ class PlantSlave(Slave):
     options          IDAS settings (default: the scenario's `solver:`; jit compiles the step once)
     on_contact_loss  "stop" (raise ContactLost at the first communication point where a monitored
                      expression, a tip force f, is <= 0) or "continue"; default: the scenario's setting
-    method           "idas" (default) or "limex" (see the module docstring)
+    method           "idas" (default) or "limex" (see the module docstring; coulomb tips: idas)
     limex_jacobian_every  "limex" in C: the plant's Jacobian is evaluated every so many steps and kept
                      in between (default 2; 1: every step; see cosim/templates/limex_step.c)
     limex_order, limex_step  order K and longest basic step [s] of "limex" (default 6, 4 ms: paper_2d
@@ -104,10 +111,11 @@ class PlantSlave(Slave):
         except ModelError as err:
             raise CosimError(f"{sc.source}: the plant without the controller does not flatten: {err}") from None
         switching = [c.name for c in flat.components.values() if c.frequent_events]
-        if switching:     # the plant slave keeps the contact modes of t = 0: friction would be ignored
-            raise CosimError(f"{sc.source}: co-simulation runs rolling contacts only; "
-                             f"{', '.join(switching)} switch(es) contact modes (contact: coulomb): "
-                             "run it monolithically (blindgrasp run)")
+        if switching and method != "idas":   # the LIMEX step has no event location
+            raise CosimError(f"slave '{name}': method {method!r} runs rolling contacts only; "
+                             f"{', '.join(switching)} switch(es) contact modes (contact: coulomb): use method "
+                             "'idas' (IDA with the mode switches located inside each step; with the Jacobian "
+                             "coupling too)")
         self.options = options or sc.solver
         self.on_contact_loss = on_contact_loss or sc.on_contact_loss
         if self.on_contact_loss not in ("stop", "continue"):
@@ -136,9 +144,14 @@ class PlantSlave(Slave):
                 raise CosimError(f"slave '{name}': '{n}' is not a parameter of the plant (an input or "
                                  f"unknown); parameters are: {', '.join(flat.p_names)}")
             self._p_start[flat.p_index(n)] = float(v)
-        self.monitors = list(flat.monitors)     # (name, expression that must stay > 0, event)
-        self._monitor = flat.monitor_values
+        # contact modes (coulomb tips): switched inside each step (cosim/plant_modes.py); the
+        # components with modes report their own separation, located in time, not by a monitor
+        owners = {n.split(".")[0] for n, _, _ in flat.zero_crossings} if switching else set()
+        self.monitors = [m for m in flat.monitors if m[0].split(".")[0] not in owners]   # (name, > 0, event)
         self._build_symbols()
+        self.modes = ModeSteps(self) if switching else None
+        self.mode_switches: list[dict] = []   # Result.events' format (Hybrid.switch), in time order
+        self._modes_chosen = True
         self._step_fn: dict = {}
         self._by_h: dict = {}                 # communication step -> its step function
         self._checked_steps: set = set()      # step functions that refuse a non-finite state themselves
@@ -167,10 +180,11 @@ class PlantSlave(Slave):
         self._tau = tau = ca.SX.sym("tau")      # time over the step / h, in [0, 1]
         u_affine = ca.vertcat(*[flat.p[k] for k in idx]) + D @ (flat.x - x_ref) + r * tau ** 2
         u_sym = ca.vertcat(*[flat.p[k] for k in idx])
+        self._u_affine = u_affine
         # substitute the inputs by fresh symbols first, so that p itself keeps them as u_k
         u_hold = ca.SX.sym("u_k", nu)
-        ode, alg = ca.substitute([flat.ode, flat.alg], [u_sym], [u_hold])
-        ode, alg = ca.substitute([ode, alg], [u_hold], [u_affine])
+        self._with_input = lambda e: ca.substitute(ca.substitute(e, u_sym, u_hold), u_hold, u_affine)
+        ode, alg = self._with_input(flat.ode), self._with_input(flat.alg)
         self._P = ca.vertcat(flat.p, ca.vec(D), x_ref, r)
         self._ode, self._alg = ode, alg
         ode0, alg0 = ca.substitute([ode, alg], [tau], [ca.SX(0)])   # at the communication point
@@ -246,6 +260,24 @@ class PlantSlave(Slave):
             self.coupling.reset()
         self._z_current = True
         self.contact_note = ""
+        self.mode_switches = []
+        self._modes_chosen = self.modes is None
+
+    def exit_initialization(self):
+        """Contact modes: each component chooses its mode now, with the inputs of t0 (as the
+        monolithic run does with the controller's torques at t = 0)."""
+        if not self._modes_chosen:
+            self._choose_modes()
+
+    def _choose_modes(self):
+        if not self._z_current:
+            self.z = self._consistent_z()
+        try:
+            self.x, self.z, start = self.modes.initial(self.x, self.z, self._full_p())
+        except ModelError as err:
+            raise CosimError(str(err)) from None
+        self.modes_at_start = start
+        self._modes_chosen, self._z_current = True, True
 
     def set(self, values: Mapping[str, float]):
         index, p = self._input_index, self.p
@@ -297,6 +329,9 @@ class PlantSlave(Slave):
         t_next = t + h                  # the master's next communication point, exactly
         if self.coupling is not None:
             self.coupling.before_step(self)
+        if self.modes is not None:
+            self._mode_step(t, h)
+            return
         F = self._by_h.get(h) or self.step_function(h)
         try:
             x, z, mon = (a.copy() for a in F(self.x, self.z, None, h))
@@ -309,6 +344,32 @@ class PlantSlave(Slave):
         self.x, self.z, self.t = x, z, t_next
         self._z_current = True          # up to the integrator's tolerance; steps start from a fresh solve
         self._check_monitors(mon)
+
+    def _mode_step(self, t: float, h: float):
+        """A step with contact modes: IDA with their switches located inside it (cosim/plant_modes.py)."""
+        if not self._modes_chosen:
+            self._choose_modes()
+        if not self._z_current:
+            self.z = self._consistent_z()
+        P = self._full_p()
+        run = self.modes.step(self.x, self.z, P, t, h, self.on_contact_loss)
+        self.mode_switches += [{**e, "slave": self.name} for e in run.events]
+        if run.status == "failed":
+            raise SlaveError(f"{self.name}: the plant step from t = {t:.6g} s to t = {t + h:.6g} s failed: "
+                             f"{run.message}")
+        if run.status == "contact_lost":
+            raise ContactLost(f"{self.name}: {run.message}")
+        x, z = run.end()
+        if not (np.isfinite(x).all() and np.isfinite(z).all()):
+            raise SlaveError(f"{self.name}: the state is not finite at t = {t + h:.6g} s")
+        if run.message and not self.contact_note:
+            self.contact_note = run.message
+        self.x, self.z, self.t = x, z, t + h
+        self._z_current = True
+        if self.monitors:
+            if not hasattr(self, "_monitors_of"):
+                self._monitors_of = FastCall(self._compiled("monitors", [self.flat.x, self.flat.z, self._P], [self._mon]))
+            self._check_monitors(self._monitors_of(x, z, P)[0])
 
     def step_function(self, h: float) -> ca.Function:
         """(x, z guess, P, h) -> (x(t + h), z(t + h), monitors(t + h)): one communication step

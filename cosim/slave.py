@@ -73,6 +73,9 @@ class Slave(ABC):
     """False: `get` must not follow `set` without a `do_step` in between (FMI 3 Step Mode)."""
     unsupported: Mapping[str, str] = {}
     """Variables the slave has but cannot exchange, name -> type (an FMU's String or Clock variables)."""
+    mode_switches: Sequence[dict] = ()
+    """Contact mode switches located inside the slave's steps since setup, in time order, as a
+    monolithic Result.events lists them ({time, component, before, after, why, ...}, plus slave)."""
 
     def __init__(self, name: str):
         if not name or "." in name:

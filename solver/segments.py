@@ -26,13 +26,20 @@ Z_ABSTOL = 1e-10           # absolute tolerance of the algebraic variables in Ne
 
 
 class SegmentRun:
-    """One run's samples, events and status (status ok | contact_lost | failed)."""
+    """One run's samples, events and status (status ok | contact_lost | failed).
+
+    t0: the start time. The driver samples at k dt from t = 0, so a run from t0 > 0 (a
+    co-simulation step, cosim/plant_slave.py) has one output interval: its samples are t0 and t_end.
+    A driver on more than the hybrid system's (x, z, p) (the plant slave's clock state and input
+    Jacobian) maps its state at a root with `_at_root` and back with `_resumed`."""
 
     def __init__(self, driver: IdaDriver, hybrid: Hybrid, options, p, t_end: float, n_out: int,
-                 on_contact_loss: str, progress, max_wall_time: float | None):
+                 on_contact_loss: str, progress, max_wall_time: float | None, t0: float = 0.0):
         self.driver, self.hybrid, self.options, self.p = driver, hybrid, options, p
-        self.t_end, self.M = float(t_end), n_out - 1
-        self.dt = self.t_end / self.M
+        self.t_end, self.M, self.t0 = float(t_end), n_out - 1, float(t0)
+        if self.t0 != 0.0 and self.M != 1:
+            raise ValueError("a run from t0 > 0 has exactly one output interval (n_out = 2)")
+        self.dt = (self.t_end - self.t0) / self.M
         self.on_contact_loss, self.progress = on_contact_loss, progress
         self.deadline = time.monotonic() + max_wall_time if max_wall_time else None
         self.max_wall_time = max_wall_time
@@ -49,7 +56,7 @@ class SegmentRun:
         d.set_options(atol_z=max(o.abstol, Z_ABSTOL) if o.suppress_algebraic else o.abstol)
         self.X[0], self.Z[0] = x0, z0
         y = np.concatenate([x0, z0, np.zeros(d.nq)])
-        t, k, reinit, same_instant = 0.0, 1, True, []
+        t, k, reinit, same_instant = self.t0, 1, True, []
         chunk = self.M if self.progress is None else max(1, math.ceil(self.M / PROGRESS_CHUNKS))
         while k <= self.M:
             k1 = min(self.M, k + chunk - 1)
@@ -58,7 +65,7 @@ class SegmentRun:
             self.n = k
             if rc == DONE:
                 reinit = False
-                self.t_reached = min(self.dt * (k - 1), self.t_end)
+                self.t_reached = min(self.t0 + self.dt * (k - 1), self.t_end)
                 if self.progress is not None:
                     self.progress(self.t_reached, self.t_end)
                 continue
@@ -89,17 +96,26 @@ class SegmentRun:
         d, h = self.driver, self.hybrid
         crossed = np.flatnonzero(d.roots[: d.ng])
         i = int(crossed[0])
-        x, z = h.snap(y[: d.nx]), y[d.nx: d.nx + d.nz]
         self.t_reached = t
         try:
-            x, z, event = h.switch(i, t, x, z, self.p)
+            x, z, p = self._at_root(y)
+            x, z, event = h.switch(i, t, x, z, p)
         except Exception as err:           # noqa: BLE001 - a failed re-initialisation ends the run here
             self.status, self.message = "failed", f"mode switch at t = {t:.9g} s failed: {err}"
             return None
         if rc == ROOT_AT_START:
             event["why"] += " (the mode entered at this instant could not hold)"
         self.events.append(event)
-        return {**event, "_x": x, "_z": z}
+        return {**event, "_x": self._resumed(x, y), "_z": z}
+
+    def _at_root(self, y: np.ndarray):
+        """The driver's state y at a root -> the hybrid system's (x, z, p) there."""
+        d = self.driver
+        return self.hybrid.snap(y[: d.nx]), y[d.nx: d.nx + d.nz], self.p
+
+    def _resumed(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """The driver's differential states after a switch to x (y: the state at the root)."""
+        return x
 
     def _lost(self, event: dict) -> bool:
         """A separation: stop the run (True) or note it and go on, as the scenario asks."""
@@ -114,7 +130,7 @@ class SegmentRun:
         return False
 
     def _failed(self, rc: int, message: str):
-        t = self.dt * (self.n - 1)
+        t = self.t0 + self.dt * (self.n - 1)
         modes = ", ".join(f"{c} {m}" for c, m in self._modes().items())
         why = {"wall_time": f"the run exceeded max_wall_time = {self.max_wall_time:g} s",
                "steps": "too many IDA steps", "setup": "IDA could not start",

@@ -234,11 +234,3 @@ def test_mu_k_above_mu_s_is_refused_when_set_later(paper_coulomb):
     p[paper_coulomb.flat.p_index("tip2.mu_k")] = 2.0
     with pytest.raises(ModelError, match="'tip2'.*mu_k"):
         paper_coulomb.simulate(p)
-
-
-def test_cosimulation_refuses_switching_contacts():
-    """The co-simulation plant keeps the modes of t = 0: a Coulomb tip would silently roll there."""
-    from blindgrasp.cosim import CosimError, PlantSlave
-    sc = Scenario.load(Path(__file__).resolve().parent.parent / "scenarios" / "paper_2d_friction.yaml")
-    with pytest.raises(CosimError, match="tip1, tip2 switch.*contact: coulomb"):
-        PlantSlave(sc.problem())
