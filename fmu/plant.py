@@ -14,10 +14,12 @@ solve, equilibrated by constant row and column scalings (A at the initial state)
 LAPACK's pivoted LU to 4e-10 relative in x' (7e-9 without the scaling; tests/test_plant_fmu.py).
 
 What the FMUs are generated from (blindgrasp.fmu.plant_export):
-  rhs(x, u, p) -> x'              the ODE, Model Exchange's derivatives
-  rhs_jac(x, u, p) -> dx'/dx (dense)   the Newton matrix of the Co-Simulation FMU's implicit integrator
-  out(x, u, p) -> y                the computed outputs (tip forces)
-  ind(x, u, p) -> indicators       event indicators: a tip's penetration dx reaching 0 = contact lost
+  rhs(x, u, p, d) -> x'            the ODE, Model Exchange's derivatives (d: the discrete states)
+  rhs_jac(x, u, p, d) -> dx'/dx (dense)   the Newton matrix of the Co-Simulation FMU's implicit integrator
+  out(x, u, p, d) -> y              the computed outputs (tip forces, event indicators)
+  ind(x, u, p, d) -> indicators     event indicators: a tip's penetration dx reaching 0 = contact lost
+                                    (rolling); every zero crossing of the contact modes (coulomb)
+  modes, initial (x, u, p, d)       coulomb: the discrete states after a crossing / at the start
 """
 from __future__ import annotations
 
@@ -48,9 +50,13 @@ class PlantOde:
     outputs     computed outputs: tip<i>.f (normal force, eq. 9-10), tip<i>.lambda (rolling force),
                 tip<i>.dx (penetration: the event indicators)
     parameters  every plant parameter but the inputs, start = the scenario's value
-    indicators  per event indicator (a tip's contact zero crossing, dx): its index into `outputs`
-    Discrete states (a tip's `separated`) are held at their start values: the plant of the contact
-    modes of t = 0, rolling tips; a plant whose tips switch modes (contact: coulomb) is refused.
+    indicators  per event indicator: its index into `outputs` (rolling: a tip's contact zero
+                crossing, dx; switching: every zero crossing, <tip>.<event>_indicator)
+    Discrete states d (a tip's separated, off_face, slip_dir) are arguments of every function:
+    held at their start values with rolling tips (the plant of the contact modes of t = 0); a
+    plant whose tips switch modes (contact: coulomb) switches them with `modes` at a crossing
+    (the rules of components/contact.py ContactModes, as expressions: generated C) and chooses them
+    with `initial` when initialisation ends.
     """
 
     name: str
@@ -66,6 +72,10 @@ class PlantOde:
     out: ca.Function
     ind: ca.Function
     default_experiment: tuple[float, float, float]
+    discretes: list[FmuVariable]          # the discrete states d (start: the consistent state's)
+    owners: list[int]                     # per indicator: the index of its component (switching plants)
+    modes: ca.Function | None             # (x, u, p, d) -> (d, x) after each indicator's crossing, columns
+    initial: ca.Function | None           # (x, u, p, d) -> (d, x) of the modes chosen at the start
 
     @property
     def x0(self) -> np.ndarray:
@@ -125,17 +135,19 @@ def plant_ode(problem: Problem, model_name: str = "BlindGraspPlant") -> PlantOde
         raise FmuExportError(f"{problem.source}: the plant without the controller does not flatten: {err}") \
             from None
     switching = [c.name for c in flat.components.values() if getattr(c, "frequent_events", False)]
-    if switching:
-        raise FmuExportError(f"{problem.source}: the plant FMU models rolling contacts only; "
-                             f"{', '.join(switching)} switch(es) contact modes (contact: coulomb)")
     x0, _, p = consistent_state(flat, np.array(flat.p_values, dtype=float), problem.initial)
     xdot, z = eliminate_algebraic(flat, problem.source, scale=(x0, p))
-    # discrete states (a tip's `separated`) are held at their start: the contact modes of t = 0
-    discrete = {n for c in flat.components.values() for n in getattr(c, "discretes", ())}
+    # discrete states (a tip's separated, off_face, slip_dir): the FMU's discrete states d, switched
+    # by the contact modes' rules (switching plants) or held at their start (rolling tips)
+    discrete = [n for c in flat.components.values() for n in getattr(c, "discretes", ())]
     cont = [k for k, n in enumerate(flat.x_names) if n not in discrete]
+    disc = [flat.x_names.index(n) for n in discrete]
     xc = ca.SX.sym("x", len(cont))
-    x_full = ca.SX(ca.DM(x0))
+    d = ca.vertcat(*[ca.SX.sym(f"d{k}") for k in range(len(disc))]) if disc else ca.SX(0, 1)
+    x_full = ca.SX.zeros(flat.x.numel())
     x_full[cont] = xc
+    for j, k in enumerate(disc):
+        x_full[k] = d[j]
     p_in = [flat.p_index(p) for p in input_param.values()]
     p_rest = [k for k in range(len(flat.p_names)) if k not in p_in]
     u, pp = ca.SX.sym("u", len(p_in)), ca.SX.sym("p", len(p_rest))
@@ -143,27 +155,51 @@ def plant_ode(problem: Problem, model_name: str = "BlindGraspPlant") -> PlantOde
     p_full[p_in] = u
     p_full[p_rest] = pp
 
-    # event indicators: each tip's contact zero crossing (dx reaches 0: contact lost), exposed as
-    # the output tip<i>.dx; the monitors (tip<i>.f) where a component has no zero crossing
-    crossings = [(n, e) for n, e, _ in flat.zero_crossings if n.endswith(".contact")]
-    ind_names = [f"{n.rsplit('.', 1)[0]}.dx" for n, _ in crossings] or [n for n, _, _ in flat.monitors]
+    # event indicators: rolling tips, each tip's contact zero crossing (dx reaches 0: contact lost),
+    # exposed as the output tip<i>.dx (the monitors tip<i>.f where a component has no zero
+    # crossing); a switching plant, every zero crossing, as the output <tip>.<event>_indicator
+    if switching:
+        crossings = [(n, e) for n, e, _ in flat.zero_crossings]
+        ind_names = [f"{n}_indicator" for n, _ in crossings]
+    else:
+        crossings = [(n, e) for n, e, _ in flat.zero_crossings if n.endswith(".contact")]
+        ind_names = [f"{n.rsplit('.', 1)[0]}.dx" for n, _ in crossings] or [n for n, _, _ in flat.monitors]
     ind_expr = [e for _, e in crossings] or [e for _, e, _ in flat.monitors]
     forces = [n for n, _, _ in flat.monitors] + [f"{c}.lambda" for c in flat.components
                                                  if f"{c}.lambda" in flat.z_names]
     out_names = list(dict.fromkeys(forces + ind_names))
-    out_expr = ca.vertcat(*[flat.expr(n) for n in out_names])
+    out_expr = ca.vertcat(*[flat.expr(n) if n in flat.observed or n in flat.z_names else ind_expr[ind_names.index(n)]
+                            for n in out_names])
     z_of = ca.Function("z_of", [flat.x, flat.p], [z])
 
     def in_xup(e):
         e = ca.substitute(e, flat.z, z_of(flat.x, flat.p)) if ca.depends_on(e, flat.z) else e
         return ca.substitute(ca.substitute(e, flat.p, p_full), flat.x, x_full)
 
-    args, names = [xc, u, pp], ["x", "u", "p"]
+    args, names = [xc, u, pp, d], ["x", "u", "p", "d"]
     rhs_e = in_xup(xdot)[cont]
     rhs = ca.Function("rhs", args, [rhs_e], names, ["xdot"])
     jac = ca.Function("rhs_jac", args, [ca.densify(ca.jacobian(rhs_e, xc))], names, ["J"])
     out = ca.Function("out", args, [ca.densify(in_xup(out_expr))], names, ["y"])
     ind = ca.Function("ind", args, [ca.densify(in_xup(ca.vertcat(*ind_expr)))], names, ["ind"])
+    modes = initial = None
+    owners = [n.split(".", 1)[0] for n, _ in crossings] if switching else []
+    if switching:
+        where = _SymbolicModes(flat, in_xup, {n: j for j, n in enumerate(discrete)},
+                               {flat.x_names[k]: j for j, k in enumerate(cont)}, xc, d, p_full)
+        D, X = [], []
+        for (name, _), comp in zip(crossings, owners):
+            rule = flat.components[comp].switch_expr(name.split(".", 1)[1], where.of(comp))
+            dn, xn = where.apply(comp, rule)
+            D.append(dn), X.append(xn)
+        modes = ca.Function("modes", args, [ca.densify(ca.horzcat(*D)), ca.densify(ca.horzcat(*X))], names,
+                            ["d_next", "x_next"])
+        dn, xn = d, xc
+        for comp in dict.fromkeys(owners):       # each component's rule in turn (Hybrid.initial)
+            rule = flat.components[comp].initial_expr(where.of(comp))
+            now = {k: ca.substitute(v, ca.vertcat(d, xc), ca.vertcat(dn, xn)) for k, v in rule.items()}
+            dn, xn = where.apply(comp, now, dn, xn)
+        initial = ca.Function("initial", args, [ca.densify(dn), ca.densify(xn)], names, ["d0", "x0"])
 
     s_info, p_info = _units(flat)
     states = [FmuVariable(flat.x_names[k], s_info.get(flat.x_names[k], ("", ""))[1],
@@ -176,6 +212,8 @@ def plant_ode(problem: Problem, model_name: str = "BlindGraspPlant") -> PlantOde
     outputs = [FmuVariable(n, *what.get(n.rsplit(".", 1)[1], ("", None))) for n in out_names]
     params = [FmuVariable(flat.p_names[k], p_info.get(flat.p_names[k], ("", ""))[1],
                           p_info.get(flat.p_names[k], (None,))[0] or None, float(p[k])) for k in p_rest]
+    discretes = [FmuVariable(n, s_info.get(n, ("", ""))[1] + " (a discrete state, switched at the contact events)",
+                             s_info.get(n, (None,))[0] or None, float(x0[k])) for n, k in zip(discrete, disc)]
     x_names = [flat.x_names[k] for k in cont]
     return PlantOde(
         name=model_name, flat=flat, states=states,
@@ -184,4 +222,57 @@ def plant_ode(problem: Problem, model_name: str = "BlindGraspPlant") -> PlantOde
         indicators=[out_names.index(n) for n in ind_names],
         rhs=rhs, jac=jac, out=out, ind=ind,
         default_experiment=(0.0, float(problem.stop_time), float(problem.output_interval)),
+        discretes=discretes, owners=[list(dict.fromkeys(owners)).index(c) for c in owners],
+        modes=modes, initial=initial,
     )
+
+
+class _SymbolicModes:
+    """The contact modes' rules (ContactModes.switch_expr / initial_expr) see the plant ODE's
+    (x, u, p, d) through this: a component's observed values with trial discrete states."""
+
+    def __init__(self, flat, in_xup, d_pos, x_pos, xc, d, p_full):
+        self.flat, self.in_xup, self.d_pos, self.x_pos = flat, in_xup, d_pos, x_pos
+        self.xc, self.d, self.p_full = xc, d, p_full
+
+    def of(self, comp: str, assign: dict | None = None) -> "_SymbolicContext":
+        return _SymbolicContext(self, comp, dict(assign or {}))
+
+    def apply(self, comp, rule: dict, d=None, xc=None):
+        """(d, x) with the component's rule applied (to d, xc: default the symbols)."""
+        d = ca.SX(self.d if d is None else d)
+        xc = ca.SX(self.xc if xc is None else xc)
+        for key, value in rule.items():
+            name = f"{comp}.{key}"
+            if name in self.d_pos:
+                d[self.d_pos[name]] = value
+            else:
+                xc[self.x_pos[name]] = value
+        return d, xc
+
+
+class _SymbolicContext:
+    def __init__(self, modes: _SymbolicModes, comp: str, assign: dict):
+        self.modes, self.comp, self.assign = modes, comp, assign
+
+    def _sub(self, e):
+        m = self.modes
+        if not self.assign:
+            return e
+        syms = [m.d[m.d_pos[f"{self.comp}.{k}"]] for k in self.assign]
+        return ca.substitute(e, ca.vertcat(*syms), ca.vertcat(*[ca.SX(v) for v in self.assign.values()]))
+
+    def value(self, name):
+        return self._sub(self.modes.in_xup(self.modes.flat.expr(f"{self.comp}.{name}")))
+
+    def discrete(self, name):
+        m, full = self.modes, f"{self.comp}.{name}"
+        if full in m.d_pos:
+            return self._sub(m.d[m.d_pos[full]])
+        return m.xc[m.x_pos[full]]
+
+    def param(self, name):
+        return self.modes.p_full[self.modes.flat.p_index(f"{self.comp}.{name}")]
+
+    def trial(self, assign: dict) -> "_SymbolicContext":
+        return self.modes.of(self.comp, {**self.assign, **assign})

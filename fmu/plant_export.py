@@ -2,7 +2,8 @@
 
 Variables (ModelVariables order; value references in brackets, i = 0-based position in the group):
   inputs       <finger>.u[k]          [1 + i]     joint torques, N.m, start 0
-  outputs      tip<i>.f, tip<i>.lambda [1001 + i] tip normal and rolling forces, N (calculated)
+  outputs      tip<i>.f, tip<i>.lambda [1001 + i] tip normal and rolling forces, N (calculated), and
+                                                  the event indicators
   parameters   the plant's parameters [2001 + i]  tunable (ME: in Event Mode; CS: between steps)
   settings     inner_step, newton_tol [6001 + i]  CS only, fixed: the integrator's inner step [s]
                                                   and its Newton tolerance (relative)
@@ -11,14 +12,23 @@ Variables (ModelVariables order; value references in brackets, i = 0-based posit
                                                   pose have causality output, the object's
                                                   velocities are local
   derivatives  der(x)                 [5001 + i]  local, calculated
+  discrete     tip<i>.separated, ...  [7001 + i]  the discrete states d (local, discrete, calculated):
+                                                  rolling tips hold them; coulomb tips switch them
   time         [0] (FMI 3 only)
-Event indicators (ME): the tips' normal forces f (FMI 2: numberOfEventIndicators; FMI 3: the
-outputs tip<i>.f as EventIndicator). ModelStructure dependencies are read off the CasADi Jacobian
+Event indicators (ME): rolling tips, the penetrations (outputs tip<i>.dx); coulomb tips, every
+zero crossing (outputs <tip>.<event>_indicator) (FMI 2: numberOfEventIndicators; FMI 3: those
+outputs as EventIndicator). ModelStructure dependencies are read off the CasADi Jacobian
 sparsity: in ME the knowns are the states and inputs; in CS the inputs only (no output of the
 plant but the rolling forces depends on the torques directly).
 
 Co-Simulation steps the ODE in the generated C with SDIRK2 (see templates/plant_core.inc): no
 Python at run time, only libc and libm.
+
+Contact modes (coulomb tips): the event indicators are every zero crossing of the tips
+(<tip>.<event>_indicator outputs: contact, friction, edge); the next discrete states after each
+one's crossing and the modes at the start are generated C (`modes`, `initial`, from the rules of
+components/contact.py). ME: fmi2NewDiscreteStates / fmi3UpdateDiscreteStates switch the modes
+whose indicator crossed; CS: the FMU locates the crossings inside its inner steps and switches there.
 """
 from __future__ import annotations
 
@@ -42,7 +52,7 @@ from .spec import GROUP_SIZE, FmuExportError, FmuVariable
 __all__ = ["DEFAULT_INNER_STEP", "DEFAULT_NEWTON_TOL", "VR", "config_header", "description_xml", "export_plant"]
 
 VR = {"time": 0, "input": 1, "output": 1001, "parameter": 2001, "state": 4001, "derivative": 5001,
-      "setting": 6001}
+      "setting": 6001, "discrete": 7001}
 KINDS = ("me", "cs")
 DEFAULT_INNER_STEP = 1e-4       # [s]
 DEFAULT_NEWTON_TOL = 1e-10
@@ -106,7 +116,8 @@ def _generate_ode(model: PlantOde, sources: Path, kind: str) -> None:
     """The (x, u, p) functions as <model>_ode.inc, a fragment #included by plant_core.inc; the
     Jacobian (90 % of the code) only for Co-Simulation, whose integrator needs it."""
     functions = []
-    for f in (model.rhs, model.out, model.ind) + ((model.jac,) if kind == "cs" else ()):
+    modes = (model.modes, model.initial) if model.modes is not None else ()
+    for f in (model.rhs, model.out, model.ind) + ((model.jac,) if kind == "cs" else ()) + modes:
         args = f.sx_in()
         functions.append(ca.Function(f"{model.name}_{f.name()}", args, f.call(args), f.name_in(), f.name_out()))
     codegen.generate_inc(f"{model.name}_ode", functions, sources)
@@ -126,9 +137,12 @@ def config_header(model: PlantOde, settings, kind: str, fmi_version: int, token:
         model=model.name, token=token, ode=f"{model.name}_ode",
         has_me=int(kind == "me"), has_cs=int(kind == "cs"), has_time=int(fmi_version == 3),
         nx=len(model.states), nu=len(model.inputs), ny=len(model.outputs), np=len(model.parameters),
-        ni=len(model.indicators), group_size=GROUP_SIZE,
+        ni=len(model.indicators), nd=len(model.discretes), has_modes=int(model.modes is not None),
+        group_size=GROUP_SIZE,
         vr_u=VR["input"], vr_y=VR["output"], vr_p=VR["parameter"], vr_x=VR["state"], vr_dx=VR["derivative"],
-        vr_s=VR["setting"],
+        vr_s=VR["setting"], vr_d=VR["discrete"],
+        d_start=_c_list([repr(v.start) for v in model.discretes], "0.0"), d_name=names(model.discretes),
+        owner=_c_list([str(k) for k in model.owners]),
         x_start=_c_list([repr(v.start) for v in model.states], "0.0"),
         u_start=_c_list([repr(v.start) for v in model.inputs], "0.0"),
         p_start=_c_list([repr(v.start) for v in model.parameters], "0.0"),
@@ -164,6 +178,7 @@ def _variables(model: PlantOde, settings):
     rows += [("state", i, v, "output" if model.is_output[i] else "local", "continuous", "exact")
              for i, v in enumerate(model.states)]
     rows += [("derivative", i, v, "local", "continuous", "calculated") for i, v in enumerate(_derivatives(model))]
+    rows += [("discrete", i, v, "local", "discrete", "calculated") for i, v in enumerate(model.discretes)]
     return rows
 
 

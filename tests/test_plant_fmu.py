@@ -155,7 +155,8 @@ def test_passes_fmpy_validation(fmus, version, kind):
     for n in COMPARED + ["finger1.qd[3]", "object.x[1]", "tip1.f", "tip2.lambda", "tip1.dx"]:
         assert v[n].causality == "output", n
     assert v["object.w"].causality == "local" and v["finger1.u[2]"].causality == "input"
-    assert "tip1.separated" not in v          # a discrete state, held: the FMU is the rolling plant
+    # a discrete state, held at its start (rolling tips: the plant of the modes of t = 0)
+    assert (v["tip1.separated"].causality, v["tip1.separated"].variability) == ("local", "discrete")
     assert v["tip1.k"].causality == "parameter" and v["tip1.k"].variability == "tunable"
     deps = {u.variable.name: [d.name for d in u.dependencies] for u in md.outputs}
     # the controller's inputs (joint angles/velocities) do not depend directly on the torques: no
@@ -255,14 +256,6 @@ def test_bad_export_arguments(problem, tmp_path):
     with pytest.raises(FmuExportError, match="fmi_version must be 2 or 3"):
         export_plant(problem, tmp_path / "x.fmu", 1)
     assert not (tmp_path / "x.fmu").exists()
-
-
-def test_a_plant_with_switching_contacts_is_refused(scenario_dir, tmp_path):
-    """The FMU holds the contact modes of t = 0; coulomb tips switch stick/slip: no silent rolling."""
-    friction = Scenario.load(scenario_dir / "paper_2d_friction.yaml").problem()
-    with pytest.raises(FmuExportError, match="rolling contacts only; tip1, tip2 switch"):
-        export_plant(friction, tmp_path / "f.fmu", 2, "me")
-    assert not (tmp_path / "f.fmu").exists()
 
 
 def test_cs_fmu_refuses_bad_steps_and_settings(fmus):

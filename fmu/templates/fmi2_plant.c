@@ -51,10 +51,18 @@ FMI2_Export fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *inf
         return fmi2Error;
     }
     bg_watch_contact(INST, "fmi2NewDiscreteStates");
+#if BG_HAS_MODES
+    {
+        int changed;
+        if (bg_switch_modes(INST, "fmi2NewDiscreteStates", &changed) != BG_OK) return fmi2Error;
+        info->valuesOfContinuousStatesChanged = changed ? fmi2True : fmi2False; /* the ODE changed: restart */
+    }
+#else
+    info->valuesOfContinuousStatesChanged = fmi2False;
+#endif
     info->newDiscreteStatesNeeded = fmi2False;
     info->terminateSimulation = fmi2False;
     info->nominalsOfContinuousStatesChanged = fmi2False;
-    info->valuesOfContinuousStatesChanged = fmi2False;
     info->nextEventTimeDefined = fmi2False;
     info->nextEventTime = 0.0;
     return fmi2OK;

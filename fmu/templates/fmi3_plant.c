@@ -59,10 +59,18 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discrete
         return fmi3Error;
     }
     bg_watch_contact(INST, "fmi3UpdateDiscreteStates");
+#if BG_HAS_MODES
+    {
+        int changed;
+        if (bg_switch_modes(INST, "fmi3UpdateDiscreteStates", &changed) != BG_OK) return fmi3Error;
+        *valuesOfContinuousStatesChanged = changed ? fmi3True : fmi3False; /* the ODE changed: restart */
+    }
+#else
+    *valuesOfContinuousStatesChanged = fmi3False;
+#endif
     *discreteStatesNeedUpdate = fmi3False;
     *terminateSimulation = fmi3False;
     *nominalsOfContinuousStatesChanged = fmi3False;
-    *valuesOfContinuousStatesChanged = fmi3False;
     *nextEventTimeDefined = fmi3False;
     *nextEventTime = 0.0;
     return fmi3OK;

@@ -36,6 +36,13 @@
 #endif
 
 #define BG_DIM(n) ((n) > 0 ? (n) : 1) /* C has no zero-length arrays */
+/* contact modes: an indicator arms once above this (its unit: m, N or m/s), so that roundoff about
+ * a boundary a mode starts on (tips just touching: dx = 0 +- 1e-15 m) is no crossing */
+#define BG_ARM_LEVEL 1e-12
+/* a mode entered with its indicator at 0 that falls from there cannot hold (solver/templates/
+ * ida_driver.c: the same tolerances) */
+#define BG_STUCK_ABS 1e-15
+#define BG_STUCK_REL 1e-9
 
 typedef enum { BG_OK = 0, BG_WARNING = 1, BG_DISCARD = 2, BG_ERROR = 3, BG_FATAL = 4 } bg_status;
 
@@ -57,12 +64,12 @@ typedef enum {
 #define BG_SETTABLE (BG_INSTANTIATED | BG_INIT_MODE | BG_RUNNING)
 
 /* groups of variables; value references: see plant_config.h */
-typedef enum { BG_G_TIME, BG_G_U, BG_G_Y, BG_G_P, BG_G_X, BG_G_DX, BG_G_S, BG_G_IND } bg_group; /* IND: no VRs */
+typedef enum { BG_G_TIME, BG_G_U, BG_G_Y, BG_G_P, BG_G_X, BG_G_DX, BG_G_S, BG_G_D, BG_G_IND } bg_group; /* IND: no VRs */
 
 #define BG_LOG_WARNING 1u
 #define BG_LOG_CALLS 2u
 
-/* the generated functions, all (x, u, p) -> one dense vector */
+/* the generated functions, all (x, u, p, d) -> one dense vector (modes, initial: two) */
 typedef int (*bg_ode_fn)(const casadi_real **, casadi_real **, casadi_int *, casadi_real *, int);
 typedef int (*bg_work_fn)(casadi_int *, casadi_int *, casadi_int *, casadi_int *);
 
@@ -78,9 +85,13 @@ typedef struct bg_instance {
     double xdot[BG_DIM(BG_NX)];
     double y[BG_DIM(BG_NY)];
     double ind[BG_DIM(BG_NI)];
-    int dirty; /* xdot, y, ind stale w.r.t. x, u, p */
+    double d[BG_DIM(BG_ND)]; /* discrete states: held (rolling tips) or switched (contact modes) */
+    int dirty; /* xdot, y, ind stale w.r.t. x, u, p, d */
     int contact_warned;
-    int armed[BG_DIM(BG_NI)]; /* indicator k has been > 0 (it starts at 0: tips just touching) */
+    int armed[BG_DIM(BG_NI)]; /* indicator k has been > 0 (it starts at 0: tips just touching);
+                               * contact modes: > BG_ARM_LEVEL since its component's last switch */
+    double entry[BG_DIM(BG_NI)]; /* contact modes: an unarmed indicator's value when its mode began */
+    unsigned long n_switches;
     /* integrator work */
     double J[BG_DIM(BG_NX * BG_NX)];
     double M[BG_DIM(BG_NX * BG_NX)];
@@ -116,6 +127,7 @@ static int bg_decode(unsigned vr, bg_group *g, size_t *i) {
     case BG_VR_X / BG_GROUP_SIZE: *g = BG_G_X; n = BG_NX; break;
     case BG_VR_DX / BG_GROUP_SIZE: *g = BG_G_DX; n = BG_NX; break;
     case BG_VR_S / BG_GROUP_SIZE: *g = BG_G_S; n = BG_HAS_CS ? BG_NS : 0; break; /* CS only */
+    case BG_VR_D / BG_GROUP_SIZE: *g = BG_G_D; n = BG_ND; break;
     default: return 0;
     }
     if (k == 0 || k - 1 >= n) return 0;
@@ -131,6 +143,7 @@ static const char *bg_name(bg_group g, size_t i) {
     case BG_G_X: return bg_x_name[i];
     case BG_G_DX: return bg_dx_name[i];
     case BG_G_S: return bg_s_name[i];
+    case BG_G_D: return bg_d_name[i];
     default: return "time";
     }
 }
@@ -143,6 +156,7 @@ static double *bg_slot(bg_instance *inst, bg_group g, size_t i) {
     case BG_G_X: return &inst->x[i];
     case BG_G_DX: return &inst->xdot[i];
     case BG_G_S: return &inst->s[i];
+    case BG_G_D: return &inst->d[i];
     default: return &inst->time;
     }
 }
@@ -160,7 +174,7 @@ static int bg_writable_in(bg_group g) {
     case BG_G_P: return BG_INSTANTIATED | BG_INIT_MODE | BG_EVENT_MODE | BG_STEP_MODE;
     case BG_G_X: return BG_INSTANTIATED | BG_INIT_MODE;
     case BG_G_S: return BG_INSTANTIATED | BG_INIT_MODE;
-    default: return 0; /* outputs, derivatives, time are computed */
+    default: return 0; /* outputs, derivatives, discrete states, time are computed */
     }
 }
 
@@ -171,12 +185,13 @@ static void bg_set_start_values(bg_instance *inst) {
     memcpy(inst->u, bg_u_start, sizeof inst->u);
     memcpy(inst->p, bg_p_start, sizeof inst->p);
     memcpy(inst->s, bg_s_start, sizeof inst->s);
+    memcpy(inst->d, bg_d_start, sizeof inst->d);
     inst->time = 0.0;
     inst->state = BG_INSTANTIATED;
     inst->dirty = 1;
     inst->contact_warned = 0;
     memset(inst->armed, 0, sizeof inst->armed);
-    inst->n_steps = inst->n_newton = inst->n_split = 0;
+    inst->n_steps = inst->n_newton = inst->n_split = inst->n_switches = 0;
 }
 
 static void bg_destroy(bg_instance *inst) {
@@ -194,11 +209,14 @@ static void bg_free_instance(void *p) {
 }
 
 static bg_instance *bg_create(const struct bg_host *host, const char *name, int logging_on, int model_exchange) {
+    bg_work_fn work[] = {BG_RHS_WORK, BG_OUT_WORK, BG_IND_WORK
 #if BG_HAS_CS
-    bg_work_fn work[] = {BG_RHS_WORK, BG_OUT_WORK, BG_IND_WORK, BG_JAC_WORK};
-#else
-    bg_work_fn work[] = {BG_RHS_WORK, BG_OUT_WORK, BG_IND_WORK}; /* ME: no Jacobian generated */
+                         , BG_JAC_WORK /* ME: no Jacobian generated */
 #endif
+#if BG_HAS_MODES
+                         , BG_MODES_WORK, BG_INITIAL_WORK
+#endif
+    };
     casadi_int n_arg = 0, n_res = 0, n_iw = 0, n_w = 0;
     size_t len = strlen(name);
     int k;
@@ -223,7 +241,7 @@ static bg_instance *bg_create(const struct bg_host *host, const char *name, int 
     inst->res = (casadi_real **)bg_host_alloc(host, (size_t)BG_DIM(n_res), sizeof(casadi_real *));
     inst->iw = (casadi_int *)bg_host_alloc(host, (size_t)BG_DIM(n_iw), sizeof(casadi_int));
     inst->w = (casadi_real *)bg_host_alloc(host, (size_t)BG_DIM(n_w), sizeof(casadi_real));
-    if (!inst->name || !inst->arg || !inst->res || !inst->iw || !inst->w || n_arg < 3 || n_res < 1) {
+    if (!inst->name || !inst->arg || !inst->res || !inst->iw || !inst->w || n_arg < 4 || n_res < 1) {
         bg_host_log(host, name, BG_ERROR, "logStatusError", "instantiate: out of memory");
         bg_destroy(inst);
         return NULL;
@@ -236,13 +254,19 @@ static bg_instance *bg_create(const struct bg_host *host, const char *name, int 
 
 /* ---- evaluation of the generated functions ---- */
 
-/* f(x, u, p) -> out; the SX functions keep no memory between calls (mem 0). */
-static int bg_call(bg_instance *inst, bg_ode_fn f, const double *x, double *out) {
+/* f(x, u, p, d) -> out (and out2: modes, initial); the SX functions keep no memory between calls (mem 0). */
+static int bg_call2(bg_instance *inst, bg_ode_fn f, const double *x, double *out, double *out2) {
     inst->arg[0] = x;
     inst->arg[1] = inst->u;
     inst->arg[2] = inst->p;
+    inst->arg[3] = inst->d;
     inst->res[0] = out;
+    if (out2) inst->res[1] = out2;
     return f(inst->arg, inst->res, inst->iw, inst->w, 0);
+}
+
+static int bg_call(bg_instance *inst, bg_ode_fn f, const double *x, double *out) {
+    return bg_call2(inst, f, x, out, NULL);
 }
 
 static int bg_all_finite(const double *v, size_t n) {
@@ -271,12 +295,47 @@ static bg_status bg_evaluate(bg_instance *inst, const char *fn) {
     return BG_OK;
 }
 
+/* Contact modes: the indicators arm at the states the importer's integrator accepts or
+ * interpolates (fmiXGetEventIndicators), not at the trial states of its Newton iterations
+ * (fmiXGetDerivatives); the CS FMU at its inner steps' ends and the states of its event search. */
+static void bg_arm(bg_instance *inst) {
+#if BG_HAS_MODES
+    size_t k;
+    for (k = 0; k < BG_NI; k++)
+        if (inst->ind[k] > BG_ARM_LEVEL) inst->armed[k] = 1;
+#else
+    (void)inst;
+#endif
+}
+
+#if BG_HAS_MODES
+/* Whether indicator k (evaluated) has crossed: armed and no longer > 0, or, unarmed (its mode
+ * entered at its boundary), fallen below its value at entry: the mode cannot hold. */
+static int bg_has_crossed(const bg_instance *inst, size_t k) {
+    if (inst->armed[k]) return !(inst->ind[k] > 0.0);
+    return !(inst->ind[k] > 0.0) &&
+           inst->ind[k] < inst->entry[k] - (BG_STUCK_ABS + BG_STUCK_REL * fabs(inst->entry[k]));
+}
+
+/* the values now of the indicators disarmed since (entry NaN): where their modes begin */
+static void bg_mark_entry(bg_instance *inst) {
+    size_t k;
+    for (k = 0; k < BG_NI; k++)
+        if (isnan(inst->entry[k])) inst->entry[k] = inst->ind[k];
+}
+
+static void bg_disarm(bg_instance *inst, size_t k) {
+    inst->armed[k] = 0;
+    inst->entry[k] = NAN;
+}
+#endif
+
 /* Contact lost (an event indicator, a tip's penetration dx, back to <= 0 after it was > 0; it
  * starts at 0 within roundoff: tips just touching): said once, as a warning. The FMU keeps the
  * contact modes of t = 0 (no separation), its equations stay defined: the importer decides. */
 static void bg_watch_contact(bg_instance *inst, const char *fn) {
     size_t k;
-    if (inst->contact_warned || bg_evaluate(inst, fn) != BG_OK) return;
+    if (BG_HAS_MODES || inst->contact_warned || bg_evaluate(inst, fn) != BG_OK) return; /* modes: switched */
     for (k = 0; k < BG_NI; k++) {
         if (inst->ind[k] > 0.0) inst->armed[k] = 1;
         else if (inst->armed[k]) {
@@ -299,17 +358,86 @@ static void bg_watch_contact(bg_instance *inst, const char *fn) {
 #define BG_ACCESSED(inst) ((void)(inst))
 #include "fmi_access.inc"
 
+#if BG_HAS_MODES
+/* ---- contact modes: the discrete states switched at the indicators' crossings ----
+ * An indicator is > 0 while its component's mode holds; one that has been > BG_ARM_LEVEL since
+ * that component's last switch (armed) and is no longer > 0 has crossed. Its column of the generated
+ * `modes` function is the next (d, x) (the rules of components/contact.py ContactModes.switch);
+ * the new mode's indicators re-arm once > 0 (a mode is entered with its indicator at 0). At most
+ * BG_ZENO switches at one instant (the monolithic run's ZENO_LIMIT of 6 per component). */
+#define BG_ZENO (6 * BG_NI + 1)
+
+static bg_status bg_switch_modes(bg_instance *inst, const char *fn, int *changed) {
+    double dn[BG_DIM(BG_ND * BG_NI)], xn[BG_DIM(BG_NX * BG_NI)];
+    int n;
+    *changed = 0;
+    for (n = 0; n < BG_ZENO; n++) {
+        int k, hit = -1;
+        if (bg_evaluate(inst, fn) != BG_OK) return BG_ERROR;
+        for (k = 0; k < BG_NI && hit < 0; k++)
+            if (bg_has_crossed(inst, (size_t)k)) hit = k;
+        if (hit < 0) {
+            bg_mark_entry(inst);
+            bg_arm(inst);
+            return BG_OK;
+        }
+        if (bg_call2(inst, BG_MODES, inst->x, dn, xn) || !bg_all_finite(dn, BG_ND * BG_NI) ||
+            !bg_all_finite(xn, BG_NX * BG_NI)) {
+            bg_log(inst, BG_ERROR, 0, "%s: the contact mode switch of '%s' failed at t = %.9g s", fn,
+                   bg_y_name[bg_indicator_output[hit]], inst->time);
+            return BG_ERROR;
+        }
+        memcpy(inst->d, dn + hit * BG_ND, sizeof inst->d);
+        memcpy(inst->x, xn + hit * BG_NX, sizeof inst->x);
+        for (k = 0; k < BG_NI; k++)
+            if (bg_indicator_owner[k] == bg_indicator_owner[hit]) bg_disarm(inst, (size_t)k);
+        inst->dirty = 1;
+        inst->n_switches++;
+        *changed = 1;
+        bg_log(inst, BG_OK, BG_LOG_CALLS, "%s: %s crossed at t = %.17g s: contact mode switched", fn,
+               bg_y_name[bg_indicator_output[hit]], inst->time);
+    }
+    bg_log(inst, BG_ERROR, 0, "%s: contact modes chatter at t = %.9g s (more than %d switches at one instant): "
+           "no consistent mode", fn, inst->time, BG_ZENO);
+    return BG_ERROR;
+}
+
+/* the modes at the start (ContactModes.initial_modes), with the inputs and parameters set now */
+static bg_status bg_initial_modes(bg_instance *inst, const char *fn) {
+    double dn[BG_DIM(BG_ND)], xn[BG_DIM(BG_NX)];
+    if (bg_call2(inst, BG_INITIAL, inst->x, dn, xn) || !bg_all_finite(dn, BG_ND) || !bg_all_finite(xn, BG_NX)) {
+        bg_log(inst, BG_ERROR, 0, "%s: the contact modes at the start cannot be chosen", fn);
+        return BG_ERROR;
+    }
+    memcpy(inst->d, dn, sizeof inst->d);
+    memcpy(inst->x, xn, sizeof inst->x);
+    {
+        size_t k;
+        for (k = 0; k < BG_NI; k++) bg_disarm(inst, k);
+    }
+    inst->dirty = 1;
+    return BG_OK;
+}
+#endif
+
 static bg_status bg_exit_init(bg_instance *inst, const char *fn) {
     if (!bg_allowed(inst, BG_INIT_MODE, fn)) return BG_ERROR;
+#if BG_HAS_MODES
+    if (bg_initial_modes(inst, fn) != BG_OK) return BG_ERROR;
+#endif
     if (bg_evaluate(inst, fn) != BG_OK) return BG_ERROR;
+#if BG_HAS_MODES
+    bg_mark_entry(inst);
+#endif
+    bg_arm(inst);
     inst->state = inst->model_exchange ? BG_EVENT_MODE : BG_STEP_MODE;
     return BG_OK;
 }
 
 static bg_status bg_terminate(bg_instance *inst, const char *fn) {
     if (!bg_allowed(inst, BG_RUNNING, fn)) return BG_ERROR;
-    bg_log(inst, BG_OK, BG_LOG_CALLS, "%s: %lu inner steps, %lu Newton iterations, %lu step halvings", fn,
-           inst->n_steps, inst->n_newton, inst->n_split);
+    bg_log(inst, BG_OK, BG_LOG_CALLS, "%s: %lu inner steps, %lu Newton iterations, %lu step halvings, %lu mode "
+           "switches", fn, inst->n_steps, inst->n_newton, inst->n_split, inst->n_switches);
     inst->state = BG_TERMINATED;
     return BG_OK;
 }
@@ -352,6 +480,7 @@ static bg_status bg_get_array(bg_instance *inst, const char *fn, double out[], s
     size_t expected = g == BG_G_IND ? BG_NI : BG_NX;
     if (!bg_allowed(inst, BG_GETTABLE, fn) || bg_array_size(inst, fn, out, n, expected)) return BG_ERROR;
     if (g != BG_G_X && bg_evaluate(inst, fn) != BG_OK) return BG_ERROR;
+    if (g == BG_G_IND) bg_arm(inst);
     src = g == BG_G_X ? inst->x : g == BG_G_DX ? inst->xdot : inst->ind;
     memcpy(out, src, n * sizeof(double));
     return BG_OK;
@@ -474,6 +603,96 @@ static int bg_advance(bg_instance *inst, double h, int depth) {
 
 #define BG_TIME_TOLERANCE(a, b) (256.0 * DBL_EPSILON * fmax(fabs(a), fabs(b)))
 
+#if BG_HAS_MODES
+#define BG_MAX_EVENTS 1000  /* mode switches per doStep before the step is discarded */
+#define BG_EVENT_WIDTH 1e-13 /* [s] the final bracket of a located crossing */
+
+/* an armed indicator that is no longer > 0 at the current state (bg_switch_modes' test) */
+static int bg_crossed(bg_instance *inst, const char *fn) {
+    int k;
+    if (bg_evaluate(inst, fn) != BG_OK) return -1;
+    for (k = 0; k < BG_NI; k++)
+        if (bg_has_crossed(inst, (size_t)k)) return 1;
+    bg_arm(inst);
+    return 0;
+}
+
+/* inst->x <- the state `tau` after x0 (one SDIRK2 step, halved where Newton fails) at time t0 + tau */
+static int bg_advance_from(bg_instance *inst, const double *x0, double t0, double tau) {
+    memcpy(inst->x, x0, sizeof inst->x);
+    inst->time = t0 + tau;
+    inst->dirty = 1;
+    return tau > 0.0 ? bg_advance(inst, tau, 0) : 0;
+}
+
+/* The inner steps of a doStep with contact modes: after each, a crossing of an armed indicator is
+ * bracketed in the inner step and bisected to BG_EVENT_WIDTH (re-stepping from the step's start),
+ * the modes switch at the bracket's crossed end and the step goes on from there. On failure the
+ * instance is as it was (Discard). */
+static bg_status bg_mode_steps(bg_instance *inst, const char *fn, double t, double h, double hi) {
+    double x_saved[BG_DIM(BG_NX)], d_saved[BG_DIM(BG_ND)], entry_saved[BG_DIM(BG_NI)], x0[BG_DIM(BG_NX)], tc = 0.0;
+    int armed_saved[BG_DIM(BG_NI)], events = 0;
+    const char *why = "";
+    memcpy(x_saved, inst->x, sizeof x_saved);
+    memcpy(d_saved, inst->d, sizeof d_saved);
+    memcpy(armed_saved, inst->armed, sizeof armed_saved);
+    memcpy(entry_saved, inst->entry, sizeof entry_saved);
+    while (h - tc > BG_TIME_TOLERANCE(t, t + h)) {
+        double step = fmin(hi, h - tc), lo = 0.0, up;
+        int c;
+        memcpy(x0, inst->x, sizeof x0);
+        if (bg_advance_from(inst, x0, t + tc, step)) {
+            why = "the implicit integrator failed (Newton did not converge even with the inner step halved)";
+            goto fail;
+        }
+        c = bg_crossed(inst, fn);
+        if (c < 0) goto failed_eval;
+        if (!c) {
+            tc += step;
+            continue;
+        }
+        up = step;
+        while (up - lo > BG_EVENT_WIDTH) {
+            double mid = 0.5 * (lo + up);
+            if (!(mid > lo && mid < up)) break;
+            if (bg_advance_from(inst, x0, t + tc, mid)) {
+                why = "the implicit integrator failed while locating a contact event";
+                goto fail;
+            }
+            c = bg_crossed(inst, fn);
+            if (c < 0) goto failed_eval;
+            if (c) up = mid;
+            else lo = mid;
+        }
+        if (bg_advance_from(inst, x0, t + tc, up)) {
+            why = "the implicit integrator failed at a located contact event";
+            goto fail;
+        }
+        {
+            int changed;
+            if (bg_switch_modes(inst, fn, &changed) != BG_OK) goto failed_eval;
+        }
+        tc += up;
+        if (++events > BG_MAX_EVENTS) {
+            why = "more than BG_MAX_EVENTS contact mode switches in one step";
+            goto fail;
+        }
+    }
+    return BG_OK;
+failed_eval:
+    why = "the contact indicators or the mode switch could not be evaluated";
+fail:
+    memcpy(inst->x, x_saved, sizeof inst->x); /* Discard: the instance as it was */
+    memcpy(inst->d, d_saved, sizeof inst->d);
+    memcpy(inst->armed, armed_saved, sizeof inst->armed);
+    memcpy(inst->entry, entry_saved, sizeof inst->entry);
+    inst->time = t;
+    inst->dirty = 1;
+    bg_log(inst, BG_DISCARD, 0, "%s: %s near t = %.9g s; step from %.17g rejected", fn, why, t + tc, t);
+    return BG_DISCARD;
+}
+#endif
+
 static bg_status bg_do_step(bg_instance *inst, const char *fn, double t, double h) {
     double x_saved[BG_DIM(BG_NX)], hi;
     long n, k;
@@ -496,6 +715,10 @@ static bg_status bg_do_step(bg_instance *inst, const char *fn, double t, double 
     if (n < 1) n = 1;
     hi = h / (double)n;
     memcpy(x_saved, inst->x, sizeof inst->x);
+#if BG_HAS_MODES
+    if (bg_mode_steps(inst, fn, t, h, hi) != BG_OK) return BG_DISCARD;
+    (void)k;
+#else
     for (k = 0; k < n; k++) {
         if (bg_advance(inst, hi, 0)) {
             memcpy(inst->x, x_saved, sizeof inst->x); /* Discard: the instance as it was */
@@ -507,6 +730,7 @@ static bg_status bg_do_step(bg_instance *inst, const char *fn, double t, double 
             return BG_DISCARD;
         }
     }
+#endif
     inst->time = t + h;
     inst->dirty = 1;
     bg_watch_contact(inst, fn);
