@@ -273,10 +273,9 @@ class PlantSlave(Slave):
         if not self._z_current:
             self.z = self._consistent_z()
         try:
-            self.x, self.z, start = self.modes.initial(self.x, self.z, self._full_p())
+            self.x, self.z, _ = self.modes.initial(self.x, self.z, self._full_p())
         except ModelError as err:
             raise CosimError(str(err)) from None
-        self.modes_at_start = start
         self._modes_chosen, self._z_current = True, True
 
     def set(self, values: Mapping[str, float]):

@@ -110,8 +110,9 @@ def test_ode_form_is_the_dae(problem, monolithic):
     p_rest = [k for k in range(len(flat.p_names)) if k not in p_in]
     A = ca.Function("A", [flat.x, flat.p], [ca.jacobian(flat.alg, flat.z),
                                             ca.substitute(flat.alg, flat.z, ca.DM.zeros(flat.z.numel()))])
-    cont = [flat.x_names.index(v.name) for v in m.states]     # the discrete tipK.separated held at 0
-    assert len(cont) == 16
+    cont = [flat.x_names.index(v.name) for v in m.states]     # the discrete states d (held: rolling tips)
+    disc = [flat.x_names.index(v.name) for v in m.discretes]
+    assert len(cont) == 16 and sorted(cont + disc) == list(range(flat.x.numel()))
     rng = np.random.default_rng(7)
     worst = 0.0
     for k in range(0, len(monolithic.time), 50):
@@ -125,7 +126,7 @@ def test_ode_form_is_the_dae(problem, monolithic):
             z = np.linalg.solve(a, -b.ravel())
             f = np.array(flat.consistency(xs, z, p)[2]).ravel()
             f = f[cont]
-            F = np.array(m.rhs(xs[cont], u, m.p0)).ravel()
+            F = np.array(m.rhs(xs[cont], u, m.p0, xs[disc])).ravel()
             worst = max(worst, np.max(np.abs(F - f)) / np.max(np.abs(f)))
     assert worst < 1.5e-9, worst        # measured 3.5e-10 (cond(dg/dz) ~ 4e5; 7e-9 unequilibrated)
 
