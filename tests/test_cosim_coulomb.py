@@ -106,8 +106,8 @@ def test_zero_order_hold_switches_like_the_monolithic_run(runs, monolithic):
     dt = [_time_errors(runs("zoh", h), monolithic) for h in ZOH_STEPS]
     worst = [float(d.max()) for d in dt]
     assert worst[0] > worst[1] > worst[2], worst
-    # a switch under the hold is off by the step's torque error: within 3 steps (measured 1.8 h at
-    # the 26.8 ms stick -> slip, the others within 0.6 h)
+    # a switch under the hold is off by the step's torque error: within 3 steps (measured 1.8 h and
+    # 1.4 h at the second slip episode's ends, 26.8 and 31.8 ms; the others within 0.6 h)
     assert worst[-1] < 3 * ZOH_STEPS[-1], worst
     r = runs("zoh", ZOH_STEPS[-1])
     for e in r.events:
@@ -143,7 +143,7 @@ def test_jacobian_coupling_locates_the_switches_inside_the_steps(runs, monolithi
     assert errors[0] > 3 * errors[1] > 9 * errors[2], errors
     assert errors[-1] < 1e-5, errors
     # the torque is continuous across the communication points: the crossings are located where the
-    # co-simulated states cross, within the state error's share of time (measured 5.7e-7 s at 1 ms)
+    # co-simulated states cross, within the state error's share of time (measured 6.8e-7 s at 1 ms)
     assert float(_time_errors(runs("jacobian", JACOBIAN_STEPS[-1]), monolithic).max()) < 1e-5
 
 
