@@ -4,8 +4,9 @@ from __future__ import annotations
 import casadi as ca
 
 from .component import Component
-from .contact import (_GRIP, CONTACTS, LAWS, MODE_CODES, ContactModes, check_contact, check_law, normal_force,
-                      stored_energy)
+from .contact import (_GRIP, _SLIDING, _ZERO, CONTACTS, LAWS, MODE_CODES, ContactModes, check_contact, check_law,
+                      normal_force, stored_energy)
+from .errors import ModelError
 from .frames import moment, omega, r_X, r_Y
 from .parameters import non_negative, positive
 from .ports import Frame2D
@@ -154,3 +155,61 @@ class SoftTip(ContactModes, Component):
     def _direction(self, ctx):
         sdir = ctx.discrete("slip_dir")
         return None if sdir == 0 else (sdir,)
+
+    # -- ContactModes' rules as expressions: the plant FMU's discrete-state update, in generated C
+    # (fmu/plant.py; the 2-D tip's: slip_dir = +-1). They mirror initial_modes / switch
+    # (tests/test_plant_fmu_coulomb.py checks them equal to Hybrid.initial / Hybrid.switch).
+    def _rule_keys(self) -> tuple[str, ...]:
+        return ("separated", "off_face", "edge_energy") + (("slip_dir",) if self.contact == "coulomb" else ())
+
+    def _select(self, cond, a: dict, b: dict) -> dict:
+        return {k: ca.if_else(cond, a[k], b[k]) for k in a}
+
+    def _full(self, ctx, assign: dict) -> dict:
+        """Every discrete state (and edge_energy) of the rule: assigned, else as now."""
+        return {k: ca.SX(assign[k]) if k in assign else ctx.discrete(k) for k in self._rule_keys()}
+
+    def _tangential_expr(self, ctx) -> dict:
+        if self.contact == "rolling":
+            return self._full(ctx, {"separated": 0})
+        stick = ctx.trial({"separated": 0, "slip_dir": 0})
+        lam, f = stick.value("lambda"), stick.value("f")
+        holds = ca.fabs(lam) <= ctx.param("mu_s") * f + _GRIP
+        return self._full(ctx, {"separated": 0, "slip_dir": ca.if_else(holds, 0, ca.if_else(lam > 0, -1, 1))})
+
+    def _touch_expr(self, ctx) -> dict:
+        """Touching (again / at the start): slide if the velocities slide, else _tangential."""
+        rest = self._tangential_expr(ctx)
+        if self.contact != "coulomb":
+            return rest
+        v = ctx.trial({"separated": 0, "slip_dir": 0}).value("slip")
+        slide = self._full(ctx, {"separated": 0, "slip_dir": ca.if_else(v > 0, 1, -1)})
+        return self._select(ca.fabs(v) > _SLIDING, slide, rest)
+
+    def _off_expr(self, ctx) -> dict:
+        free = {"separated": 1, "slip_dir": 0} if self.contact == "coulomb" else {"separated": 1}
+        return self._full(ctx, {**free, "off_face": 1, "edge_energy": ctx.value("elastic_energy")})
+
+    def switch_expr(self, event, ctx) -> dict:
+        """`switch` as expressions of a symbolic context (fmu/plant.py): discrete state (and
+        edge_energy) -> its value after the crossing of `event`, without the reasons."""
+        free = self._full(ctx, {"separated": 1, "slip_dir": 0} if self.contact == "coulomb" else {"separated": 1})
+        if event.startswith("edge"):
+            return self._off_expr(ctx)
+        if event == "contact":
+            again = self._touch_expr(ctx)
+            if self._edged:
+                again = self._select(ctx.value("edge_margin") < 0, self._off_expr(ctx), again)
+            return self._select(ctx.discrete("separated") < 0.5, free, again)
+        if event == "friction":
+            lam = ctx.value("lambda")
+            start = self._full(ctx, {"separated": 0, "slip_dir": ca.if_else(lam > 0, -1, 1)})
+            return self._select(ctx.discrete("slip_dir") == 0, start, self._tangential_expr(ctx))
+        raise ModelError(f"component '{self.name}': unknown event {event!r}")
+
+    def initial_expr(self, ctx) -> dict:
+        """`initial_modes` as expressions (a contact starting off its face is refused at export)."""
+        dx, dxd = ctx.value("dx"), ctx.value("dxd")
+        free = self._full(ctx, {"separated": 1, "slip_dir": 0} if self.contact == "coulomb" else {"separated": 1})
+        opening = ca.logic_or(dx < -_ZERO, ca.logic_and(dx <= _ZERO, dxd < 0))
+        return self._select(opening, free, self._touch_expr(ctx))

@@ -55,7 +55,7 @@ class PlantOde:
     Discrete states d (a tip's separated, off_face, slip_dir) are arguments of every function:
     held at their start values with rolling tips (the plant of the contact modes of t = 0); a
     plant whose tips switch modes (contact: coulomb) switches them with `modes` at a crossing
-    (the rules of components/contact.py ContactModes, as expressions: generated C) and chooses them
+    (SoftTip.switch_expr: ContactModes' rules as expressions, generated C) and chooses them
     with `initial` when initialisation ends.
     """
 
@@ -135,6 +135,12 @@ def plant_ode(problem: Problem, model_name: str = "BlindGraspPlant") -> PlantOde
         raise FmuExportError(f"{problem.source}: the plant without the controller does not flatten: {err}") \
             from None
     switching = [c.name for c in flat.components.values() if getattr(c, "frequent_events", False)]
+    no_rules = [f"{n} ({flat.components[n].type_name})" for n in switching
+                if not hasattr(flat.components[n], "switch_expr")]
+    if no_rules:       # the rules in generated C are the 2-D tip's (slip_dir = +-1)
+        raise FmuExportError(f"{problem.source}: the plant FMU switches the contact modes of 2-D coulomb tips "
+                             f"(SoftTip) only; {', '.join(no_rules)} switch(es) modes it has no rules in C for: "
+                             "co-simulate with the IDAS plant slave (cosim.PlantSlave)")
     x0, _, p = consistent_state(flat, np.array(flat.p_values, dtype=float), problem.initial)
     xdot, z = eliminate_algebraic(flat, problem.source, scale=(x0, p))
     # discrete states (a tip's separated, off_face, slip_dir): the FMU's discrete states d, switched
@@ -228,7 +234,7 @@ def plant_ode(problem: Problem, model_name: str = "BlindGraspPlant") -> PlantOde
 
 
 class _SymbolicModes:
-    """The contact modes' rules (ContactModes.switch_expr / initial_expr) see the plant ODE's
+    """The contact modes' rules (SoftTip.switch_expr / initial_expr) see the plant ODE's
     (x, u, p, d) through this: a component's observed values with trial discrete states."""
 
     def __init__(self, flat, in_xup, d_pos, x_pos, xc, d, p_full):

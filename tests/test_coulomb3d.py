@@ -312,14 +312,17 @@ def test_mu_k_above_mu_s_set_in_p_is_refused_at_the_start():
         prepared.simulate(p)
 
 
-def test_cosimulation_and_the_plant_fmu_refuse_3d_coulomb(tmp_path):
-    """Both hold the contact modes of t = 0: a 3-D Coulomb tip would silently roll there."""
+def test_the_plant_fmu_refuses_3d_coulomb_and_the_plant_slave_switches_it(tmp_path):
+    """The plant FMU's mode rules in generated C are the 2-D tip's (slip_dir = +-1): a 3-D Coulomb
+    tip is refused, naming it. The co-simulation's plant slave switches its modes inside its steps
+    (cosim/plant_modes.py, on IDA; the LIMEX step locates no events and refuses it)."""
     from blindgrasp.cosim import CosimError, PlantSlave
     from blindgrasp.fmu import FmuExportError
     from blindgrasp.fmu.plant_export import export_plant
-    problem = Scenario.load(SCENARIOS / "paper_3d_coulomb.yaml").problem()
-    with pytest.raises(CosimError, match="tip1, tip2 switch.*contact: coulomb"):
-        PlantSlave(problem)
-    with pytest.raises(FmuExportError, match="rolling contacts only; tip1, tip2 switch"):
+    problem = Scenario.load(SCENARIOS / "paper_3d_coulomb.yaml", ["solver.jit=false"]).problem()
+    assert PlantSlave(problem).modes.hybrid.components == ["tip1", "tip2"]
+    with pytest.raises(CosimError, match="method 'limex' runs rolling contacts only; tip1, tip2 switch"):
+        PlantSlave(problem, method="limex")
+    with pytest.raises(FmuExportError, match=r"2-D coulomb tips \(SoftTip\) only; tip1 \(SoftTip3D\), tip2"):
         export_plant(problem, tmp_path / "p.fmu", 2, "me")
     assert not (tmp_path / "p.fmu").exists()

@@ -3,7 +3,7 @@
 paper_2d_friction with mu_s = mu_k = 0.8 over 40 ms (six switches: tests/test_cosim_coulomb.py).
 The FMU's discrete states d (tipK.separated, off_face, slip_dir) enter every generated function;
 its event indicators are every zero crossing of the tips; the next d after a crossing and the
-modes at the start are generated C from the rules of components/contact.py (switch_expr,
+modes at the start are generated C from the rules of components/soft_tip.py (switch_expr,
 initial_expr). ME: fmi2NewDiscreteStates / fmi3UpdateDiscreteStates switch where fmpy's CVode
 located a crossing; CS: the FMU bisects the crossing inside its SDIRK2 inner step.
 
@@ -204,3 +204,4 @@ def test_sources_with_modes_compile_strictly(scenario, tmp_path):
     strict = ("-O0", "-Wall", "-Wextra", "-Wpedantic", "-Werror")
     for v, kind in ((2, "cs"), (3, "me")):
         export_plant(scenario.problem(), tmp_path / f"p{v}{kind}.fmu", v, kind, cflags=strict)
+
