@@ -19,7 +19,7 @@ demo: $(STAMP)
 # share a module fixture, the 400 s paper_3d's) on one worker, in tests/conftest.py's order: slow first
 TEST_WORKERS ?= logical
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup --no-loadscope-reorder
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup --no-loadscope-reorder --durations=15
 
 bench: $(STAMP)
 	$(BIN)/python -m blindgrasp.bench
