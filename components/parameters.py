@@ -34,11 +34,21 @@ class Parameter:
     symbol: ca.SX = field(repr=False)
     describes: str | None = None    # full name of the plant parameter this one is knowledge of
     binding: str | None = None      # = describes when bound (shares the plant's value and symbol)
+    check: tuple = field(default=finite, repr=False, compare=False)   # (ok(v), what is expected)
 
     def bind(self, target: "Parameter"):
         """Share target's value (and, in the flattened DAE, its symbol)."""
         self.describes = self.binding = target.name
         self.value = target.value
+
+    def validate(self, v: float):
+        """ModelError naming this parameter unless v is finite and what its check expects (the same
+        message wherever a value enters: the component's constructor, a scenario, simulate(p))."""
+        ok, expected = self.check
+        if not math.isfinite(v) or not ok(v):
+            component, _, label = self.name.partition(".")
+            raise ModelError(f"component '{component}': parameter '{label}' = {v!r} [{self.unit}] "
+                             f"is not physical: expected {expected} ({self.description})")
 
     def __repr__(self):
         bound = f" = {self.binding}" if self.binding else ""
@@ -53,11 +63,9 @@ def declare(component: str, name: str, value, unit: str, description: str,
     params = []
     for k, v in enumerate(values):
         label = f"{name}[{k + 1}]" if size is not None else name
-        if not math.isfinite(v) or not ok(v):
-            raise ModelError(f"component '{component}': parameter '{label}' = {v!r} [{unit}] "
-                             f"is not physical: expected {expected} ({description})")
         params.append(Parameter(f"{component}.{label}", float(v), unit, description,
-                                ca.SX.sym(f"{component}.{label}")))
+                                ca.SX.sym(f"{component}.{label}"), check=check))
+        params[-1].validate(v)
     return params
 
 

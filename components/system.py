@@ -172,7 +172,19 @@ class FlatSystem:
                 if name in captured or any(c.startswith(f"{name}[") for c in captured):
                     raise ModelError(f"parameter '{name}' is captured from the initial state at t = 0 "
                                      "(eqs. 19-20); set the initial state instead")
-        return bnd.p_vector(self.p_names, self.p_values, given, self.bindings)
+        p = bnd.p_vector(self.p_names, self.p_values, given, self.bindings)
+        if given is not None:
+            for k, par in self._checked_parameters:
+                par.validate(float(p[k]))
+        return p
+
+    @functools.cached_property
+    def _checked_parameters(self) -> list:
+        """(index in p, Parameter) of every declared parameter that p holds but the captured ones
+        (set from the initial state): what a given p is checked against."""
+        params = bnd.all_parameters(self.components)
+        captured = {k for idx, _ in self.captures for k in idx}
+        return [(k, params[n]) for k, n in enumerate(self.p_names) if n in params and k not in captured]
 
     def mismatches(self, p=None) -> list[dict]:
         """Own-valued knowledge differing from the plant, judged with the values in p (default p_values)."""

@@ -1,6 +1,7 @@
 """The Python side: short reprs, docstrings on the public API, parameters by name, and the
 YAML <-> Python round trip (a system written out as a scenario file flattens to the same DAE)."""
 import inspect
+import re
 
 import casadi as ca
 import numpy as np
@@ -9,8 +10,9 @@ import yaml
 
 import blindgrasp.components as components
 import blindgrasp.solver as solver
+from blindgrasp.components.errors import ModelError
 from blindgrasp.components.system import FlatSystem
-from blindgrasp.scenario import Scenario
+from blindgrasp.scenario import Scenario, ScenarioError
 
 
 def test_reprs_are_short(paper_2d):
@@ -63,6 +65,28 @@ def test_parameters_by_name_equal_the_full_vector(paper_2d):
     by_name = prepared.flat.p_vector({"tip2.k": 2.0e5, "finger1.lengths": [0.065, 0.039, 0.030]})
     np.testing.assert_array_equal(by_vector, by_name)
     assert np.array_equal(prepared.flat.p_vector(None), np.array(prepared.flat.p_values), equal_nan=True)
+
+
+@pytest.mark.parametrize("given, message", [
+    ({"object.M": -0.04}, "component 'object': parameter 'M' = -0.04 [kg] is not physical: expected > 0"),
+    ({"object.M": float("nan")}, "component 'object': parameter 'M' = nan [kg] is not physical"),
+    ({"tip1.c": -5}, "component 'tip1': parameter 'c' = -5.0 [N.s/m2] is not physical: expected >= 0"),
+    ({"finger1.lengths": [0.065, -0.039, 0.026]}, "component 'finger1': parameter 'lengths[2]' = -0.039 [m]"),
+])
+def test_simulate_checks_its_parameters_as_a_scenario_does(paper_2d, scenario_dir, given, message):
+    """simulate(p) refuses what the component (and so a scenario file or --set) refuses, naming the
+    parameter and what it expects, before anything runs (no 'contact lost' for a negative mass)."""
+    prepared, _ = paper_2d
+    with pytest.raises(ModelError, match=re.escape(message)):
+        prepared.simulate(given)
+    p = prepared.flat.p_vector()                       # the full vector: the same check
+    name, value = next(iter(given.items()))
+    if not isinstance(value, list):
+        p[prepared.flat.p_names.index(name)] = value
+        with pytest.raises(ModelError, match=re.escape(message)):
+            prepared.simulate(p)
+        with pytest.raises(ScenarioError, match=re.escape(message)):     # building the system checks it
+            Scenario.load(scenario_dir / "paper_2d.yaml", [f"components.{name}={value}"]).problem().build()
 
 
 def assert_same_dae(a: FlatSystem, b: FlatSystem):
