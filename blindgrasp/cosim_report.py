@@ -102,6 +102,9 @@ def setup(scenario: Scenario, step=None, algorithm=None, coupling=None, fmi=None
     algorithm = algorithm or sec.algorithm
     coupling = coupling or sec.coupling
     problem = scenario.problem()
+    if not (step > 0 and step <= problem.stop_time):
+        raise ScenarioError(f"{scenario.where('cosimulation', 'step')}: communication step h = {step:g} s: "
+                            f"expected 0 < h <= the horizon (simulation.stop_time = {problem.stop_time:g} s)")
     slaves, plant, ctrl = [], None, None
     # the LIMEX step locates no events: a plant whose contact modes switch (coulomb tips) steps on IDA
     switching = any(c.frequent_events for c in problem.build().components.values())

@@ -198,6 +198,11 @@ def test_bad_slaves_and_connections_found_before_the_run(tmp_path, scenario_dir,
         sc = Scenario.load(_scenario(scenario_dir, tmp_path, section))
         with pytest.raises(ScenarioError, match=message):
             setup(sc)
+    sc = Scenario.load(scenario_dir / "paper_2d.yaml")
+    for h in (10.0, 0.0, -1e-3):                  # a step past the horizon is bad input, not a solver failure
+        with pytest.raises(ScenarioError, match=rf"cosimulation\.step: communication step h = {h:g} s: "
+                                                r"expected 0 < h <= the horizon \(simulation\.stop_time = 6 s\)"):
+            setup(sc, step=h)
 
 
 def test_bad_section_through_the_cli_is_one_line(tmp_path, scenario_dir):
