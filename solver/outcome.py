@@ -149,6 +149,8 @@ def _contact(result, tips, settings):
         if low.size and (lost_at is None or t[low[0]] < lost_at):
             lost_at, lost_tip = float(t[low[0]]), tip
             why = f"its normal force fell to {f[low[0]]:.3g} N"
+            if settings.min_normal_force > 0 and f[low[0]] > 0:     # still pressing: a judgement, not a loss
+                why = f"{why}, below judgement.min_normal_force = {settings.min_normal_force:g} N"
     for ev in getattr(result, "events", None) or []:           # hybrid contact modes, when present
         if ev.get("after") == "separated" and (lost_at is None or ev["time"] < lost_at):
             lost_at, lost_tip, why = float(ev["time"]), ev.get("component"), ev.get("why") or "it separated"
@@ -225,6 +227,9 @@ def judge(result, settings: JudgementSettings | None = None) -> dict:
         head, _, detail = lost_why.partition(": ")
         if head.endswith("off the face"):        # an edge event (components/contact.py): say so first
             reason = f"{lost_tip} {head} at t = {lost_at:.4g} s ({detail.split(';')[0]}): the grip did not hold."
+        elif "below judgement.min_normal_force" in lost_why:
+            reason = (f"{lost_tip}'s normal force fell below min_normal_force at t = {lost_at:.4g} s ({lost_why}): "
+                      "the grip is judged too weak.")
         else:
             reason = (f"{lost_tip} lost contact with the object at t = {lost_at:.4g} s ({lost_why}): "
                       "the grip did not hold.")

@@ -69,6 +69,15 @@ def test_heavy_object_loses_contact_with_the_time(tmp_path, scenario_dir):
     assert f"t = {s['contact_lost_at']:.4g} s" in s["reason"] and "tip2" in s["reason"]
 
 
+def test_a_raised_min_normal_force_is_a_judgement_not_a_separation(tmp_path, scenario_dir):
+    """paper_2d's tip 1 presses with 0.492 N at its least: above a min_normal_force of 0.6 N it still
+    touches, so the reason says the force fell below the threshold, not that contact was lost."""
+    p, s = run_cli(scenario_dir, tmp_path, "judgement.min_normal_force=0.6", "simulation.stop_time=0.1")
+    assert p.returncode == 3 and s["outcome"] == "contact_lost" and s["contact_lost_tip"] == "tip1"
+    assert s["reason"].startswith("tip1's normal force fell below min_normal_force at t = ")
+    assert "below judgement.min_normal_force = 0.6 N" in s["reason"] and "lost contact" not in s["reason"]
+
+
 def test_solver_failure_writes_results_and_says_when(tmp_path, scenario_dir):
     p, s = run_cli(scenario_dir, tmp_path, "solver.max_num_steps=30")     # IDAS gives up in the first interval
     assert p.returncode == 4, p.stdout + p.stderr
