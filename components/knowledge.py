@@ -54,6 +54,9 @@ class GraspController(Component):
                 got = f"'{f.name}' ({f.type_name})" if isinstance(f, Component) else repr(f)
                 raise ModelError(f"{where}: 'fingers' must be two {self.finger_type} components (the "
                                  f"objects in Python, their names in a scenario), got {got}")
+        if fingers[0] is fingers[1] or fingers[0].name == fingers[1].name:
+            raise ModelError(f"{where}: 'fingers' lists '{fingers[0].name}' twice: the law needs two "
+                             f"different fingers (finger 1 and finger 2 of the grasp)")
         self.finger_names = [f.name for f in fingers]
 
     def _radii(self, radii):

@@ -199,6 +199,8 @@ EXPECTED = {
                                 "expected letters, digits and '_'"],
     "controller_one_finger.yaml": ["controller_one_finger.yaml:4: components.controller",
                                    "needs exactly 2 fingers, got 1"],
+    "controller_same_finger_twice.yaml": ["controller_same_finger_twice.yaml:4: components.controller",
+                                          "'fingers' lists 'finger1' twice"],
     "controller_unknown_finger.yaml": ["controller_unknown_finger.yaml:4: components.controller",
                                        "refers to unknown component 'finger3'"],
     "duplicate_connection.yaml": ["duplicate_connection.yaml:12: connections[9]", "connection [tip1.frame_b, "
