@@ -7,10 +7,12 @@ the chain geometry, y down), each tip's hemisphere flattened where it presses in
 from __future__ import annotations
 
 import shutil
+import warnings
 from pathlib import Path
 
 import numpy as np
 
+from blindgrasp.errors import ScenarioWarning
 from blindgrasp.solver import Prepared, Result
 from blindgrasp.solver.files import atomic_path
 
@@ -143,6 +145,8 @@ def write_frames(shots, path: Path, fps: int) -> Path:
     path = Path(path)
     if path.suffix == ".mp4" and shutil.which("ffmpeg") is None:
         path = path.with_suffix(".gif")
+        warnings.warn(f"--animate mp4 needs ffmpeg, which is not on PATH: wrote {path.name} (a GIF) instead",
+                      ScenarioWarning, stacklevel=2)
     with atomic_path(path) as tmp:
         (_mp4 if path.suffix == ".mp4" else _gif)(shots, tmp, fps)
     return path

@@ -105,6 +105,16 @@ def test_animation_has_frames_that_move(tmp_path, short_run):
     assert ImageChops.difference(first, last).getbbox() is not None     # the pinch moved
 
 
+def test_mp4_without_ffmpeg_says_it_wrote_a_gif(tmp_path, short_run, monkeypatch):
+    from blindgrasp.animation import animate
+    from blindgrasp.errors import ScenarioWarning
+    _, prepared, result = short_run
+    monkeypatch.setenv("PATH", str(tmp_path))              # no ffmpeg on it
+    with pytest.warns(ScenarioWarning, match=r"--animate mp4 needs ffmpeg, which is not on PATH: wrote pinch\.gif"):
+        path = animate(prepared, result, tmp_path / "pinch.mp4", frames=2)
+    assert path.name == "pinch.gif" and path.read_bytes()[:6] == b"GIF89a"
+
+
 def test_progress_reaches_the_horizon(short_run):
     _, prepared, _ = short_run
     seen = []
