@@ -85,7 +85,9 @@ def run(path, overrides, out, plots=False, animate=False, progress=False):
 
 def write_outputs(prepared, scenario, result, out: Path, plots=False, animate=False):
     """results.csv (+ units), scenario.yaml, figures as asked, then summary.json (last, so that it
-    records what was written and how long it took)."""
+    records what was written and how long it took). The files an earlier run listed in its summary
+    that this one does not write (its figures, say) are removed: the folder holds one run."""
+    earlier = _earlier_files(out)
     written = [result.to_csv(out / "results.csv")]
     from blindgrasp.solver.table import units_path
     written.append(units_path(written[0]))
@@ -116,10 +118,24 @@ def write_outputs(prepared, scenario, result, out: Path, plots=False, animate=Fa
     result.stats["write_time"] = result.stats.get("write_time", 0.0) + _time.perf_counter() - t0
     summary = result.summary()
     summary["files"] = [p.name for p in written] + ["summary.json"]
+    stale = [n for n in earlier if n not in summary["files"] and (out / n).is_file()]
+    for name in stale:
+        (out / name).unlink()
+    if stale:
+        summary["removed"] = stale                # the earlier run's, not this one's
     if figures_error:
         summary["figures_error"] = figures_error
     written.append(write_text(out / "summary.json", json.dumps(summary, indent=1) + "\n"))
     return summary, written
+
+
+def _earlier_files(out: Path) -> list[str]:
+    """The plain file names the summary.json already in `out` lists (none if it is absent or unreadable)."""
+    try:
+        files = json.loads((out / "summary.json").read_text()).get("files", [])
+    except (OSError, ValueError, AttributeError):
+        return []
+    return [n for n in files if isinstance(n, str) and n == Path(n).name and n not in ("", ".", "..")]
 
 
 def _steps(s: dict) -> str:

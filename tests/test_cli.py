@@ -33,6 +33,13 @@ def test_run_writes_results_and_fig4(tmp_path, scenario_dir):
     assert np.all(np.diff(cols["W"]) <= 1e-12)
     png = (out / "fig4.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 50_000
+    # the same folder again, without --plots: the earlier run's figures go, the folder holds one run
+    (out / "notes.txt").write_text("mine")
+    p = subprocess.run([sys.executable, "-m", "blindgrasp.cli", "run", str(scenario_dir / "paper_2d.yaml"),
+                        "-o", str(out), "--set", "simulation.stop_time=0.1"], capture_output=True, text=True)
+    summary = json.loads((out / "summary.json").read_text())
+    assert p.returncode == 1 and summary["removed"] == ["fig4.png", "joints.png"], p.stderr
+    assert sorted(f.name for f in out.iterdir()) == sorted(summary["files"] + ["notes.txt"])   # not the run's: kept
 
 
 def test_fig4_panels_have_symbol_and_unit():
