@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench bench-run clean
+.PHONY: demo test bench bench-anchor bench-run clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -19,10 +19,13 @@ demo: $(STAMP)
 # share a module fixture, the 400 s paper_3d's) on one worker, in tests/conftest.py's order: slow first
 TEST_WORKERS ?= logical
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup --no-loadscope-reorder
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup --no-loadscope-reorder --durations=15
 
 bench: $(STAMP)
 	$(BIN)/python -m blindgrasp.bench
+
+bench-anchor: $(STAMP)  # paper_2d: the project's integration vs the hand-derived DAE, rtol 1e-10 and 1e-6
+	$(BIN)/python -m blindgrasp.bench_anchor
 
 bench-run: $(STAMP)    # whole `blindgrasp run`: cold cache, warm cache, jit=false
 	$(BIN)/python -m blindgrasp.bench_run

@@ -4,7 +4,8 @@ from __future__ import annotations
 import casadi as ca
 
 from .component import Component
-from .contact import _GRIP, CONTACTS, LAWS, MODE_CODES, ContactModes, check_law, normal_force, stored_energy
+from .contact import (_GRIP, _SLIDING, _ZERO, CONTACTS, LAWS, MODE_CODES, ContactModes, check_contact, check_law,
+                      normal_force, stored_energy)
 from .errors import ModelError
 from .frames import moment, omega, r_X, r_Y
 from .parameters import non_negative, positive
@@ -66,13 +67,7 @@ class SoftTip(ContactModes, Component):
         super().__init__(name)
         where = f"component '{name}' (SoftTip)"
         check_law(where, law)
-        if contact not in CONTACTS:
-            raise ModelError(f"{where}: parameter 'contact' = {contact!r}: expected one of {', '.join(CONTACTS)}")
-        if contact == "rolling" and (mu_s is not None or mu_k is not None):
-            raise ModelError(f"{where}: parameters 'mu_s', 'mu_k' apply to contact: coulomb only "
-                             "(rolling is the paper's no-slip contact)")
-        if contact == "coulomb" and mu_s is None:
-            raise ModelError(f"{where}: contact: coulomb needs parameter 'mu_s' (static friction coefficient)")
+        check_contact(where, contact, mu_s, mu_k)
         self.law, self.contact = law, contact
         expo, k_unit = LAWS[law]
         # parameters
@@ -82,10 +77,7 @@ class SoftTip(ContactModes, Component):
         alpha = self.parameter("alpha", alpha, "1/s", "Baumgarte gain of the rolling constraint",
                                non_negative)
         if contact == "coulomb":
-            mu_k = mu_s if mu_k is None else mu_k
-            mu_s = self.parameter("mu_s", mu_s, "1", "static friction coefficient", non_negative)
-            mu_k = self.parameter("mu_k", mu_k, "1", "kinetic friction coefficient (<= mu_s)", non_negative)
-            self.check_friction(self.value("mu_s"), self.value("mu_k"))
+            mu_s, mu_k = self.friction_parameters(mu_s, mu_k)
         # ports
         a = self.port(Frame2D, "frame_a", description="tip hemisphere centre (finger side)")
         b = self.port(Frame2D, "frame_b", description="surface frame, X axis = outward normal")
@@ -152,3 +144,72 @@ class SoftTip(ContactModes, Component):
             stick_margin = mu_s * f + _GRIP - ca.fabs(lam)
             self.zero_crossing("friction", (1 - sep) * (sticking * stick_margin + sdir ** 2 * sdir * slip) + sep,
                                "|lambda| reaches mu_s f (stick -> slip), or the slip velocity reaches 0")
+
+    # ContactModes' tangent plane is the line along t here: a slip's direction is slip_dir = +-1
+    def _tangent(self, ctx, key):
+        return (ctx.value(key),)
+
+    def _modes(self, direction):
+        return {"slip_dir": 0 if direction is None else direction[0]}
+
+    def _direction(self, ctx):
+        sdir = ctx.discrete("slip_dir")
+        return None if sdir == 0 else (sdir,)
+
+    # -- ContactModes' rules as expressions: the plant FMU's discrete-state update, in generated C
+    # (fmu/plant.py; the 2-D tip's: slip_dir = +-1). They mirror initial_modes / switch
+    # (tests/test_plant_fmu_coulomb.py checks them equal to Hybrid.initial / Hybrid.switch).
+    def _rule_keys(self) -> tuple[str, ...]:
+        return ("separated", "off_face", "edge_energy") + (("slip_dir",) if self.contact == "coulomb" else ())
+
+    def _select(self, cond, a: dict, b: dict) -> dict:
+        return {k: ca.if_else(cond, a[k], b[k]) for k in a}
+
+    def _full(self, ctx, assign: dict) -> dict:
+        """Every discrete state (and edge_energy) of the rule: assigned, else as now."""
+        return {k: ca.SX(assign[k]) if k in assign else ctx.discrete(k) for k in self._rule_keys()}
+
+    def _tangential_expr(self, ctx) -> dict:
+        if self.contact == "rolling":
+            return self._full(ctx, {"separated": 0})
+        stick = ctx.trial({"separated": 0, "slip_dir": 0})
+        lam, f = stick.value("lambda"), stick.value("f")
+        holds = ca.fabs(lam) <= ctx.param("mu_s") * f + _GRIP
+        return self._full(ctx, {"separated": 0, "slip_dir": ca.if_else(holds, 0, ca.if_else(lam > 0, -1, 1))})
+
+    def _touch_expr(self, ctx) -> dict:
+        """Touching (again / at the start): slide if the velocities slide, else _tangential."""
+        rest = self._tangential_expr(ctx)
+        if self.contact != "coulomb":
+            return rest
+        v = ctx.trial({"separated": 0, "slip_dir": 0}).value("slip")
+        slide = self._full(ctx, {"separated": 0, "slip_dir": ca.if_else(v > 0, 1, -1)})
+        return self._select(ca.fabs(v) > _SLIDING, slide, rest)
+
+    def _off_expr(self, ctx) -> dict:
+        free = {"separated": 1, "slip_dir": 0} if self.contact == "coulomb" else {"separated": 1}
+        return self._full(ctx, {**free, "off_face": 1, "edge_energy": ctx.value("elastic_energy")})
+
+    def switch_expr(self, event, ctx) -> dict:
+        """`switch` as expressions of a symbolic context (fmu/plant.py): discrete state (and
+        edge_energy) -> its value after the crossing of `event`, without the reasons."""
+        free = self._full(ctx, {"separated": 1, "slip_dir": 0} if self.contact == "coulomb" else {"separated": 1})
+        if event.startswith("edge"):
+            return self._off_expr(ctx)
+        if event == "contact":
+            again = self._touch_expr(ctx)
+            if self._edged:
+                again = self._select(ctx.value("edge_margin") < 0, self._off_expr(ctx), again)
+            return self._select(ctx.discrete("separated") < 0.5, free, again)
+        if event == "friction":
+            lam = ctx.value("lambda")
+            start = self._full(ctx, {"separated": 0, "slip_dir": ca.if_else(lam > 0, -1, 1)})
+            return self._select(ctx.discrete("slip_dir") == 0, start, self._tangential_expr(ctx))
+        raise ModelError(f"component '{self.name}': unknown event {event!r}")
+
+    def initial_expr(self, ctx) -> dict:
+        """`initial_modes` as expressions (a contact starting off its face is refused at export)."""
+        dx, dxd = ctx.value("dx"), ctx.value("dxd")
+        free = self._full(ctx, {"separated": 1, "slip_dir": 0} if self.contact == "coulomb" else {"separated": 1})
+        opening = ca.logic_or(dx < -_ZERO, ca.logic_and(dx <= _ZERO, dxd < 0))
+        return self._select(opening, free, self._touch_expr(ctx))
