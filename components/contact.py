@@ -101,6 +101,7 @@ class ContactModes:
 
     contact = "rolling"
     _edged = False        # on a face with edges (bind)
+    turn_speed = _SLIDING  # [m/s] at s . d = 0 a slip whose part across d is above this still slides
 
     def _face_states(self):
         """(off_face, edge_energy): the discrete states 'off the face for good' and the deformation
@@ -203,11 +204,11 @@ class ContactModes:
 
     def _turned(self, ctx, d):
         """At s . d = 0 in slip: the slip velocity if it has turned across d and still slides
-        (its component across d above _SLIDING), else None. Never in 2-D (there s is along d)."""
+        (its component across d above turn_speed), else None. Never in 2-D (there s is along d)."""
         v = self._tangent(ctx, "slip")
         along = sum(a * b for a, b in zip(v, d))
         across = [a - along * b for a, b in zip(v, d)]
-        return v if _norm(across) > _SLIDING else None
+        return v if _norm(across) > self.turn_speed else None
 
     def initial_modes(self, ctx):
         """Mode at t = 0: separated if dx < 0 (or 0 and opening); a coulomb tip slides if its initial
@@ -258,7 +259,7 @@ class ContactModes:
             v = self._turned(ctx, d)
             if v is not None:
                 return self._slip(_unit(v), f"the slip velocity {_shown(v)} m/s turned across the slip "
-                                            f"direction {_shown(d)}: slipping on along it")
+                                            f"direction {_shown(d)}: slipping on, d re-anchored along it")
             mode, why = self._tangential(ctx, "the slip velocity reached 0 with |lambda| <= mu_s f")
             return mode, why if why.startswith("the slip") else f"the slip velocity reached 0 but {why}"
         raise ModelError(f"component '{self.name}': unknown event {event!r}")

@@ -4,7 +4,7 @@ from __future__ import annotations
 import casadi as ca
 
 from .component import Component
-from .contact import _GRIP, LAWS, ContactModes, check_contact, check_law, normal_force, stored_energy
+from .contact import _GRIP, _SLIDING, LAWS, ContactModes, check_contact, check_law, normal_force, stored_energy
 from .errors import ModelError
 from .frames3d import flat, skew, unflat
 from .parameters import non_negative, positive
@@ -13,6 +13,7 @@ from .ports import Frame3D
 __all__ = ["SPINS", "SoftTip3D"]
 
 SPINS = ("viscous", "free", "locked")    # the first is the default
+_HEADING = 1e-7                 # [m/s] eps of the slip direction's guard (_heading)
 
 
 class SoftTip3D(ContactModes, Component):
@@ -52,17 +53,19 @@ class SoftTip3D(ContactModes, Component):
     contact: coulomb, the isotropic cone |lambda| <= mu_s f (docs/contact-modes.md, 3-D cone):
       stick  the rolling rows above while |lambda| <= mu_s f; when |lambda| reaches mu_s f the tip
              slips along d = -lambda/|lambda| (the direction the constraint force held it against);
-      slip   lambda = -mu_k f d with d the unit 2-vector slip_dir, held over the slip episode (set at
-             the switch: -lambda/|lambda| from stick, s/|s| when the tip touches down or starts
-             sliding); the episode ends when s . d reaches 0: at rest (|s| ~ 0) it sticks if the
-             cone holds, else slips along the new -lambda/|lambda|; still sliding across d, it slips
-             on along d = s/|s|. In planar motion (d = (+-1, 0)) this is SoftTip's coulomb exactly.
+      slip   lambda = -mu_k f s/|s|, against the current slip velocity (Coulomb's isotropic law, continuous
+             in time; guarded at |s| -> 0 by _heading). The unit 2-vector slip_dir d is only the event's
+             reference: set at the switch (-lambda/|lambda| from stick, s/|s| when the tip touches down or
+             starts sliding), the episode ends when s . d reaches 0: at rest (|s| ~ 0) it sticks if the
+             cone holds, else slips along the new -lambda/|lambda|; still sliding (s has turned 90 deg
+             from d) d is re-anchored to s/|s| (bookkeeping: the force does not change). In planar motion
+             (d = (+-1, 0), s along d) this is SoftTip's coulomb exactly.
 
     States:     separated [1] (discrete: 0 in contact, 1 free), off_face [1] (discrete: 1 once off the
                 face), edge_energy [J] (the deformation energy held when it left the face); coulomb only:
                 slipping [1] (discrete: 0 stick, 1 slip), slip_dir [1] (2, discrete, real-valued: d along
-                t_Y, t_Z while slipping, 0 sticking; set at the switches), slip_distance [m] (the integral
-                of s . d over the slip episodes), friction_work [J].
+                t_Y, t_Z while slipping, 0 sticking; set at the switches), slip_distance [m] (the path
+                slipped, the integral of |s| over the slip episodes), friction_work [J].
     Algebraic:  lambda [N] (2) tangential force on the finger along t_Y, t_Z; spin: locked only,
                 lambda_spin [N.m] the moment on the finger about n.
     Connectors: frame_a (Frame3D, to the finger tip frame: the hemisphere centre x_0),
@@ -76,6 +79,7 @@ class SoftTip3D(ContactModes, Component):
     """
 
     type_name = "SoftTip3D"
+    turn_speed = 100 * _HEADING   # at s . d = 0 slower slips are at rest: below it the guard holds d (_heading)
     structural = ("law", "contact", "spin")     # words, not numbers: they change the equations
 
     def __init__(self, name, r, k, c, alpha=50.0, law="paper", contact="rolling", spin="viscous", c_spin=None,
@@ -115,7 +119,7 @@ class SoftTip3D(ContactModes, Component):
             slipping = self.discrete("slipping", "1", "0 sticking, 1 slipping along slip_dir")
             d = self.discrete("slip_dir", "1", "unit slip direction along t_Y, t_Z while slipping (0 sticking)",
                               integral=False, size=2)
-            dist = self.state("slip_distance", 1, "m", "distance slipped along the slip directions")
+            dist = self.state("slip_distance", 1, "m", "path slipped (the integral of |s| in slip)")
             work = self.state("friction_work", 1, "J", "work dissipated by friction")
 
         # equations
@@ -134,7 +138,8 @@ class SoftTip3D(ContactModes, Component):
         if contact == "rolling":
             tangential = rolling
         else:
-            tangential = (1 - slipping) * rolling + slipping * (lam + mu_k * f * d)    # Coulomb in slip
+            heading = _heading(slip, d, slipping)
+            tangential = (1 - slipping) * rolling + slipping * (lam + mu_k * f * heading)   # Coulomb in slip
         self.equation((1 - sep) * tangential + sep * lam,
                       "tangential contact: rolling of the contact centre along t_Y, t_Z (eq. 51, CSM) / "
                       "Coulomb slip / free")
@@ -173,7 +178,7 @@ class SoftTip3D(ContactModes, Component):
             for key in ("slip_Y", "slip_Z"):
                 self.invariant(key, self.observed[f"{name}.{key}"], "the initial velocities must roll without slip")
         else:
-            self.der(dist, (1 - sep) * ca.dot(slip, d))          # d = 0 while sticking
+            self.der(dist, (1 - sep) * slipping * ca.dot(slip, heading))     # |s|: the path slipped
             self.der(work, (1 - sep) * friction_power)
         if spin == "locked":
             self.invariant("spin", spin_rate, "the initial angular velocities must not spin about the normal")
@@ -197,6 +202,26 @@ class SoftTip3D(ContactModes, Component):
         if ctx.discrete("slipping") == 0:
             return None
         return (ctx.value("slip_dir[1]"), ctx.value("slip_dir[2]"))
+
+
+def _heading(slip, d, slipping):
+    """The unit direction of Coulomb's kinetic friction -lambda/(mu_k f) in slip: s/|s| along the current
+    slip velocity s, guarded as (s + eps d)/|s + eps d| with d the held slip_dir and eps = _HEADING.
+    Slipping, s . d >= 0 (the episode ends at s . d = 0), so |s + eps d|^2 = |s|^2 + 2 eps s . d + eps^2
+    >= eps^2: never 0, and no floor inside the sqrt. At the onset (s ~ 0) it is d, the direction the
+    tip starts slipping along (-lambda/|lambda| from stick: the friction continuous across the switch
+    where mu_k = mu_s); in 2-D and in planar motion s is along d, so it is d exactly (SoftTip's coulomb).
+    Sticking (d = 0, the row unused) eps^2 keeps it finite: s -> 0 there and 0/0 would poison the Jacobian.
+    eps = 1e-7 m/s: the heading leaves s/|s| by eps/|s| rad (1e-4 rad at 1 mm/s). Smaller fails IDA: the
+    friction's gain |d lambda/d s| = mu_k f/max(|s|, eps) must stay resolvable where a slip starts with
+    s' = 0 (mu_k = mu_s) and |s| lingers near 0; at eps = 1e-10 .. 1e-12 m/s (1e9 .. 1e11 N.s/m) the
+    Newton iterations ask for velocities below their round-off (IDA_TOO_MUCH_WORK on
+    paper_3d_coulomb at its first onsets, in the tests' IDAS restarts). Below eps the friction is held
+    near d, the lag of a held direction: at s . d = 0 a slip slower than turn_speed = 100 eps is at rest
+    (stick, or slip along -lambda/|lambda|), not re-anchored (at eps = 1e-8 m/s with the rest speed 1e-9
+    m/s as the threshold: thousands of re-anchorings at |s| ~ 3.5e-9 m/s on paper_3d_coulomb)."""
+    guarded = slip + _HEADING * d
+    return guarded / ca.sqrt(ca.dot(guarded, guarded) + (1 - slipping) * _HEADING ** 2)
 
 
 def _rate(a: Frame3D, b: Frame3D):

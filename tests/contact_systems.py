@@ -163,11 +163,11 @@ class FixedPlane3D(Component):
 
 
 def incline3d(alpha, azimuth=0.6, twist=0.8, m=0.1, r=0.01, k=3e5, stop_time=0.2, dt=0.001, v_down=0.0,
-              v_across=0.0, **contact):
+              v_across=0.0, options=None, **contact):
     """The block on a plane tilted by alpha about the horizontal axis (cos azimuth, 0, sin azimuth),
     its tangents t_Y, t_Z turned by `twist` about the normal (the downhill direction lies along
     neither), resting at the normal equilibrium, sliding at v_down downhill and v_across along the
-    horizontal n x downhill.
+    horizontal n x downhill; options: SolverOptions (default: its defaults).
     -> (Prepared, R: the plane's axes (n, t_Y, t_Z) as columns, the downhill unit vector in space)."""
     floor = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])   # n = -y (up), t_Y = +x, t_Z = +z
     R = axis_rotation(alpha * np.array([math.cos(azimuth), 0.0, math.sin(azimuth)])) @ floor \
@@ -188,14 +188,16 @@ def incline3d(alpha, azimuth=0.6, twist=0.8, m=0.1, r=0.01, k=3e5, stop_time=0.2
         return s
 
     values = {f"blk.{q}[{j + 1}]": val[j] for q, val in (("x", centre), ("v", vel)) for j in range(3)}
-    pr = Problem("incline3d", build, InitialSpec(values), SolverOptions(), stop_time, dt, "continue")
+    pr = Problem("incline3d", build, InitialSpec(values), options or SolverOptions(), stop_time, dt, "continue")
     return prepare(pr), R, down
 
 
-def bisect(prepared, result, k, indicator, tol=1e-13):
+def bisect(prepared, result, k, indicator, tol=1e-13, past=None):
     """Independent location: from sample k, a plain time-scaled IDAS run of the same DAE (modes as
     at sample k), bisected on `indicator` (an observed name, or an expression of the flattened
-    system's x, z, p) until the bracket is below tol."""
+    system's x, z, p) until the bracket is below tol. The bracket starts at [t_k, t_k + dt], doubled
+    until the sign changes; past (a time): at [t_k, past] instead, for a mode that cannot be
+    continued far beyond its end (a 3-D slip past its stop, soft_tip3d._heading)."""
     flat = prepared.flat
     T = ca.SX.sym("T")
     dae = {"x": flat.x, "z": flat.z, "p": ca.vertcat(flat.p, T), "ode": T * flat.ode, "alg": flat.alg}
@@ -210,7 +212,7 @@ def bisect(prepared, result, k, indicator, tol=1e-13):
         s = F(x0=x0, z0=z0, p=np.r_[p, tau])
         return float(g(s["xf"], s["zf"], p))
 
-    lo, hi = 0.0, result.time[1] - result.time[0]
+    lo, hi = 0.0, result.time[1] - result.time[0] if past is None else past - result.time[k]
     while value(hi) * value(lo) > 0:
         hi *= 2
     s_lo = np.sign(value(lo))

@@ -167,7 +167,9 @@ def test_diagonal_incline_sticks_below_and_slips_downhill_above_mu_s(ratio):
 def test_diagonal_slide_sticks_again_at_the_analytic_time():
     """Sliding downhill at 0.3 m/s with tan alpha = 0.3 < mu_k: decelerates at g (mu_k cos - sin) and
     sticks when s . d reaches 0, at t = 0.3 / that, after 0.3 t / 2, to 1e-9 s (the event bracket is
-    1e-10 s) and against an independent bisection."""
+    1e-10 s) and against an independent bisection (the slip's sign change within 1e-9 s after the
+    event: continued far past its stop, to s . d = -eps, the 3-D slip's friction direction
+    (s + eps d)/|s + eps d| is singular)."""
     alpha = math.atan(0.3)
     prepared, R, down = incline3d(alpha, contact="coulomb", mu_s=MU_S, mu_k=MU_K, v_down=0.3, stop_time=0.5)
     r = prepared.simulate()
@@ -180,7 +182,7 @@ def test_diagonal_slide_sticks_again_at_the_analytic_time():
     flat = prepared.flat
     along = ca.dot(ca.vertcat(flat.expr("tip.slip_Y"), flat.expr("tip.slip_Z")), ca.DM(R[:, 1:].T @ down))
     k = int(np.searchsorted(r.time, e["time"])) - 1
-    assert abs(e["time"] - bisect(prepared, r, k, along)) < 1e-9
+    assert abs(e["time"] - bisect(prepared, r, k, along, past=e["time"] + 1e-9)) < 1e-9   # the sign changes within
     after = r.time > e["time"]
     speed = np.linalg.norm(np.column_stack([r[f"blk.v[{j}]"] for j in (1, 2, 3)]), axis=1)
     assert speed[after].max() < 1e-9 and np.all(r["tip.mode"][after] == 1)
@@ -194,32 +196,76 @@ def test_diagonal_slide_sticks_again_at_the_analytic_time():
     check_energy(r, 0.5 * M * 0.3 ** 2)
 
 
-def test_a_slide_across_the_slope_turns_downhill_once_then_sticks():
-    """Sliding horizontally at 0.3 m/s across a slope with tan alpha = 0.3 < mu_k: the friction holds
-    the direction of the start, d = across, so the episode decelerates across at g mu_k cos alpha
-    while the weight's g sin alpha speeds the block downhill unopposed (the lag of a held d,
-    docs/contact-modes.md); at s . d = 0 (t1 = 0.3 / (g mu_k cos alpha)) the slip has turned
-    downhill: slip on along d = downhill, decelerating at g (mu_k cos - sin) to stick at
-    t2 = t1 + g sin alpha t1 / (g (mu_k cos - sin)). Times to 1e-9 s, the distance slipped
-    (0.3 t1 + g sin alpha t1 (t2 - t1)) / 2 to 1e-8, the energy identity across both switches."""
+def coulomb_point_mass(alpha, v_across, v_end=1e-6):
+    """The independent model: a point mass on the incline with isotropic Coulomb friction in the
+    plane's coordinates (downhill, across), v' = g sin alpha e_down - mu_k g cos alpha v/|v| (the
+    normal force m g cos alpha: the block translates, its tip rests at the normal equilibrium),
+    started at v = v_across e_across, integrated by scipy's Radau (rtol 1e-12) until |v| = v_end.
+    Near rest v turns downhill (its angle from downhill ~ |v|^(tan / (mu_k - tan)), below 1e-12 at
+    v_end) and decelerates at g (mu_k cos - sin): the stop follows v_end / that later, v_end^2 / (2 that)
+    further downhill. -> (dense solution of (q_down, q_across, v_down, v_across, path length),
+    stop time, rest position)."""
+    from scipy.integrate import solve_ivp
+    pull, grip = G * math.sin(alpha), MU_K * G * math.cos(alpha)
+
+    def rhs(t, y):
+        speed = math.hypot(y[2], y[3])
+        return [y[2], y[3], pull - grip * y[2] / speed, -grip * y[3] / speed, speed]
+
+    def slow(t, y):
+        return math.hypot(y[2], y[3]) - v_end
+    slow.terminal = True
+    sol = solve_ivp(rhs, (0.0, 10.0), [0.0, 0.0, 0.0, v_across, 0.0], method="Radau", rtol=1e-12, atol=1e-15,
+                    events=slow, dense_output=True)
+    (t_end,), (y_end,) = sol.t_events[0], sol.y_events[0]
+    dec = grip - pull
+    return sol, t_end + v_end / dec, (y_end[0] + v_end ** 2 / (2 * dec), y_end[1], y_end[4] + v_end ** 2 / (2 * dec))
+
+
+def test_a_slide_across_the_slope_is_the_isotropic_coulomb_point_mass():
+    """Sliding horizontally at 0.3 m/s across a slope with tan alpha = 0.3 < mu_k: the friction turns
+    with the slip velocity, against it (-mu_k f s/|s|), while the weight turns the slide downhill
+    and friction stops it. Against scipy's point mass (coulomb_point_mass, rtol 1e-12): positions
+    in the plane and the path slipped (slip_distance) to 1e-7 m, velocities to 1e-6 m/s, the stop
+    (slip -> stick) to 1e-6 s. Bounds: the direction's guard (soft_tip3d._heading, eps = 1e-7 m/s)
+    turns the friction from s/|s| by up to eps/|s| rad, which matters only in the final approach,
+    |s| ~ dec (t_stop - t) with dec = g (mu_k cos - sin) ~ 1 m/s2: it moves the stop by ~eps/dec
+    = 1e-7 s, the velocity by ~eps and the position by ~eps times the 0.1 s the slip takes (measured
+    6e-8 s, 1e-7 m/s, 9e-9 m; IDA's own error at reltol 1e-10 is 1e-11 m, 2e-10 m/s); a factor 10
+    of margin. The held rule (lambda = -mu_k f d) fails it: it stops at 0.32 s, scipy at 0.182 s.
+    The velocity turns through 90 deg from the held slip_dir only as it comes to rest, so at
+    most one re-anchoring (slip -> slip)."""
     alpha = math.atan(0.3)
     prepared, R, down = incline3d(alpha, contact="coulomb", mu_s=MU_S, mu_k=MU_K, v_across=0.3, stop_time=0.5)
     r = prepared.simulate()
-    assert r.ok and [(e["before"], e["after"]) for e in r.events] == [("slip", "slip"), ("slip", "stick")]
-    turn, rest = r.events
-    n = R[:, 0]
-    plane = R[:, 1:].T
-    t1 = 0.3 / (G * MU_K * math.cos(alpha))
-    v1 = G * math.sin(alpha) * t1
-    t2 = t1 + v1 / (G * (MU_K * math.cos(alpha) - math.sin(alpha)))
-    assert abs(turn["time"] - t1) < 1e-9 and abs(rest["time"] - t2) < 1e-9
-    assert turn["why"].startswith("the slip velocity") and "turned across the slip direction" in turn["why"]
-    assert turn["slip_dir_before"] == pytest.approx(list(plane @ np.cross(n, down)), abs=1e-12)
-    assert turn["slip_dir_after"] == pytest.approx(list(plane @ down), abs=1e-9)
-    assert np.linalg.norm(turn["slip"]) == pytest.approx(v1, rel=1e-8)
-    contacts = r.stats["contacts"]["tip"]
-    assert contacts["slip_distance"] == pytest.approx((0.3 * t1 + v1 * (t2 - t1)) / 2, rel=1e-8)
-    assert contacts["mode_at_end"] == "stick" and contacts["time_in_slip"] == pytest.approx(t2, abs=1e-9)
+    sol, t_stop, rest = coulomb_point_mass(alpha, 0.3)
+    assert r.ok
+    changes = [(e["before"], e["after"]) for e in r.events]
+    assert changes in ([("slip", "stick")], [("slip", "slip"), ("slip", "stick")]), changes
+    stop = r.events[-1]
+    assert abs(stop["time"] - t_stop) < 1e-6
+    assert stop["why"] == "the slip velocity reached 0 with |lambda| <= mu_s f"
+    plane = np.column_stack([down, np.cross(R[:, 0], down)])          # (downhill, across) in space
+    x = np.column_stack([r[f"blk.x[{j}]"] for j in (1, 2, 3)])
+    v = np.column_stack([r[f"blk.v[{j}]"] for j in (1, 2, 3)])
+    q, w = (x - x[0]) @ plane, v @ plane
+    sliding = r.time < sol.t[-1]
+    exact = sol.sol(r.time[sliding]).T
+    assert sliding.sum() > 150 and np.abs(exact[:, 1]).max() > 0.01 and np.abs(exact[:, 0]).max() > 0.01
+    assert np.abs(q[sliding] - exact[:, :2]).max() < 1e-7
+    assert np.abs(w[sliding] - exact[:, 2:4]).max() < 1e-6
+    assert np.abs(r["tip.slip_distance"][sliding] - exact[:, 4]).max() < 1e-7
+    at_rest = r.time > stop["time"]
+    assert np.abs(q[at_rest] - rest[:2]).max() < 1e-7 and np.all(r["tip.mode"][at_rest] == 1)
+    assert r.stats["contacts"]["tip"]["slip_distance"] == pytest.approx(rest[2], abs=1e-7)
+    # the friction against the current slip velocity, not a held direction (guard: eps/|s| <= 1e-4 rad)
+    slip = np.column_stack([r["tip.slip_Y"], r["tip.slip_Z"]])
+    lam = np.column_stack([r["tip.lambda_Y"], r["tip.lambda_Z"]])
+    moving = sliding & (np.linalg.norm(slip, axis=1) > 1e-3)
+    unit = slip[moving] / np.linalg.norm(slip[moving], axis=1)[:, None]
+    assert np.abs(lam[moving] + MU_K * M * G * math.cos(alpha) * unit).max() < 2e-4 * MU_K * M * G
+    turn = 1 - np.einsum("ij,j->i", unit, unit[0])
+    assert turn.max() > 0.9                                         # it turned by ~90 deg
     check_energy(r, 0.5 * M * 0.3 ** 2)
 
 
@@ -261,7 +307,7 @@ def test_card_with_mu_1_slips_out_over_the_faces_edges():
     prepared = load("paper_3d_card_coulomb.yaml", "simulation.stop_time=0.1")
     r = prepared.simulate()
     s = r.summary()
-    assert s["outcome"] == "contact_lost" and s["reason"].startswith("tip1 slid off the face at t = 0.06476 s")
+    assert s["outcome"] == "contact_lost" and s["reason"].startswith("tip1 slid off the face at t = 0.06475 s")
     edges = edge_events(r)
     assert [(e["component"], e["before"], e["after"]) for e in edges] == [("tip1", "slip", "separated"),
                                                                            ("tip2", "slip", "separated")]
