@@ -199,8 +199,13 @@ class ContactModes:
         lam, f, mu_s = self._tangent(stick, "lambda"), stick.value("f"), ctx.param("mu_s")
         if _norm(lam) <= mu_s * f + _GRIP:
             return {"separated": 0, **self._modes(None)}, why_stick
-        return self._slip(_unit(lam, -1.0), f"sticking would need |lambda| = {_norm(lam):.3g} N > "
-                                            f"mu_s f = {mu_s * f:.3g} N")
+        return self._slip(self._onset(ctx, _unit(lam, -1.0)), f"sticking would need |lambda| = {_norm(lam):.3g} "
+                                                               f"N > mu_s f = {mu_s * f:.3g} N")
+
+    def _onset(self, ctx, direction):
+        """The slip direction d to set where a slip starts from stick along `direction`
+        (-lambda/|lambda|): that direction itself (2-D; SoftTip3D adjusts it)."""
+        return direction
 
     def _turned(self, ctx, d):
         """At s . d = 0 in slip: the slip velocity if it has turned across d and still slides
@@ -254,8 +259,8 @@ class ContactModes:
             d = self._direction(ctx)
             if d is None:
                 lam = self._tangent(ctx, "lambda")
-                return self._slip(_unit(lam, -1.0), f"|lambda| reached mu_s f = {_norm(lam):.3g} N: the static "
-                                                    "friction limit")
+                return self._slip(self._onset(ctx, _unit(lam, -1.0)), f"|lambda| reached mu_s f = {_norm(lam):.3g} "
+                                                                       "N: the static friction limit")
             v = self._turned(ctx, d)
             if v is not None:
                 return self._slip(_unit(v), f"the slip velocity {_shown(v)} m/s turned across the slip "

@@ -1,6 +1,8 @@
 """SoftTip3D: the soft hemispherical finger tip on a flat surface in space (Sec. VI), SoftTip extended."""
 from __future__ import annotations
 
+import math
+
 import casadi as ca
 
 from .component import Component
@@ -55,8 +57,8 @@ class SoftTip3D(ContactModes, Component):
              slips along d = -lambda/|lambda| (the direction the constraint force held it against);
       slip   lambda = -mu_k f s/|s|, against the current slip velocity (Coulomb's isotropic law, continuous
              in time; guarded at |s| -> 0 by _heading). The unit 2-vector slip_dir d is only the event's
-             reference: set at the switch (-lambda/|lambda| from stick, s/|s| when the tip touches down or
-             starts sliding), the episode ends when s . d reaches 0: at rest (|s| ~ 0) it sticks if the
+             reference: set at the switch (from stick: such that the friction starts along -lambda/|lambda|,
+             _onset; s/|s| when the tip touches down or starts sliding), the episode ends when s . d reaches 0: at rest (|s| ~ 0) it sticks if the
              cone holds, else slips along the new -lambda/|lambda|; still sliding (s has turned 90 deg
              from d) d is re-anchored to s/|s| (bookkeeping: the force does not change). In planar motion
              (d = (+-1, 0), s along d) this is SoftTip's coulomb exactly.
@@ -198,6 +200,22 @@ class SoftTip3D(ContactModes, Component):
         d = (0.0, 0.0) if direction is None else direction
         return {"slipping": 0 if direction is None else 1, "slip_dir[1]": d[0], "slip_dir[2]": d[1]}
 
+    def _onset(self, ctx, direction):
+        """d such that the friction's direction at the onset, (s + eps d)/|s + eps d| at the stick's
+        residual slip velocity s (up to turn_speed, decaying at alpha), is `direction` = -lambda/|lambda|
+        exactly: d = (c direction - s)/eps with |d| = 1. Else (s too large across it) direction."""
+        s = self._tangent(ctx, "slip")
+        along = sum(a * b for a, b in zip(s, direction))
+        across2 = max(sum(a * a for a in s) - along * along, 0.0)
+        if across2 >= _HEADING ** 2:
+            return direction
+        c = along + math.sqrt(_HEADING ** 2 - across2)
+        if c <= 0:
+            return direction
+        d = [(c * g - a) / _HEADING for g, a in zip(direction, s)]
+        n = math.sqrt(sum(x * x for x in d))
+        return tuple(x / n for x in d)
+
     def _direction(self, ctx):
         if ctx.discrete("slipping") == 0:
             return None
@@ -208,9 +226,9 @@ def _heading(slip, d, slipping):
     """The unit direction of Coulomb's kinetic friction -lambda/(mu_k f) in slip: s/|s| along the current
     slip velocity s, guarded as (s + eps d)/|s + eps d| with d the held slip_dir and eps = _HEADING.
     Slipping, s . d >= 0 (the episode ends at s . d = 0), so |s + eps d|^2 = |s|^2 + 2 eps s . d + eps^2
-    >= eps^2: never 0, and no floor inside the sqrt. At the onset (s ~ 0) it is d, the direction the
-    tip starts slipping along (-lambda/|lambda| from stick: the friction continuous across the switch
-    where mu_k = mu_s); in 2-D and in planar motion s is along d, so it is d exactly (SoftTip's coulomb).
+    >= eps^2: never 0, and no floor inside the sqrt. At the onset from stick it is -lambda/|lambda|
+    (_onset picks d for it: the friction continuous across the switch where mu_k = mu_s); in planar
+    motion s is along d, so it is d exactly (SoftTip's coulomb).
     Sticking (d = 0, the row unused) eps^2 keeps it finite: s -> 0 there and 0/0 would poison the Jacobian.
     eps = 1e-7 m/s: the heading leaves s/|s| by eps/|s| rad (1e-4 rad at 1 mm/s). Smaller fails IDA: the
     friction's gain |d lambda/d s| = mu_k f/max(|s|, eps) must stay resolvable where a slip starts with

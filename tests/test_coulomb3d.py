@@ -277,10 +277,16 @@ def _run(name, *overrides):
 
 def test_plate_with_mu_1_keeps_its_grasp():
     """paper_3d_coulomb (5 s): the tips start just touching, so both slip (f = 0 while rolling would
-    need tangential force), stick within 50 ms (35 ms) and stick to the end; contact kept, the slip under a
+    need tangential force), stick within 50 ms (24 ms) and stick to the end; contact kept, the slip under a
     millimetre, |lambda|/f below mu_s in stick; not yet settled at 5 s (paper_3d needs 284 s)."""
     r = _run("paper_3d_coulomb")
     assert r.status == "ok"
+    # a re-anchoring of d is a 90 deg turn of a slip: a handful (measured 1; the held direction's
+    # zig-zag to rest made 649); at each onset the friction is continuous (mu_k = mu_s: the onset's d
+    # makes (s + eps d)/|s + eps d| = -lambda/|lambda|; the bound is round-off on 0.1 N)
+    assert sum(e["before"] == e["after"] == "slip" for e in r.events) <= 4
+    onsets = [e for e in r.events if e["before"] == "stick"]
+    assert onsets and all(np.allclose(e["lambda_after"], e["lambda_before"], rtol=0, atol=1e-12) for e in onsets)
     s = r.summary()
     assert s["outcome"] in ("converged", "not_settled"), s["reason"]
     assert s["reason"].startswith("Contact was kept")
