@@ -1,9 +1,11 @@
 """Sweeps that run: the same table on the process pool and on a Dask LocalCluster, nothing lost when
 the driver or a worker is killed (--resume), hanging and crashing cases as failed rows, the CLI."""
 import os
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -113,10 +115,12 @@ def test_a_killed_worker_costs_nothing(grid, tmp_path):
     """SIGKILL to the worker running a case: the pool's cases are run again on fresh workers, the
     table equals the uninterrupted one, no failed row."""
     path, pool = grid
-    out, markers = tmp_path / "worker", tmp_path / "tmp"
-    markers.mkdir()
+    # the workers' markers in a TMPDIR of their own, short: the pool's forkserver puts its AF_UNIX
+    # socket there (at most 107 bytes of path; pytest-xdist's tmp_path is longer)
+    out, markers = tmp_path / "worker", Path(tempfile.mkdtemp(prefix="bg-", dir="/tmp"))
     proc = _cli(path, "-o", out, "-j", "2", env={"TMPDIR": str(markers)})
-    _until(lambda: _journal(out) >= 8)
+    _until(lambda: _journal(out) >= 8 or proc.poll() is not None)
+    assert proc.poll() is None, proc.communicate()
     victim = None
     def running():
         nonlocal victim
@@ -126,6 +130,7 @@ def test_a_killed_worker_costs_nothing(grid, tmp_path):
     _until(running)
     os.kill(victim, signal.SIGKILL)
     stdout, stderr = proc.communicate(timeout=300)
+    shutil.rmtree(markers, ignore_errors=True)
     assert proc.returncode == 0, stderr
     assert rows(pq.read_table(out / "results.parquet")) == rows(pool)
 
