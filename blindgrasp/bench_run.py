@@ -62,6 +62,7 @@ def phases(scenario: str, overrides: list[str]) -> dict:
     are cold. `plots` is what `--plots` adds (fig4.png, joints.png)."""
     t = {"start": time.perf_counter()}
     from blindgrasp import report
+    from blindgrasp.plots import plot
     from blindgrasp.scenario import Scenario
     from blindgrasp.solver import cache
     t["import"] = time.perf_counter()
@@ -78,8 +79,8 @@ def phases(scenario: str, overrides: list[str]) -> dict:
     out = Path(tempfile.mkdtemp(prefix="bench-run-"))
     report.write_outputs(prepared, sc, result, out)
     t["write"] = time.perf_counter()
-    result.plot(out / "fig4.png", kind="fig4")
-    result.plot(out / "joints.png", kind="joints")
+    plot(result, out / "fig4.png", kind="fig4")
+    plot(result, out / "joints.png", kind="joints")
     t["plots"] = time.perf_counter()
     keys = list(t)
     steps = {k: t[k] - t[prev] for prev, k in zip(keys, keys[1:])}

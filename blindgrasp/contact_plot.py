@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from blindgrasp.solver import events
-from blindgrasp.solver.figures import _save as save
+from blindgrasp.plots import _save as save
 
 TRANSIENT = 0.05                 # [s] the left column's span
 VISIBLE = 0.004                  # a mode shorter than this share of a column is marked by a line too

@@ -21,6 +21,7 @@ from blindgrasp.solver.files import write_text
 
 from .contact_plot import contact_plot, coulomb_tips
 from .discover import check_writable
+from .plots import plot
 from .runner import prepare
 from .scenario import Scenario
 
@@ -101,9 +102,9 @@ def write_outputs(prepared, scenario, result, out: Path, plots=False, animate=Fa
         try:
             if plots and prepared.roles is not None:
                 kind = "fig6" if in_3d else "fig4"
-                written.append(result.plot(out / f"{kind}.png", kind=kind))
+                written.append(plot(result, out / f"{kind}.png", kind=kind))
             if plots:
-                written.append(result.plot(out / "joints.png", kind="joints"))
+                written.append(plot(result, out / "joints.png", kind="joints"))
             if plots and coulomb_tips(result):
                 written.append(contact_plot(prepared, result, out / "contact.png", result.info.get("title", "")))
             if animate:

@@ -80,7 +80,7 @@ def main(argv=None):
     for m in result.mismatches:
         print(f"model mismatch: {m['name']} = {m['value']:g}, plant {m['plant']} = {m['plant_value']:g}")
     out = Path(args.output)
-    from blindgrasp.plots import fig4      # the face's figure (Result.plot() once it exists)
+    from blindgrasp.plots import fig4      # the face's figure
     title = "paper_2d built in Python" + (f" ({', '.join(args.set)})" if args.set else "")
     print(f"wrote {fig4(result, out / 'fig4.png', title)}")
     return 0 if result.ok else 1

@@ -86,12 +86,6 @@ class Result:
         from .table import write_table
         return write_table(self, path)
 
-    def plot(self, path, title: str = "", kind: str = "fig4") -> "Path":
-        """A figure as PNG: kind "fig4" (the paper's ten panels) or "joints" (joint angles, torques,
-        contact forces f_i and lambda_i)."""
-        from .figures import FIGURES
-        return FIGURES[kind](self, path, title or self.info.get("title", ""))
-
 
 class Simulator:
     """IDAS on one flattened system; `run` may be called many times with other parameters."""

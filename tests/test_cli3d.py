@@ -23,7 +23,7 @@ from blindgrasp.results import read_csv
 from blindgrasp.runner import prepare
 from blindgrasp.scenario import Scenario
 from blindgrasp.solver.diagnostics3d import PANELS_3D
-from blindgrasp.solver.figures import fig6_figure, joints_figure
+from blindgrasp.plots import fig6_figure, joints_figure
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER_3D = ROOT / "scenarios" / "paper_3d.yaml"
@@ -72,7 +72,7 @@ def test_fig6_has_the_paper_panels_with_the_run_data(run3d):
 
 
 def test_a_panel_spec_naming_a_missing_column_is_refused(run3d):
-    from blindgrasp.solver.figures import panel_figure
+    from blindgrasp.plots import panel_figure
     _, _, result = run3d
     with pytest.raises(ValueError, match="needs the columns delta_lambda1, which this run does not have"):
         panel_figure(result, [("(a) forces", ["f1", "delta_lambda1"], "N")])

@@ -7,6 +7,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from blindgrasp.plots import plot
 from blindgrasp.report import figure_title, write_outputs
 from blindgrasp.results import read_csv
 from blindgrasp.runner import prepare
@@ -86,7 +87,7 @@ def test_figures_and_their_titles(tmp_path, short_run):
     title = figure_title(scenario)
     assert title.splitlines() == [scenario.model.description, "--set " + ", ".join(SETS)]
     for kind in ("fig4", "joints"):
-        png = result.plot(tmp_path / f"{kind}.png", title, kind=kind).read_bytes()
+        png = plot(result, tmp_path / f"{kind}.png", title, kind=kind).read_bytes()
         assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 20_000
 
 
