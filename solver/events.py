@@ -10,8 +10,8 @@ Each mode switch in Result.events (from Hybrid.switch, in time order) is a dict:
   episode_slip_distance [m]                a switch that ends a slip episode: the distance slipped in it
   x_before, z_before, x_after, z_after     the states on both sides (STATES: not in summary.json)
   q                                        the quadratures at the instant (continuous)
-The driver records the states (and q, when it knows it); `complete` adds the episodes and a missing
-q, `event_rows` evaluates every column at both sides of every switch, and `table` merges those rows
+Hybrid.switch records the states; the IDA driver's runs add q at the root (solver/segments.py);
+`add_episodes` adds the episodes, `fill_quadratures` a missing q (CasADi's IDAS runs), `event_rows` evaluates every column at both sides of every switch, and `table` merges those rows
 into the samples in time order: two rows at the switch's time (FMI cross-check CSVs allow equal
 times at an event), told apart by the column `event` (EVENT_CODES; only in a run that switched).
 """
@@ -62,9 +62,9 @@ def add_episodes(events, start_modes: dict, start_distance: dict):
 
 
 def fill_quadratures(sim, result, dt: float):
-    """q of every event that lacks it: integrated in the old mode from the last output sample or
-    switch before it (the driver knows q at the located crossing; until it records it there, this
-    costs one short IDAS call per switch, outside the run's counters)."""
+    """q of every event that lacks it (the IDA driver records q at the located crossing; CasADi's
+    IDAS runs do not): integrated in the old mode from the last output sample or switch before it,
+    one short IDAS call per switch, outside the run's counters."""
     cols, p = result.columns, result.p
     if not any("q" not in e for e in result.events):
         return

@@ -105,6 +105,7 @@ class SegmentRun:
             return None
         if rc == ROOT_AT_START:
             event["why"] += " (the mode entered at this instant could not hold)"
+        event["q"] = np.array(y[d.nx + d.nz:], float)      # the quadratures at the root (continuous)
         self.events.append(event)
         return {**event, "_x": self._resumed(x, y), "_z": z}
 
