@@ -105,9 +105,9 @@ class ContactModes:
 
     def _face_states(self):
         """(off_face, edge_energy): the discrete states 'off the face for good' and the deformation
-        energy the tip held when it left the face (set by the switch, constant between events). The normal force drops to 0 at the edge, so that energy
-        leaves the motion; it stays in the tip's account (constant from then on) so that W + the
-        dissipated work is continuous across the edge event."""
+        energy the tip held when it left the face (set by the switch, constant between events).
+        The normal force drops to 0 at the edge, so that energy leaves the motion; it stays in the
+        tip's account so that W + the dissipated work is continuous across the edge event."""
         off = self.discrete("off_face", "1", "1 once the contact point has left the face over its edge, else 0")
         released = self.discrete("edge_energy", "J", "deformation energy the tip held when it left the face",
                                  integral=False)
