@@ -24,6 +24,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from blindgrasp.bench_check import Refused, refusing, tolerance
+from blindgrasp.runner import prepare
+from blindgrasp.scenario import Scenario
 from blindgrasp.sweep import Sweep
 from blindgrasp.sweep.executors import DaskExecutor, PoolExecutor
 
@@ -44,13 +47,38 @@ class Clock:
         pass
 
 
-def measure(path: Path, make, workers: int, tmp: Path) -> dict:
+def references(scenario: str, stop_time: float, rows) -> dict:
+    """(k, M) -> (theta(T), tolerance) of each case as `blindgrasp run --set ...` computes it (its
+    own Scenario.load and prepare), the tolerance from its steps (bench_check.tolerance)."""
+    refs = {}
+    for r in rows:
+        sets = [f"simulation.stop_time={stop_time}", f"components.tip1.k={r['k']!r}",
+                f"components.tip2.k={r['k']!r}", f"components.object.M={r['object.M']!r}"]
+        prepared = prepare(Scenario.load(scenario, sets))
+        result = prepared.simulate()
+        o = prepared.problem.solver
+        refs[(r["k"], r["object.M"])] = (float(result["object.theta"][-1]), tolerance(result, o.reltol, o.abstol))
+    return refs
+
+
+def check(label: str, rows, refs: dict):
+    """Refused unless every case of the sweep ended at its reference's theta(T)."""
+    for r in rows:
+        theta, tol = refs[(r["k"], r["object.M"])]
+        if r["final_theta"] is None or not abs(r["final_theta"] - theta) <= tol:
+            raise Refused(f"{label}: case k = {r['k']:g}, M = {r['object.M']:g}: theta(T) = {r['final_theta']!r}, "
+                          f"blindgrasp run's {theta:.12g} (tolerance {tol:.1e}); no figure is printed")
+
+
+def measure(path: Path, make, workers: int, tmp: Path, label: str = "", refs: dict | None = None) -> dict:
     sweep = Sweep.load(path)
     clock = Clock()
     t0 = time.perf_counter()
     table = sweep.run(make(), tmp / f"run{time.monotonic_ns()}", progress=clock)
     whole = time.perf_counter() - t0
     rows = table.to_pylist()
+    if refs is not None:
+        check(label, rows, refs)
     n = len(rows)
     steady = clock.times[-1] - clock.times[0]
     per_case = workers * steady / (n - 1)
@@ -61,6 +89,7 @@ def measure(path: Path, make, workers: int, tmp: Path) -> dict:
             "failed": clock.failed}
 
 
+@refusing
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=4, help="values per axis (n x n cases, default 4)")
@@ -78,11 +107,14 @@ def main(argv=None):
         modes = {"pool 1": (lambda: PoolExecutor(1), 1), "pool 2": (lambda: PoolExecutor(2), 2),
                  "dask 2": (lambda: DaskExecutor(local_workers=2), 2)}
         modes = {m: modes[m] for m in args.modes}
-        measure(path, modes["pool 2"][0], 2, tmp)                 # warm the compile cache
+        warm = Sweep.load(path).run(PoolExecutor(2), tmp / "warm")      # the compile cache warm
+        refs = references(args.scenario, args.stop_time, warm.to_pylist())
         got = {m: [] for m in modes}
         for _ in range(args.repeat):
             for m, (make, w) in modes.items():
-                got[m].append(measure(path, make, w, tmp))
+                got[m].append(measure(path, make, w, tmp, m, refs))
+        print(f"checked: every case of every timed sweep ended at blindgrasp run's theta({args.stop_time:g} s) "
+              f"(its own Scenario.load per case, to the run's tolerance)")
         print(f"{Path(args.scenario).stem}, {args.n * args.n} cases of {args.stop_time:g} s, {args.repeat} interleaved repeats "
               "(min / median)")
         print(f"{'':8} {'cases/min':>17} {'whole':>15} {'ida ms':>13} {'run ms':>13} {'overhead ms':>13} "
