@@ -135,6 +135,21 @@ def test_a_killed_worker_costs_nothing(grid, tmp_path):
     assert rows(pq.read_table(out / "results.parquet")) == rows(pool)
 
 
+def test_a_pool_broken_between_wait_and_submit_is_replaced():
+    """The driver submits after a wait that returned other cases, and a worker dies in between (the
+    CI race of a killed worker): the submit goes to a fresh pool, the dead case is "lost" (retried)."""
+    ex = PoolExecutor(1)
+    ex.start()
+    try:
+        dying = ex.submit(os._exit, 1, "dies")
+        assert ex.wait([dying], timeout=60) == {dying}      # broken now; the driver has not asked yet
+        fine = ex.submit(abs, -3, "after")
+        assert ex.outcome(dying) == ("lost", "worker process exited with status 1")
+        assert ex.wait([fine], timeout=60) == {fine} and ex.outcome(fine) == ("ok", 3)
+    finally:
+        ex.close()
+
+
 FRICTION = Path(__file__).resolve().parent.parent / "scenarios" / "paper_2d_friction.yaml"
 
 

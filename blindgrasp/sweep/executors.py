@@ -103,7 +103,11 @@ class PoolExecutor:
         self._processes = {}
 
     def submit(self, fn, task, key: str):
-        f = self._pool.submit(_marked_call, self._markers.name, fn, task, key)
+        try:
+            f = self._pool.submit(_marked_call, self._markers.name, fn, task, key)
+        except BrokenProcessPool:        # a worker died after the last wait: its futures come later
+            self._replace_pool()
+            f = self._pool.submit(_marked_call, self._markers.name, fn, task, key)
         self._of[f] = (self._generation, key)
         self._processes.update(getattr(self._pool, "_processes", None) or {})
         return f
@@ -136,17 +140,20 @@ class PoolExecutor:
         try:
             return "ok", handle.result()
         except BrokenProcessPool:
-            if generation not in self._lost:
-                self._lost[generation] = self._culprits()
-                if generation == self._generation:
-                    self._pool.shutdown(wait=False, cancel_futures=True)
-                    self._new_pool()
+            if generation == self._generation:
+                self._replace_pool()
             reason = self._lost[generation].get(key)
             if reason is None:
                 return "queued", "not started when its pool broke"
             if reason.startswith("hung"):
                 return "dead", reason
             return ("lost", reason) if reason else ("again", "running beside the worker that died")
+
+    def _replace_pool(self):
+        """The pool broke: name what its workers ran (before the markers go), start a fresh one."""
+        self._lost.setdefault(self._generation, self._culprits())
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._new_pool()
 
     def _culprits(self) -> dict:
         """{case key: reason} of the cases running when the pool broke: the reason for a worker that
