@@ -14,6 +14,7 @@ from blindgrasp.components import COMPONENT_TYPES
 from . import plausible
 from .errors import ScenarioError
 from .errors import suggest
+from .quantities import PATTERN as QUANTITY_PATTERN
 from .scenario import ScenarioModel, constructor_parameters
 
 # Values for a type's required constructor arguments, to build the instance that shows its
@@ -215,7 +216,7 @@ def components(args) -> int:
 
 
 # -- schema ------------------------------------------------------------------------------------
-_QUANTITY = {"anyOf": [{"type": "number"}, {"type": "string", "pattern": r"^\s*[-+0-9.eE]+\s*(deg)?\s*$"}]}
+_QUANTITY = {"anyOf": [{"type": "number"}, {"type": "string", "pattern": QUANTITY_PATTERN}]}
 
 
 def _component_schema(type_name: str) -> dict:

@@ -115,12 +115,25 @@ def resolve(path: Path, name: str | None = None, _chain: tuple = ()) -> tuple[di
     return merged, base_origins, files + [name]
 
 
+# Entries whose off is a value of its own (scenario.py _off): null, which removes an entry here and
+# so falls back to the default, would silently mean the opposite of what a plain file's null meant.
+OFF_KEYS = {("judgement", "friction_limit"), ("simulation", "max_wall_time")}
+
+
+def refuse_null_off(path: tuple, where: str):
+    """ScenarioError if null would remove one of OFF_KEYS."""
+    if tuple(path) in OFF_KEYS:
+        raise ScenarioError(f"{where}: null would remove {dotted(path)}, which then falls back to its default "
+                            "(not off); write off to turn it off, or a number")
+
+
 def merge(base: dict, child: dict, origins: Origins, child_origins: Origins, path: tuple) -> dict:
     """Deep-merge child into base (both modified): mappings key by key, anything else replaced,
     None removes the base's entry. `origins` (the base's) is updated to the result's."""
     for key, value in child.items():
         here = path + (key,)
         if value is None:
+            refuse_null_off(here, child_origins.where(here))
             if key not in base:
                 raise ScenarioError(f"{child_origins.where(here)}: null removes an entry of the base file, "
                                     "but the base has none here")

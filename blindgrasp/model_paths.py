@@ -2,12 +2,21 @@
 description, and a ValidationError turned into messages that name the file, line and key path."""
 from __future__ import annotations
 
+import inspect
 import re
+from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
 from .errors import suggest
 from .extends import Origins, dotted
+
+
+def constructor_parameters(cls) -> dict[str, Any]:
+    """The scenario keys a component type accepts: its constructor's parameters -> default."""
+    sig = inspect.signature(cls.__init__)
+    return {p: v.default for p, v in sig.parameters.items() if p not in ("self", "name")
+            and v.kind not in (v.VAR_POSITIONAL, v.VAR_KEYWORD)}
 
 
 def fields_at(root: type[BaseModel], path) -> list[str]:

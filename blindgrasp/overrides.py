@@ -5,10 +5,12 @@ import re
 
 from pydantic import BaseModel
 
+from blindgrasp.components import COMPONENT_TYPES
+
 from . import yamlfile
 from .errors import ScenarioError, suggest
-from .extends import Origin, Origins, dotted
-from .model_paths import fields_at, is_section
+from .extends import Origin, Origins, dotted, refuse_null_off
+from .model_paths import constructor_parameters, fields_at, is_section
 
 
 _ITEM = re.compile(r"^(\w+)\[(\d+)\]$")
@@ -30,7 +32,7 @@ def apply_override(data: dict, origins: Origins, item: str, root: type[BaseModel
         head = parts[0]
         if isinstance(node.get(head), dict):
             node, path = node[head], path + (parts.pop(0),)
-        elif head not in node and is_section(root, path + (head,)):
+        elif head not in node and (is_section(root, path + (head,)) or _mapping_parameter(node, path, head)):
             node[head] = {}
             node, path = node[head], path + (parts.pop(0),)
         else:
@@ -45,6 +47,7 @@ def apply_override(data: dict, origins: Origins, item: str, root: type[BaseModel
         seq[k - 1] = value
         here = path + (m.group(1), k - 1)
     elif value is None:
+        refuse_null_off(path + (last,), f"override '{item}'")
         if last not in node:
             raise ScenarioError(f"override '{item}': null removes an entry, but {source} has no "
                                 f"{dotted(path + (last,))}")
@@ -58,6 +61,18 @@ def apply_override(data: dict, origins: Origins, item: str, root: type[BaseModel
     origins[here] = Origin(override=item)
 
 
+def _accepted(node, path) -> set[str]:
+    """The keys a component's type accepts, at components.<name> (else none)."""
+    cls = COMPONENT_TYPES.get(node.get("type")) if len(path) == 2 and path[0] == "components" else None
+    return set(constructor_parameters(cls)) if cls is not None else set()
+
+
+def _mapping_parameter(node, path, head) -> bool:
+    """components.<name>.<head>: a parameter of the component's type given as a mapping in its own
+    right (a controller's own model of a finger, `finger1: {lengths: [...]}`), absent from the file."""
+    return head in _accepted(node, path)
+
+
 def _bad_path(item, node, path, head, source, root) -> str:
     if head in node:
         return (f"override '{item}': {dotted(path + (head,))} in {source} is {type(node[head]).__name__}, "
@@ -65,7 +80,7 @@ def _bad_path(item, node, path, head, source, root) -> str:
     if path == ("components",):
         return (f"override '{item}': no component '{head}' in {source}{suggest(head, node)} "
                 f"(components: {', '.join(node)})")
-    known = sorted(set(node) | set(fields_at(root, path)))
+    known = sorted(set(node) | set(fields_at(root, path)) | _accepted(node, path))
     inside = f"in {dotted(path)} " if path else "at the top level "
     return (f"override '{item}': no key '{head}' {inside}of {source}{suggest(head, known)}"
             f" (keys: {', '.join(known)})")

@@ -16,7 +16,8 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, field_validator  # noqa: F401
+from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, WithJsonSchema,  # noqa: F401
+                      field_validator)
 
 from blindgrasp.components import COMPONENT_TYPES, ModelError, System
 from blindgrasp.solver import InitialSpec, Problem, SolverOptions
@@ -25,7 +26,8 @@ from blindgrasp.solver.outcome import PAPER_QUANTITIES, PAPER_QUANTITIES_3D, Jud
 from . import plausible
 from .errors import ScenarioError, ScenarioWarning, suggest
 from .extends import Origins, merge, resolve, shown
-from .model_paths import schema_message
+from .model_paths import constructor_parameters, schema_message
+from .quantities import UNITS, check, parse
 from .overrides import apply_override
 
 __all__ = ["SAMPLE_BUDGET", "Scenario", "ScenarioError", "ScenarioModel", "quantity"]
@@ -44,13 +46,31 @@ def _no_bool(value):
 Number = Annotated[float, BeforeValidator(_no_bool)]
 
 
+def _off(value):
+    """`off` (YAML 1.1 reads a bare off as false; false is accepted too) turns a check or limit off.
+    null is refused: in a file it would mean off, but through extends or --set null removes the
+    entry, which falls back to the default (blindgrasp/extends.py OFF_KEYS)."""
+    if value is False or (isinstance(value, str) and value.strip().lower() == "off"):
+        return "off"
+    if value is None:
+        raise ValueError("null is ambiguous here (through extends or --set it removes the entry, back to "
+                         "the default); write off to turn it off, or a number")
+    return _no_bool(value)
+
+
+Off = Literal["off"]
+PositiveOrOff = Annotated[Annotated[float, Field(gt=0)] | Off, BeforeValidator(_off),
+                          WithJsonSchema({"anyOf": [{"type": "number", "exclusiveMinimum": 0},
+                                                    {"enum": ["off", False]}]})]   # a bare off reads as false
+
+
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
 class InitialModel(_Strict):
     values: dict[str, Any] = Field(default_factory=dict,
-                                   description="given states; vectors expand to name[1..n]; '30 deg' allowed")
+                                   description="given states; vectors expand to name[1..n]; '30 deg', '13 mm' allowed")
     free: dict[str, Any] = Field(default_factory=dict, description="states the root-finder solves: guesses")
     conditions: list[str] = Field(default_factory=list,
                                   description="variables that must vanish at t = 0, e.g. tip1.dx")
@@ -61,8 +81,9 @@ class SimulationModel(_Strict):
     output_interval: Number = Field(0.005, gt=0, description="time between output samples [s]")
     on_contact_loss: Literal["stop", "continue"] = Field(
         "stop", description="when a tip's normal force reaches 0: stop the run, or continue it")
-    max_wall_time: Number | None = Field(3600.0, gt=0, description="[s] wall-clock budget of one run: a run "
-                                         "that takes longer ends as failed, keeping its samples; null: no limit")
+    max_wall_time: PositiveOrOff = Field(
+        3600.0, description="[s] wall-clock budget of one run: a run that takes longer ends as failed, "
+                                  "keeping its samples; off: no limit")
 
 
 class SolverModel(_Strict):
@@ -89,7 +110,8 @@ class JudgementModel(_Strict):
                                           "or constant (a non-redundant grasp, Sec. IV)")
     window: float = Field(0.1, gt=0, le=1, description="last fraction of the horizon judged for settling")
     state_tolerance: float = Field(1e-6, gt=0, description="band of each state when there are no grasp quantities")
-    friction_limit: float | None = Field(1.0, gt=0, description="friction coefficient mu a rolling contact may use; null: not judged")
+    friction_limit: PositiveOrOff = Field(
+        1.0, description="friction coefficient mu a rolling contact may use; off: not judged")
     friction_grace: float = Field(0.02, ge=0, description="[s] total time |lambda|/f may exceed mu (micro-slip)")
     min_normal_force: float = Field(0.0, ge=0, description="[N] contact kept while every f_i stays above this")
     meaningful_force: float = Field(0.01, ge=0, lt=1, description="fraction of peak f below which |lambda|/f is not judged")
@@ -215,28 +237,41 @@ class ScenarioModel(_Strict):
     cosimulation: CosimulationModel = Field(default_factory=CosimulationModel)
 
 
-_DEG = re.compile(r"^\s*([-+0-9.eE]+)\s*deg\s*$")
-
-
 def quantity(value, where: str) -> float:
-    """A number, or a string '<number> deg' converted to radians."""
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        return float(value)
-    if isinstance(value, str):
-        m = _DEG.match(value)
-        try:
-            return math.radians(float(m.group(1))) if m else float(value)  # YAML 1.1 reads 3.0e5 as text
-        except ValueError:
-            pass
-    raise ScenarioError(f"{where}: expected a number or '<number> deg', got {value!r}")
+    """A number, or a string '<number> <unit>' converted to SI (blindgrasp/quantities.py)."""
+    return parse(value, where)[0]
 
 
-def _quantities(value, where):
+def _quantities(value, where, units: list, at=()):
+    """The numbers of a parameter's value; (path within it, unit, value as given) of each given with
+    a unit appended to `units`, to be checked against the parameter's unit once it is declared."""
     if isinstance(value, dict):          # e.g. a controller's own model of a finger: {lengths: [...]}
-        return {k: _quantities(v, f"{where}.{k}") for k, v in value.items()}
+        return {k: _quantities(v, f"{where}.{k}", units, at + (k,)) for k, v in value.items()}
     if isinstance(value, list):
-        return [_quantities(v, f"{where}[{k + 1}]") for k, v in enumerate(value)]
-    return quantity(value, where)
+        return [_quantities(v, f"{where}[{k + 1}]", units, at + (k + 1,)) for k, v in enumerate(value)]
+    number, unit = parse(value, where)
+    if unit is not None:
+        units.append((at, unit, value))
+    return number
+
+
+def _check_units(component, key, units, where):
+    """Each value given with a unit has the dimension of the parameter it set."""
+    for at, unit, value in units:
+        names = [key] + [str(a) for a in at if isinstance(a, str)]
+        index = [a for a in at if isinstance(a, int)]
+        params = component.parameters.get(".".join(names))
+        if not params:
+            check(unit, value, "(a number without unit)" if unit not in UNITS else unit, where)
+            continue
+        par = params[index[0] - 1 if index and len(params) > 1 else 0]
+        label = par.name.partition(".")[2]
+        check(unit, value, par.unit, f"{where}: component '{component.name}': parameter '{label}'")
+
+
+def _or_none(value):
+    """The solver layer's spelling of off: None."""
+    return None if value == "off" else value
 
 
 class Scenario:
@@ -367,7 +402,7 @@ class Scenario:
         spec = dict(spec)
         type_name = spec.pop("type")
         cls = COMPONENT_TYPES[type_name]
-        kwargs = {}
+        kwargs, units = {}, {}
         for key, value in spec.items():
             if key in getattr(cls, "references", ()):
                 if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
@@ -377,8 +412,9 @@ class Scenario:
             elif key == "handedness" or key in getattr(cls, "structural", ()):
                 kwargs[key] = value
             else:
+                units[key] = []
                 kwargs[key] = _quantities(value, f"{self.where('components', name, key)}: component '{name}': "
-                                                 f"parameter '{key}'")
+                                                 f"parameter '{key}'", units[key])
         try:
             component = cls(name, **kwargs)
         except ModelError as err:        # point at the parameter's line when the message names one
@@ -386,6 +422,8 @@ class Scenario:
             key = tuple(m.group(1).split(".")) if m else ()
             at = ("components", name) + (key if key[:1] and key[0] in spec else ())
             raise ScenarioError(f"{self.where(*at)}: {err}") from None
+        for key, given in units.items():
+            _check_units(component, key, given, self.where('components', name, key))
         for key, message in plausible.implausible(component):
             raise ScenarioError(f"{self.where('components', name, *key)}: component '{name}' ({type_name}): "
                                 f"{message}")
@@ -437,8 +475,14 @@ class Scenario:
     def _check_initial(self, system: System):
         """A vector initial value has the state's length (a missing entry would silently be 0)."""
         sizes = {v.name: v.symbol.numel() for c in system.components.values() for v, _ in c.states}
+        state_units = {v.name: v.unit for c in system.components.values() for v, _ in c.states}
         for section in ("values", "free"):
             for name, value in getattr(self.model.initial, section).items():
+                base = name.partition("[")[0]
+                for item in value if isinstance(value, list) else [value]:
+                    unit = parse(item, self.where("initial", section, name))[1]
+                    if base in state_units:
+                        check(unit, item, state_units[base], f"{self.where('initial', section, name)}: state {name}")
                 if name not in sizes or not isinstance(value, list) and sizes[name] == 1:
                     continue                      # unknown names: the initialisation lists the states
                 n = sizes[name]
@@ -474,16 +518,10 @@ class Scenario:
         """The scenario as the solver layer sees it (no YAML, no file)."""
         sim = self.model.simulation
         return Problem(self.model.name, self.build, self.initial_spec(), self.solver_options(),
-                       sim.stop_time, sim.output_interval, sim.on_contact_loss, sim.max_wall_time, self.source,
-                       self.model.description, JudgementSettings(**self.model.judgement.model_dump()),
+                       sim.stop_time, sim.output_interval, sim.on_contact_loss, _or_none(sim.max_wall_time),
+                       self.source, self.model.description,
+                       JudgementSettings(**{k: _or_none(v) for k, v in self.model.judgement.model_dump().items()}),
                        self.to_yaml())
-
-
-def constructor_parameters(cls) -> dict[str, Any]:
-    """The scenario keys a component type accepts: its constructor's parameters -> default."""
-    sig = inspect.signature(cls.__init__)
-    return {p: v.default for p, v in sig.parameters.items() if p not in ("self", "name")
-            and v.kind not in (v.VAR_POSITIONAL, v.VAR_KEYWORD)}
 
 
 def _references(spec):

@@ -129,6 +129,18 @@ def test_the_resolved_scenario_reloads_to_the_same_dae(tmp_path):
     same_dae(prepare(chained), prepare(again))
 
 
+def test_values_with_units_are_converted_to_si(scenario_dir):
+    """'65 mm', '40 g', '3.0e5 N/m2' (the parameter's own unit), '-40 deg': the same DAE parameters and
+    initial state as the SI numbers of paper_2d."""
+    base = Scenario.load(scenario_dir / "paper_2d.yaml")
+    units = Scenario.load(scenario_dir / "paper_2d.yaml", [
+        "components.finger1.lengths=[65 mm, 3.9 cm, 0.026 m]", "components.object.M=40 g",
+        "components.tip1.k=3.0e5 N/m2", "initial.values.finger2.q[1]=-40 deg"])
+    flat, again = base.build().flatten(), units.build().flatten()
+    np.testing.assert_array_equal(again.p_vector(), flat.p_vector())    # the extents: NaN until bound
+    assert units.initial_spec().values == base.initial_spec().values
+
+
 def test_a_file_extending_itself_through_another_is_refused_naming_both():
     with pytest.raises(ScenarioError) as err:
         Scenario.load(MALFORMED / "extends_cycle_a.yaml")
@@ -190,7 +202,17 @@ EXPECTED = {
     "inclination_beyond_90deg.yaml": ["components.object.theta0", "'theta0' = 1.74533 rad is implausible",
                                       "|theta0| < 90 deg"],
     "non_numeric_parameter.yaml": ["non_numeric_parameter.yaml:4: components.tip1.k",
-                                   "expected a number or '<number> deg', got 'soft'"],
+                                   "expected a number, or a number and a unit ('65 deg', '13 mm'), got 'soft'"],
+    "length_in_degrees.yaml": ["length_in_degrees.yaml:4: components.finger1.lengths", "parameter 'lengths[1]'",
+                               "'65 deg' is an angle; expected a length in m"],
+    "unknown_unit.yaml": ["unknown_unit.yaml:4: components.tip1.k", "'3.0e5 N/mm2' is in unknown unit 'N/mm2'",
+                          "expected a value in N/m2"],
+    "initial_angle_in_metres.yaml": ["initial_angle_in_metres.yaml:5: initial.values.finger1.q",
+                                     "'65 mm' is a length; expected an angle in rad"],
+    "friction_limit_null.yaml": ["friction_limit_null.yaml:3: judgement.friction_limit: null would remove "
+                                 "judgement.friction_limit", "write off to turn it off"],
+    "wall_time_null_plain.yaml": ["wall_time_null_plain.yaml:5: simulation.max_wall_time", "null is ambiguous",
+                                  "write off to turn it off"],
     "vector_for_scalar.yaml": ["vector_for_scalar.yaml:4: components.tip1.r", "'r' must be a number, got a list"],
     "wrong_vector_length.yaml": ["wrong_vector_length.yaml:4: components.finger1.masses",
                                  "'masses' needs 3 values (one per link), got 2"],
@@ -228,7 +250,7 @@ EXPECTED = {
     "short_initial_vector.yaml": ["short_initial_vector.yaml:5: initial.values.finger1.q: 2 values for "
                                   "finger1.q, which has 3 entries"],
     "initial_not_numeric.yaml": ["initial_not_numeric.yaml:5: initial.values.object.theta",
-                                 "expected a number or '<number> deg', got 'thirty degrees'"],
+                                 "expected a number, or a number and a unit ('65 deg', '13 mm'), got 'thirty degrees'"],
     "initial_unknown_state.yaml": ["initial_unknown_state.yaml:3: initial", "'object.phi': no such state",
                                    "object.theta"],
     "initial_given_and_free.yaml": ["initial_given_and_free.yaml:3: initial", "'object.x[1]' is both given and "
@@ -344,6 +366,12 @@ def test_yaml_12_numbers_and_merge_keys():
     (["validate", "scenarios/paper_2d.yaml", "--set", "components.controller.c[3]=1"],
      ["components.controller.c", "has 2 entries; expected an index 1 .. 2"]),
     (["validate", "scenarios/paper_2d.yaml", "--set", "simulation.stop_time"], ["expected key.path=value"]),
+    (["validate", "scenarios/paper_2d.yaml", "--set", "judgement.friction_limit=null"],
+     ["override 'judgement.friction_limit=null': null would remove judgement.friction_limit", "write off"]),
+    (["validate", "scenarios/paper_2d.yaml", "--set", "components.controller.finger3.lengths=[0.07]"],
+     ["no key 'finger3' in components.controller", "finger1, finger2, fingers"]),
+    (["validate", "scenarios/paper_2d.yaml", "--set", "components.finger1.lengths=[65 deg, 0.039, 0.026]"],
+     ["components.finger1.lengths (from --set", "'65 deg' is an angle; expected a length in m"]),
     (["validate", "scenarios"], ["scenarios: is a directory; expected a scenario YAML file"]),
     (["validate", "scenarios/nothing.yaml"], ["scenarios/nothing.yaml: no such scenario file"]),
     (["show", "tests/malformed/absurd_mass.yaml"], ["implausible for an object mass"]),
@@ -354,6 +382,32 @@ def test_cli_edges(args, fragments):
     assert p.returncode == 2 and "Traceback" not in p.stderr, p.stderr
     for f in fragments:
         assert f in p.stderr, p.stderr
+
+
+@pytest.mark.parametrize("route", ["extends", "off", "false"])
+def test_friction_not_judged_through_extends_and_set(route, tmp_path):
+    """friction_limit off, through extends and --set, is honoured: the paper_2d start needs mu 1.09
+    for a moment (its comment) and 0.3 s of it at mu 0.2 is friction_exceeded; off, it is not judged."""
+    short = ["simulation.stop_time=0.3"]
+    strict = prepare(Scenario.load(ROOT / "scenarios" / "paper_2d.yaml", short + ["judgement.friction_limit=0.2"]))
+    if route == "extends":
+        scenario = Scenario.load(EXTENDS / "friction_off.yaml", short)
+    else:
+        scenario = Scenario.load(ROOT / "scenarios" / "paper_2d.yaml", short + [f"judgement.friction_limit={route}"])
+    assert scenario.problem().judgement.friction_limit is None
+    judged, off = strict.simulate().summary(), prepare(scenario).simulate().summary()
+    assert judged["outcome"] == "friction_exceeded" and off["outcome"] != "friction_exceeded"
+    assert off["friction_limit"] is None
+
+
+def test_a_documented_mapping_key_absent_from_the_file_can_be_set():
+    """`--set components.controller.finger1.lengths=...` (the controller's own model of finger 1, a
+    documented key the file does not have): a model mismatch of that one entry, no "did you mean"."""
+    scenario = Scenario.load(ROOT / "scenarios" / "paper_2d.yaml",
+                             ["components.controller.finger1.lengths=[0.07, 0.039, 0.026]"])
+    flat = scenario.build().flatten()
+    assert flat.p_values[flat.p_index("controller.finger1.lengths[1]")] == 0.07
+    assert [m["name"] for m in flat.mismatches()] == ["controller.finger1.lengths[1]"]
 
 
 def test_an_unexpected_exception_is_one_line_not_a_traceback(monkeypatch, capsys):

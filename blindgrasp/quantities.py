@@ -1,0 +1,55 @@
+"""Numbers in scenario files, bare (SI) or with a unit: '65 deg', '13 mm', '40 g', '3.0e5 N/m2'.
+
+A value with a unit is converted to SI and must have the dimension of the parameter (or state) it
+sets: '65 deg' for a link length is refused, naming both ("is an angle; expected a length in m"),
+rather than taken as 1.134 m and failing much later in the initial solve. Besides the units below,
+a value may carry the parameter's own unit spelled as the component declares it (`blindgrasp
+components TYPE` lists them): '3.0e5 N/m2' for SoftTip.k.
+"""
+from __future__ import annotations
+
+import math
+import re
+
+from .errors import ScenarioError
+
+# unit -> (dimension, its value in SI); a decimal unit divides (65 mm -> 65 / 1000 = 0.065 exactly as
+# written in SI: the same DAE, bit for bit)
+UNITS = {
+    "rad": ("angle", float), "deg": ("angle", math.radians),
+    "m": ("length", float), "cm": ("length", lambda v: v / 100), "mm": ("length", lambda v: v / 1000),
+    "kg": ("mass", float), "g": ("mass", lambda v: v / 1000),
+    "s": ("time", float), "ms": ("time", lambda v: v / 1000),
+    "N": ("force", float), "mN": ("force", lambda v: v / 1000),
+    "1": ("dimensionless", float),
+}
+_NAMED = {"angle": "an angle", "length": "a length", "mass": "a mass", "time": "a time", "force": "a force",
+          "dimensionless": "a dimensionless number"}
+_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+_VALUE = re.compile(rf"^\s*({_NUMBER})\s*([A-Za-z][A-Za-z0-9./]*)?\s*$")
+PATTERN = _VALUE.pattern          # the JSON schema's (blindgrasp/catalog.py)
+
+
+def parse(value, where: str) -> tuple[float, str | None]:
+    """(value in SI, the unit it was given in or None): a number, or a string '<number> [unit]'."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value), None
+    m = _VALUE.match(value) if isinstance(value, str) else None
+    if m is None:
+        raise ScenarioError(f"{where}: expected a number, or a number and a unit ('65 deg', '13 mm'), "
+                            f"got {value!r}")
+    number, unit = float(m.group(1)), m.group(2)    # YAML 1.1 reads 3.0e5 as text: a bare number here
+    return UNITS.get(unit, (None, float))[1](number), unit
+
+
+def check(unit: str | None, value, expected: str, where: str):
+    """ScenarioError unless `unit` (as given with `value`) has the dimension of `expected`, the unit
+    of the parameter or state it sets (a unit outside UNITS must be spelled as `expected`)."""
+    if unit is None or unit == expected:
+        return
+    given, wanted = UNITS.get(unit, (None,))[0], UNITS.get(expected, (None,))[0]
+    if given is not None and given == wanted:
+        return
+    what = _NAMED[given] if given else f"in unknown unit '{unit}' (known: {', '.join(u for u in UNITS if u != '1')})"
+    need = f"{_NAMED[wanted]} in {expected}" if wanted else f"a value in {expected}"
+    raise ScenarioError(f"{where}: {value!r} is {what}; expected {need}")
