@@ -60,7 +60,7 @@ def check(path, overrides=(), initial: bool = True) -> Checked:
     try:
         checked.x0 = consistent_state(prepared.flat, np.array(prepared.flat.p_values, float), problem.initial)[0]
     except InitializationError as err:
-        checked.init_error = f"{scenario.where('initial')}: {err}"
+        checked.init_error = scenario.initial_where(err)
         if initial:
             raise ScenarioError(checked.init_error) from None
     return checked

@@ -17,13 +17,14 @@ import sys
 import time as _time
 from pathlib import Path
 
+from blindgrasp.components import InitializationError
 from blindgrasp.solver.files import write_text
 
 from .contact_plot import contact_plot, coulomb_tips
 from .discover import check_writable
 from .plots import plot
 from .runner import prepare
-from .scenario import Scenario
+from .scenario import Scenario, ScenarioError
 
 # Exit status of `blindgrasp run` per outcome (2 is bad input or usage, as for every command).
 EXIT_CODES = {"converged": 0, "not_settled": 1, "friction_exceeded": 1, "contact_lost": 3, "failed": 4}
@@ -77,6 +78,8 @@ def run(path, overrides, out, plots=False, animate=False, progress=False):
     update, close = progress_bar(progress)
     try:
         result = prepared.simulate(progress=update)
+    except InitializationError as err:
+        raise ScenarioError(scenario.initial_where(err)) from None
     finally:
         close()
     result.stats["load_time"] = load_time

@@ -320,6 +320,27 @@ class Scenario:
         """`file:line: key.path` of an entry, for messages."""
         return self.origins.where(tuple(path))
 
+    def initial_where(self, err) -> str:
+        """An initialisation error with the place of the entry it names (file:line of the value,
+        free guess or condition, or the --set that gave it), else of the `initial:` section."""
+        text = str(err)
+        m = re.search(r"'([^']+)'", text)
+        name = m.group(1) if m else ""
+        ini = self.model.initial
+        base, _, k = name.partition("[")
+        at = ("initial",)
+        for section in ("values", "free"):
+            entries = getattr(ini, section)
+            if name in entries:
+                at = ("initial", section, name)
+            elif base in entries and k and isinstance(entries[base], list):
+                at = ("initial", section, base, int(k.rstrip("]")) - 1)
+            if len(at) > 1:
+                break
+        if len(at) == 1 and name in ini.conditions:
+            at = ("initial", "conditions", ini.conditions.index(name))
+        return f"{self.where(*at)}: {text}"
+
     # -- checks that need no components built ---------------------------------------------------
     def _check(self):
         for name, spec in self.model.components.items():

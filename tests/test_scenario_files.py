@@ -251,9 +251,9 @@ EXPECTED = {
                                   "finger1.q, which has 3 entries"],
     "initial_not_numeric.yaml": ["initial_not_numeric.yaml:5: initial.values.object.theta",
                                  "expected a number, or a number and a unit ('65 deg', '13 mm'), got 'thirty degrees'"],
-    "initial_unknown_state.yaml": ["initial_unknown_state.yaml:3: initial", "'object.phi': no such state",
+    "initial_unknown_state.yaml": ["initial_unknown_state.yaml:5: initial.values.object.phi", "'object.phi': no such state",
                                    "object.theta"],
-    "initial_given_and_free.yaml": ["initial_given_and_free.yaml:3: initial", "'object.x[1]' is both given and "
+    "initial_given_and_free.yaml": ["initial_given_and_free.yaml:5: initial.values.object.x[1]", "'object.x[1]' is both given and "
                                     "free"],
     "initial_conditions_count.yaml": ["initial_conditions_count.yaml:3: initial", "1 conditions (tip1.dx) for 2 "
                                       "free states", "equally many"],
@@ -366,6 +366,10 @@ def test_yaml_12_numbers_and_merge_keys():
     (["validate", "scenarios/paper_2d.yaml", "--set", "components.controller.c[3]=1"],
      ["components.controller.c", "has 2 entries; expected an index 1 .. 2"]),
     (["validate", "scenarios/paper_2d.yaml", "--set", "simulation.stop_time"], ["expected key.path=value"]),
+    (["run", "scenarios/paper_2d.yaml", "-o", "{tmp}", "--set", "initial.values.object.phi=0"],
+     ["initial.values.object.phi (from --set initial.values.object.phi=0): initial value 'object.phi': no such"]),
+    (["validate", "scenarios/paper_2d.yaml", "--set", "initial.conditions=[tip1.dx, tip2.dxx]"],
+     ["initial.conditions[2] (from --set", "initial condition 'tip2.dxx': no such variable"]),
     (["validate", "scenarios/paper_2d.yaml", "--set", "judgement.friction_limit=null"],
      ["override 'judgement.friction_limit=null': null would remove judgement.friction_limit", "write off"]),
     (["validate", "scenarios/paper_2d.yaml", "--set", "components.controller.finger3.lengths=[0.07]"],
@@ -377,8 +381,8 @@ def test_yaml_12_numbers_and_merge_keys():
     (["show", "tests/malformed/absurd_mass.yaml"], ["implausible for an object mass"]),
     (["components", "SoftTp"], ["no component type 'SoftTp' (did you mean 'SoftTip'?)"]),
 ])
-def test_cli_edges(args, fragments):
-    p = cli_run(*args, cwd=ROOT)
+def test_cli_edges(args, fragments, tmp_path):
+    p = cli_run(*[str(a).replace("{tmp}", str(tmp_path)) for a in args], cwd=ROOT)
     assert p.returncode == 2 and "Traceback" not in p.stderr, p.stderr
     for f in fragments:
         assert f in p.stderr, p.stderr
