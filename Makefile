@@ -22,13 +22,13 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup --no-loadscope-reorder --durations=15
 
 bench: $(STAMP)
-	$(BIN)/python -m blindgrasp.bench
+	$(BIN)/python -m blindgrasp.bench.radau
 
 bench-anchor: $(STAMP)  # paper_2d: the project's integration vs the hand-derived DAE, rtol 1e-10 and 1e-6
-	$(BIN)/python -m blindgrasp.bench_anchor
+	$(BIN)/python -m blindgrasp.bench.anchor
 
 bench-run: $(STAMP)    # whole `blindgrasp run`: cold cache, warm cache, jit=false
-	$(BIN)/python -m blindgrasp.bench_run
+	$(BIN)/python -m blindgrasp.bench.run
 
 clean:
 	rm -rf out build *.egg-info

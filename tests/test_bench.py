@@ -1,12 +1,12 @@
-"""`python -m blindgrasp.bench` times what `blindgrasp run` integrates, or prints no figure: every run
-it timed ends at the run's theta(T) (bench_check), and a reference it does not reproduce refuses."""
+"""`python -m blindgrasp.bench.radau` times what `blindgrasp run` integrates, or prints no figure: every run
+it timed ends at the run's theta(T) (bench/check.py), and a reference it does not reproduce refuses."""
 import re
 import subprocess
 import sys
 
 import pytest
 
-from blindgrasp.bench_check import EXIT_REFUSED
+from blindgrasp.bench.check import EXIT_REFUSED
 from blindgrasp.runner import prepare
 from blindgrasp.scenario import Scenario
 
@@ -16,7 +16,7 @@ HORIZON = 0.1          # the tips loading: theta moves by ~1e-4 rad, 2/3 of the 
 
 
 def bench(*args):
-    return subprocess.run([sys.executable, "-m", "blindgrasp.bench", "--stop", str(HORIZON), "--repeat", "1",
+    return subprocess.run([sys.executable, "-m", "blindgrasp.bench.radau", "--stop", str(HORIZON), "--repeat", "1",
                            "--radau-repeat", "0", *map(str, args)], capture_output=True, text=True)
 
 

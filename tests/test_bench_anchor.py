@@ -1,4 +1,4 @@
-"""The anchor of `python -m blindgrasp.bench_anchor` (paper_2d written out by hand as one DAE) is
+"""The anchor of `python -m blindgrasp.bench.anchor` (paper_2d written out by hand as one DAE) is
 the system `blindgrasp run` integrates: its theta(t) equals the run's at every output sample to a
 bound from the tolerances, a wrong parameter in it does not, and the benchmark refuses (exit 3, no
 figure) when the reference is not reproduced."""
@@ -9,8 +9,8 @@ import sys
 import numpy as np
 import pytest
 
-from blindgrasp.bench_anchor import X_NAMES, Z_NAMES, Anchor, anchor_dae, check_trajectory
-from blindgrasp.bench_check import EXIT_REFUSED, Refused, tolerance
+from blindgrasp.bench.anchor import X_NAMES, Z_NAMES, Anchor, anchor_dae, check_trajectory
+from blindgrasp.bench.check import EXIT_REFUSED, Refused, tolerance
 from blindgrasp.runner import prepare
 from blindgrasp.scenario import Scenario
 
@@ -69,7 +69,7 @@ def test_anchor_with_another_tip_viscosity_is_refused(reference):
 
 
 def bench(*args):
-    return subprocess.run([sys.executable, "-m", "blindgrasp.bench_anchor", "--stop", "0.1", "--pairs", "1",
+    return subprocess.run([sys.executable, "-m", "blindgrasp.bench.anchor", "--stop", "0.1", "--pairs", "1",
                            *map(str, args)], capture_output=True, text=True)
 
 

@@ -9,7 +9,7 @@ direct, the directional derivatives compressed. Same numbers as the paths they r
   angles (measured 6.4e-6 and 1.3e-5; the coupling error of either path against the monolithic
   run is 9e-5 rad in theta) and stays within the acceptance bound of 1e-4 rad of the monolithic run.
 - The compressed directional derivatives are the column-by-column ones, to roundoff.
-Speed is measured by `python -m blindgrasp.bench_cosim`, not here.
+Speed is measured by `python -m blindgrasp.bench.cosim`, not here.
 """
 import casadi as ca
 import numpy as np

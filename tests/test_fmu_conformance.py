@@ -24,7 +24,7 @@ import pytest
 from fmpy import extract
 from fmpy.fmi1 import FMICallException
 
-from blindgrasp import asan_check
+from blindgrasp.bench import asan
 from blindgrasp.fmu import binary_dir, codegen, export_function
 from fmi_instance import FmiInstance
 import test_fmu_export
@@ -146,7 +146,7 @@ def test_second_free_and_use_after_free_read_no_freed_memory(tmp_path):
     Before the registry of live instances valgrind saw one invalid read per double free."""
     assert shutil.which("valgrind"), "valgrind is needed for this test (apt-get install valgrind)"
     for v in VERSIONS:
-        exe = asan_check.build_driver(tmp_path, v, asan_check.PLAIN, tmp_path / f"plain{v}")
+        exe = asan.build_driver(tmp_path, v, asan.PLAIN, tmp_path / f"plain{v}")
         proc = subprocess.run(["valgrind", "--error-exitcode=99", "--leak-check=full", str(exe), "20"],
                               capture_output=True, text=True)
         assert "Invalid read" not in proc.stderr and "Invalid free" not in proc.stderr, proc.stderr[-3000:]
@@ -245,7 +245,7 @@ def test_sources_compile_without_warnings(tmp_path, v):
 
 
 def test_controller_sources_compile_without_warnings(tmp_path):
-    fn, spec = asan_check.controller(str(SCENARIO))
+    fn, spec = asan.controller(str(SCENARIO))
     for v in VERSIONS:
         (tmp_path / f"c{v}").mkdir()
         _strict(_sources(tmp_path / f"c{v}", v, fn, spec), tmp_path)

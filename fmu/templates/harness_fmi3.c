@@ -1,6 +1,6 @@
 /* Stress/misuse driver for an FMI 3 CS FMU built by blindgrasp.fmu, meant to be
  * compiled together with the FMU sources under -fsanitize=address,undefined or
- * run under valgrind (see asan_check.py).  Exit code = number of failed checks. */
+ * run under valgrind (see blindgrasp/bench/asan.py).  Exit code = number of failed checks. */
 
 #include <math.h>
 #include <stdio.h>

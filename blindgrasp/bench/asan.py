@@ -8,7 +8,7 @@ VRs, NaN/inf, wrong call order, '%' in messages, very long instance names), and 
   1. compiled with -fsanitize=address,undefined (LeakSanitizer included), and
   2. under valgrind --leak-check=full, when valgrind is installed.
 
-    python -m blindgrasp.asan_check [--cycles 10000] [--no-valgrind] [--scenario scenarios/paper_2d.yaml]
+    python -m blindgrasp.bench.asan [--cycles 10000] [--no-valgrind] [--scenario scenarios/paper_2d.yaml]
 
 Exit status 0 when every run is clean.
 """

@@ -1,6 +1,6 @@
 """Benchmark (not a test): paper_2d with Coulomb contacts (mu = 1.0) against the rolling run, same process.
 
-    python -m blindgrasp.bench_contact [--mu 1.0] [--repeat 5] [--stop T]
+    python -m blindgrasp.bench.contact [--mu 1.0] [--repeat 5] [--stop T]
 
 For each contact model the compile cache is warmed first by its reference run (Prepared.simulate, the
 code path of `blindgrasp run`: it compiles or loads the integrators it needs); then `repeat`
@@ -18,9 +18,9 @@ import argparse
 import statistics
 from pathlib import Path
 
-from blindgrasp.bench_check import Refused, check_simulated, pairs, ratio, refusing, warm
+from blindgrasp.bench.check import Refused, check_simulated, pairs, ratio, refusing, warm
 
-SCENARIO = Path(__file__).resolve().parent.parent / "scenarios" / "paper_2d.yaml"
+SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "paper_2d.yaml"
 
 
 def coulomb(mu):

@@ -14,7 +14,7 @@ so that the other agents' load on the shared cores falls on all alike; min and m
               too), so the overhead is the sweep's (judging, metrics, the pool's round trip, the
               driver's journal); "ida": the simulation is IDA's integration alone (timing.integrate)
 
-    python -m blindgrasp.bench_sweep [--n 4] [--repeat 3] [--stop-time 5] [--scenario FILE] [--modes "pool 1" ...]
+    python -m blindgrasp.bench.sweep [--n 4] [--repeat 3] [--stop-time 5] [--scenario FILE] [--modes "pool 1" ...]
 """
 from __future__ import annotations
 
@@ -24,13 +24,13 @@ import tempfile
 import time
 from pathlib import Path
 
-from blindgrasp.bench_check import Refused, refusing, tolerance
+from blindgrasp.bench.check import Refused, refusing, tolerance
 from blindgrasp.runner import prepare
 from blindgrasp.scenario import Scenario
 from blindgrasp.sweep import Sweep
 from blindgrasp.sweep.executors import DaskExecutor, PoolExecutor
 
-PAPER = Path(__file__).resolve().parent.parent / "scenarios" / "paper_2d.yaml"
+PAPER = Path(__file__).resolve().parents[2] / "scenarios" / "paper_2d.yaml"
 
 
 class Clock:

@@ -8,7 +8,7 @@ medians: the command's wall time, the integration alone (summary.json: timing.in
 ratio to the simulated horizon (< 1: faster than real time), the judged outcome, and IDAS's
 statistics of the run (steps, Newton iterations, error-test and convergence failures).
 
-    python -m blindgrasp.bench_3d [SCENARIO ...] [--repeat N]
+    python -m blindgrasp.bench.run3d [SCENARIO ...] [--repeat N]
 """
 from __future__ import annotations
 
@@ -19,10 +19,10 @@ import statistics
 import tempfile
 from pathlib import Path
 
-from .bench_run import COMMAND, timed as run_timed, wait_for_compile
-from .report import EXIT_CODES
+from .run import COMMAND, timed as run_timed, wait_for_compile
+from ..report import EXIT_CODES
 
-SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 DEFAULT = [SCENARIOS / f"{name}.yaml" for name in ("paper_3d", "paper_3d_card", "paper_3d_card_stiff")]
 
 

@@ -1,6 +1,6 @@
 """Benchmark (not a test): the co-simulation against the monolithic integration, in one process.
 
-    python -m blindgrasp.bench_cosim [SCENARIO.yaml] [--step H ...] [--stop T] [--method limex|idas ...]
+    python -m blindgrasp.bench.cosim [SCENARIO.yaml] [--step H ...] [--stop T] [--method limex|idas ...]
                                      [--jacobian-every N ...] [--repeat R]
 
 For paper_2d over its horizon: the compile cache warmed first by the reference run (Prepared.simulate,
@@ -8,7 +8,7 @@ as `blindgrasp run`); then Gauss-Seidel with the Jacobian coupling (plant slave 
 controller FMU, FMI 2) at each step and plant method, warm (built by a first short run), in R
 interleaved pairs with the monolithic IDAS integration (Prepared.simulate: its wall time without
 building/compiling); the ratios are the pairs' (min and median). Checked before anything is
-printed (bench_check): every monolithic run timed is blindgrasp run's (compiled, theta(T) the
+printed (bench/check.py): every monolithic run timed is blindgrasp run's (compiled, theta(T) the
 reference's), every co-simulation reached T with theta within FOLLOWS of theta's excursion of the
 monolithic samples; otherwise the bench refuses (exit status 3). Printed per run: wall time of the master's run, its ratio to the fastest
 monolithic integration, the max error in theta against the monolithic samples, microseconds per
@@ -36,14 +36,14 @@ from pathlib import Path
 
 import numpy as np
 
-from blindgrasp.bench_check import Refused, check_simulated, pairs, ratio, refusing, warm
+from blindgrasp.bench.check import Refused, check_simulated, pairs, ratio, refusing, warm
 from blindgrasp.cosim import FmuSlave, GaussSeidel, PlantSlave, Slave, controller_connections
 from blindgrasp.cosim.coupling import JacobianCoupling
 from blindgrasp.fmu.controller import export_controller
 
 FOLLOWS = 0.05       # a co-simulation's |theta - monolithic| at the samples, at most, over theta's excursion
 
-DEFAULT = Path(__file__).resolve().parent.parent / "scenarios" / "paper_2d.yaml"
+DEFAULT = Path(__file__).resolve().parents[2] / "scenarios" / "paper_2d.yaml"
 
 
 class Idle(Slave):

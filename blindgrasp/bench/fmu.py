@@ -1,6 +1,6 @@
 """Benchmark (not a test): cost of one controller round trip through the exported FMU.
 
-    python -m blindgrasp.bench_fmu [SCENARIO.yaml] [--iterations N] [--repeat R]
+    python -m blindgrasp.bench.fmu [SCENARIO.yaml] [--iterations N] [--repeat R]
 
 Builds, in a temporary directory, the scenario's BlindGraspController FMU and a trivial
 feedthrough FMU (``export_feedthrough``, u = y) with as many inputs as the controller; both as
@@ -35,7 +35,7 @@ from blindgrasp.scenario import Scenario
 from blindgrasp.fmu.controller import controller_of, controller_spec, export_controller
 from blindgrasp.fmu.export import export_feedthrough
 
-DEFAULT = Path(__file__).resolve().parent.parent / "scenarios" / "paper_2d.yaml"
+DEFAULT = Path(__file__).resolve().parents[2] / "scenarios" / "paper_2d.yaml"
 VR_Y, VR_U = 1, 1001
 N_SAMPLES = 64          # distinct joint states cycled through (the same for every FMU)
 

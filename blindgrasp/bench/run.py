@@ -11,7 +11,7 @@ and the ratios warm/nojit and cold/nojit (targets: warm <= 1.5 s; cold / nojit <
 runs the command's steps one by one in a fresh interpreter per mode; last, the CSV writer against
 the row-wise csv.writer it replaced.
 
-    python -m blindgrasp.bench_run [SCENARIO] [--repeat N]
+    python -m blindgrasp.bench.run [SCENARIO] [--repeat N]
 """
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ import tempfile
 import time
 from pathlib import Path
 
-DEFAULT = Path(__file__).resolve().parent.parent / "scenarios" / "paper_2d.yaml"
+DEFAULT = Path(__file__).resolve().parents[2] / "scenarios" / "paper_2d.yaml"
 _SCRIPT = Path(sys.executable).with_name("blindgrasp")       # the console script a user runs
 COMMAND = [str(_SCRIPT) if _SCRIPT.exists() else sys.executable, *([] if _SCRIPT.exists() else ["-m", "blindgrasp.cli"]),
            "run"]
@@ -88,7 +88,7 @@ def phases(scenario: str, overrides: list[str]) -> dict:
 
 
 def breakdown(scenario, overrides, env) -> dict:
-    code = (f"import json, os, sys; from blindgrasp.bench_run import phases; "
+    code = (f"import json, os, sys; from blindgrasp.bench.run import phases; "
             f"print(json.dumps(phases({scenario!r}, {overrides!r})), flush=True); os._exit(0)")  # exit as cli.entry
     t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)

@@ -1,6 +1,6 @@
 """Benchmark (not a test): contact events independent of the output interval (issue 13's mu table).
 
-    python -m blindgrasp.bench_events [--mu 0.80 0.95 0.01] [--outputs 0.005 0.001 0.0001] [--stop 6]
+    python -m blindgrasp.bench.events [--mu 0.80 0.95 0.01] [--outputs 0.005 0.001 0.0001] [--stop 6]
 
 paper_2d_friction with mu_s = mu_k = mu on both tips, for every mu and every output interval: the
 number of mode switches, theta(T), and tip 1's slip episodes after its first re-stick (the short
@@ -20,7 +20,7 @@ import numpy as np
 from blindgrasp.runner import prepare
 from blindgrasp.scenario import Scenario
 
-SCENARIO = Path(__file__).resolve().parent.parent / "scenarios" / "paper_2d_friction.yaml"
+SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "paper_2d_friction.yaml"
 EVENT_TIME = 1e-9        # [s] the event search locates to 1e-10 s
 THETA = 1e-8             # [rad] issue 13's bound across the output intervals
 

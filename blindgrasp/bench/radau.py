@@ -1,13 +1,13 @@
 """Benchmark (not a test): the paper's 2-D scenario, monolithic IDAS vs scipy's Radau on the same
 flattened equations reduced to an ODE, run in the same process.
 
-    python -m blindgrasp.bench [SCENARIO.yaml] [--stop T] [--repeat N] [--radau-repeat N] [--expect THETA]
+    python -m blindgrasp.bench.radau [SCENARIO.yaml] [--stop T] [--repeat N] [--radau-repeat N] [--expect THETA]
 
 First the compile cache is warmed (the DAE compiled or loaded) by the reference run: Prepared.simulate,
 the code path of `blindgrasp run`. Then, in interleaved pairs: the whole Prepared.simulate
 (integration + outputs, Result.stats), the IDAS integrator alone on the SX VM and compiled
 (Simulator.integrator over the run's grid, time scale u = 1 on every interval), and scipy's Radau
-at the same tolerances. Every timed run's theta(T) is checked against the reference (bench_check)
+at the same tolerances. Every timed run's theta(T) is checked against the reference (bench/check.py)
 before anything is printed; a mismatch refuses with exit status 3 (--expect THETA: check against
 that value too, e.g. a figure quoted elsewhere).
 
@@ -25,10 +25,10 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from blindgrasp.bench_check import Reference, check_simulated, pairs, ratio, refusing, warm
+from blindgrasp.bench.check import Reference, check_simulated, pairs, ratio, refusing, warm
 from blindgrasp.solver.initialize import consistent_state
 
-DEFAULT = Path(__file__).resolve().parent.parent / "scenarios" / "paper_2d.yaml"
+DEFAULT = Path(__file__).resolve().parents[2] / "scenarios" / "paper_2d.yaml"
 
 
 def reduced_ode(flat):

@@ -1,6 +1,6 @@
 """Benchmark (not a test): paper_2d's integration against the hand-derived DAE of the same system.
 
-    python -m blindgrasp.bench_anchor [--stop T] [--pairs N] [--rtol 1e-10 1e-6] [--no-driver]
+    python -m blindgrasp.bench.anchor [--stop T] [--pairs N] [--rtol 1e-10 1e-6] [--no-driver]
                                       [--breakdown ROUNDS] [--expect THETA]
 
 The anchor is the paper's 2-D closed loop (scenarios/paper_2d.yaml) written out by hand as one
@@ -53,9 +53,9 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from blindgrasp.bench_check import Refused, check_simulated, pairs, ratio, refusing, tolerance, warm
+from blindgrasp.bench.check import Refused, check_simulated, pairs, ratio, refusing, tolerance, warm
 
-DEFAULT = Path(__file__).resolve().parent.parent / "scenarios" / "paper_2d.yaml"
+DEFAULT = Path(__file__).resolve().parents[2] / "scenarios" / "paper_2d.yaml"
 RTOLS = (1e-10, 1e-6)
 FINGERS = (("finger1", 3, 1), ("finger2", 2, -1))     # name, links, handedness (finger 2 mirrored)
 TIPS = ("tip1", "tip2")
