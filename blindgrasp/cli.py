@@ -43,12 +43,28 @@ def _say(text: str):
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
 
 
+COLUMNS = ("paper", "states", "variables", "all")     # solver/table.py COLUMN_SETS (tested equal)
+FORMATS = ("csv", "parquet")
+
+
+def add_table_options(parser):
+    """--columns and --format of the result table (run, cosim)."""
+    parser.add_argument("--columns", choices=COLUMNS, default=None,
+                        help="the table's columns: paper (time, states, the paper's quantities, the balances, "
+                             "event, contact modes), states, variables (every variable, each connected variable "
+                             "once; the sidecar lists the aliases), all (both sides of every connection); default: "
+                             "the scenario's output.columns, paper")
+    parser.add_argument("--format", choices=FORMATS, default=None,
+                        help="results.csv or results.parquet: the same columns, values and units; default: the "
+                             "scenario's output.format, csv")
+
+
 def _run(args) -> int:
     from blindgrasp.report import EXIT_CODES, run, verdict
 
     progress = args.progress or (args.progress is None and sys.stderr.isatty())
     summary, written = run(args.scenario, args.set, args.output, plots=args.plots,
-                           animate=args.animate, progress=progress)
+                           animate=args.animate, progress=progress, columns=args.columns, fmt=args.format)
     _say(verdict(summary, written))
     return EXIT_CODES[summary["outcome"]]
 
@@ -86,7 +102,7 @@ def _cosim(args) -> int:
     summary, written, cs, rows = run(args.scenario, args.set, args.output, step=args.step,
                                      algorithm=args.algorithm, coupling=args.coupling, fmi=args.fmi,
                                      compare=args.compare, plots=args.plots, progress=not args.quiet,
-                                     strict=args.strict)
+                                     strict=args.strict, columns=args.columns, fmt=args.format)
     lines = [l for l in verdict(summary, written).splitlines() if not l.startswith("  time ")]
     if summary.get("stability") and not summary["stability"]["stable"]:
         lines.insert(1, f"  warning   {summary['stability']['message']}")
@@ -122,8 +138,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="blindgrasp", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="simulate a scenario monolithically (IDAS), judge it, write results",
-                         description="Simulate a scenario (IDAS), judge the outcome and write DIR/results.csv, "
-                                     "results.units.json, summary.json and scenario.yaml (the scenario as run).",
+                         description="Simulate a scenario (IDAS), judge the outcome and write DIR/results.csv "
+                                     "(or .parquet), results.units.json, summary.json and scenario.yaml (the scenario as run).",
                          epilog=RUN_EPILOG)
     run.add_argument("scenario")
     run.add_argument("-o", "--output", required=True, metavar="DIR", help="output directory")
@@ -138,6 +154,7 @@ def main(argv=None) -> int:
     bar.add_argument("--progress", action="store_true", default=None,
                      help="progress bar on stderr (default: when stderr is a terminal; shown after 1 s)")
     bar.add_argument("--no-progress", dest="progress", action="store_false", default=None, help="no progress bar")
+    add_table_options(run)
     run.set_defaults(func=_run)
     exp = sub.add_parser("export-controller", help="export the blind-grasp controller as an FMU")
     exp.add_argument("scenario")
@@ -179,6 +196,7 @@ def main(argv=None) -> int:
     co.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override a scenario entry, e.g. --set cosimulation.step=5e-4")
     co.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    add_table_options(co)
     co.set_defaults(func=_cosim)
     st = sub.add_parser("stability", help="is the sampled closed loop stable at step H? critical step, limiting mode",
                         description="Linearise the closed loop at the grasp's rest state with the controller held "

@@ -189,6 +189,7 @@ def recorded_columns(prepared, cosim, p, missing) -> "object":
     result = Result(cols["time"], cols, cosim.status, cosim.message, dict(cosim.stats), np.asarray(p))
     result.info.update(prepared.run_info(p))
     result.info["states"] = [n for n in prepared.flat.x_names if n in cols]
+    result.info["outputs"] = [n for n in cols if n != "time"]     # what is there: every table keeps it
     result.info["diagnostics"] = ("not evaluated: the co-simulation records no " + ", ".join(missing[:4])
                                   + (", ..." if len(missing) > 4 else "") + " (every plant state is needed)")
     return result
@@ -242,7 +243,7 @@ def monolithic_columns(prepared, cosim, p) -> "object":
 
 
 def run(path, overrides, out, step=None, algorithm=None, coupling=None, fmi=None, compare=False,
-        plots=False, progress=False, strict=False):
+        plots=False, progress=False, strict=False, columns=None, fmt=None):
     """Co-simulate a scenario file and write its outputs (and with compare, compare.csv and
     compare.png); returns (summary, written, setup, comparison rows or None). A zero-order-hold
     step beyond the critical one (cosim.stability.check) is noted in the summary ("stability")
@@ -290,7 +291,7 @@ def run(path, overrides, out, step=None, algorithm=None, coupling=None, fmi=None
                                      "spectral_radius": report.spectral_radius, "message": report.message}
     result.info.update(title=figure_title(scenario) + f"\nco-simulation: h = {cs.step:g} s, {cs.algorithm}",
                        overrides=list(scenario.overrides))
-    summary, written = write_outputs(prepared, scenario, result, out, plots and not missing)
+    summary, written = write_outputs(prepared, scenario, result, out, plots and not missing, columns=columns, fmt=fmt)
     if missing:
         summary["diagnostics"] = result.info["diagnostics"]
     if report is not None:

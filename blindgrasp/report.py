@@ -1,8 +1,9 @@
 """The `run` command's work: load, simulate, judge, write the outputs, print the verdict.
 
 An output directory holds
-  results.csv           every state, variable and diagnostic (FMI cross-check style)
-  results.units.json    the unit of every column
+  results.csv           the states, the paper's quantities and balances (FMI cross-check style);
+                        --columns states | variables | all, --format parquet (results.parquet)
+  results.units.json    the unit of every column (and the aliases of connected variables not written)
   summary.json          the judged outcome (blindgrasp.solver.outcome) and the figures behind it
   scenario.yaml         the resolved scenario actually run (after --set): `blindgrasp run` it again
   fig4.png, joints.png  with --plots (fig6.png, the Fig. 6/7 panels, for a 3-D scenario;
@@ -67,8 +68,10 @@ def progress_bar(show: bool):
     return update, bar.close
 
 
-def run(path, overrides, out, plots=False, animate=False, progress=False):
-    """Run a scenario file and write its outputs into `out`; returns (summary, written paths)."""
+def run(path, overrides, out, plots=False, animate=False, progress=False, columns=None, fmt=None):
+    """Run a scenario file and write its outputs into `out`; returns (summary, written paths).
+    columns, fmt: the table's (solver/table.py COLUMN_SETS, FORMATS); None: the scenario's
+    `output:` section's."""
     out = output_dir(out)
     t0 = _time.perf_counter()
     scenario = Scenario.load(path, overrides)
@@ -81,16 +84,18 @@ def run(path, overrides, out, plots=False, animate=False, progress=False):
         close()
     result.stats["load_time"] = load_time
     result.info.update(title=figure_title(scenario), overrides=list(scenario.overrides))
-    return write_outputs(prepared, scenario, result, out, plots, animate)
+    return write_outputs(prepared, scenario, result, out, plots, animate, columns, fmt)
 
 
-def write_outputs(prepared, scenario, result, out: Path, plots=False, animate=False):
-    """results.csv (+ units), scenario.yaml, figures as asked, then summary.json (last, so that it
-    records what was written and how long it took). The files an earlier run listed in its summary
-    that this one does not write (its figures, say) are removed: the folder holds one run."""
+def write_outputs(prepared, scenario, result, out: Path, plots=False, animate=False, columns=None, fmt=None):
+    """results.csv or .parquet (+ units), scenario.yaml, figures as asked, then summary.json (last,
+    so that it records what was written and how long it took). The files an earlier run listed in
+    its summary that this one does not write (its figures, say) are removed: the folder holds one run."""
+    from blindgrasp.solver.table import FORMATS, units_path, write_table
+
     earlier = _earlier_files(out)
-    written = [result.to_csv(out / "results.csv")]
-    from blindgrasp.solver.table import units_path
+    columns, fmt = table_options(scenario, columns, fmt)
+    written = [write_table(result, out / f"results{FORMATS[fmt]}", columns, fmt)]
     written.append(units_path(written[0]))
     t0 = _time.perf_counter()
     header = f"# The scenario as run: {scenario.source}" + \
@@ -128,6 +133,12 @@ def write_outputs(prepared, scenario, result, out: Path, plots=False, animate=Fa
         summary["figures_error"] = figures_error
     written.append(write_text(out / "summary.json", json.dumps(summary, indent=1) + "\n"))
     return summary, written
+
+
+def table_options(scenario, columns=None, fmt=None) -> tuple[str, str]:
+    """(columns, format) of the result table: the command line's, else the scenario's `output:`."""
+    out = scenario.model.output
+    return columns or out.columns, fmt or out.format
 
 
 def _earlier_files(out: Path) -> list[str]:

@@ -65,6 +65,13 @@ class SimulationModel(_Strict):
                                          "that takes longer ends as failed, keeping its samples; null: no limit")
 
 
+class OutputModel(_Strict):
+    columns: Literal["paper", "states", "variables", "all"] = Field(
+        "paper", description="the result table's columns: paper (states, the paper's quantities, balances), states, "
+        "variables (each connected variable once), all (both sides of every connection); --columns overrides")
+    format: Literal["csv", "parquet"] = Field("csv", description="results.csv or results.parquet; --format overrides")
+
+
 class SolverModel(_Strict):
     reltol: Number = Field(1e-10, gt=0, le=0.1, description="IDAS relative tolerance, in (0, 0.1]")
     abstol: Number = Field(1e-12, gt=0, le=1e-3, description="IDAS absolute tolerance, in (0, 1e-3]")
@@ -210,6 +217,7 @@ class ScenarioModel(_Strict):
     connections: list[tuple[str, str]] = Field(description="pairs [component.port, component.port]")
     initial: InitialModel = Field(default_factory=InitialModel)
     simulation: SimulationModel = Field(default_factory=SimulationModel)
+    output: OutputModel = Field(default_factory=OutputModel)
     solver: SolverModel = Field(default_factory=SolverModel)
     judgement: JudgementModel = Field(default_factory=JudgementModel)
     cosimulation: CosimulationModel = Field(default_factory=CosimulationModel)

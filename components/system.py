@@ -137,6 +137,8 @@ class FlatSystem:
     components: dict[str, Component] = field(default_factory=dict)
     bindings: dict[str, str] = field(default_factory=dict)   # bound parameter -> plant parameter in p
     zero_crossings: list[tuple[str, ca.SX, str]] = field(default_factory=list)  # (name, indicator > 0, meaning)
+    aliases: dict[str, str] = field(default_factory=dict)    # port variable -> the connected one holding its
+                                                             # value ('-name': a flow's other side); _aliases
     memo: dict = field(default_factory=dict, repr=False, compare=False)   # functions built once, by users
 
     def expr(self, name: str) -> ca.SX:
@@ -304,6 +306,22 @@ def _eliminate(groups, sym, kind, defs):
     return elim, extra_res, extra_desc, unknowns
 
 
+def _aliases(groups, kind, defs) -> dict[str, str]:
+    """Each connected variable once: in a connection set of potentials (or signals) every member
+    equals the one its component defines (the finger's tip frame pose, the finger's sensor); of a
+    flow pair, the other side is the negated defined one. No defined member: the first by name.
+    Exact equalities only: a set with two definitions (equal through a residual, to the solver's
+    tolerance) or a flow set of three or more keeps every member. -> member -> name or '-name'."""
+    out = {}
+    for members in groups:
+        flow = kind[members[0]] == "flow"
+        if len(members) < 2 or (flow and len(members) > 2) or sum(m in defs for m in members) > 1:
+            continue
+        owner = next((m for m in members if m in defs), members[0])
+        out.update({m: ("-" if flow else "") + owner for m in members if m != owner})
+    return out
+
+
 def _resolver(elim, sym):
     """A function substituting every eliminated variable by its expression in the unknowns."""
     names = list(elim)
@@ -327,7 +345,8 @@ def _flatten(system: System) -> FlatSystem:
     params = bnd.all_parameters(comps)
     bindings = bnd.resolve(params)                  # bound knowledge -> the plant's parameter
     sym, kind, defs = _port_scalars(system)
-    elim, extra_res, extra_desc, unknowns = _eliminate(_connection_sets(system, sym), sym, kind, defs)
+    groups = _connection_sets(system, sym)
+    elim, extra_res, extra_desc, unknowns = _eliminate(groups, sym, kind, defs)
     resolve_ports = _resolver(elim, sym)
     own, plant = bnd.substitution(params, bindings)
 
@@ -414,5 +433,5 @@ def _flatten(system: System) -> FlatSystem:
                              f"{', '.join(str(s) for s in stray)}")
     return FlatSystem(x, z, p, ode, alg, x_names, z_names, p_names, p_values, desc, observed,
                       energy, dissipation, power_in, captures, monitors, invariants, dict(comps),
-                      bindings=bindings, zero_crossings=zeros)
+                      bindings=bindings, zero_crossings=zeros, aliases=_aliases(groups, kind, defs))
 

@@ -45,7 +45,7 @@ Algebraic loops: a cycle of connections through outputs that depend directly on 
 stepping order that gives every slave consistent inputs; it is refused before the run, named as
 the chain of slave variables (`Master.algebraic_loop()`).
 
-Results: the recorded outputs at every communication point, in a blindgrasp.solver.simulate.Result with
+Results: the recorded outputs at every communication point, in a blindgrasp.solver.result.Result with
 `time` first. A column is named like the output (finger1.q[1], object.theta, ...: the monolithic
 names) unless two recorded slaves have an output of that name; then both are "slave.output".
 Jacobi records the outputs read at the end of the step (before they are passed on); Gauss-Seidel
@@ -61,7 +61,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from blindgrasp.solver.simulate import Result
+from blindgrasp.solver.result import Result
 
 from .slave import CosimError, Slave, SlaveError
 

@@ -10,7 +10,8 @@ if __name__ != "blindgrasp.solver":
 from .initialize import InitialSpec, algebraic_state, consistent_state
 from .prepared import Prepared, prepare
 from .problem import Problem
-from .simulate import Result, Simulator, SolverOptions
+from .result import Result
+from .simulate import Simulator, SolverOptions
 
 __all__ = ["InitialSpec", "Prepared", "Problem", "Result", "Simulator", "SolverOptions", "algebraic_state",
            "consistent_state", "prepare"]

@@ -15,7 +15,8 @@ from .diagnostics import GraspRoles, grasp_diagnostics, lambda_conventions
 from .diagnostics3d import CONTROLLER as CONTROLLER_3D, GraspRoles3D, grasp_diagnostics_3d
 from .initialize import InitialSpec, consistent_state
 from .problem import Problem
-from .simulate import Result, Simulator
+from .result import Result
+from .simulate import Simulator
 from .units import column_units
 
 
@@ -75,7 +76,8 @@ class Prepared:
         return result
 
     def run_info(self, p) -> dict:
-        """Tips and fingers, the tips' own mu, the scenario's identity, the units: for summary/to_csv."""
+        """Tips and fingers, the tips' own mu, the scenario's identity, the units and the connected
+        variables' aliases: for summary/to_csv."""
         pr = self.problem
         tips = [c.name for c in self.system.components.values() if c.type_name in ("SoftTip", "SoftTip3D")]
         fingers = [c.name for c in self.system.components.values()
@@ -87,6 +89,7 @@ class Prepared:
                 "sha256": hashlib.sha256(pr.document.encode()).hexdigest() if pr.document else None,
                 "stop_time": pr.stop_time, "judgement": pr.judgement, "tips": tips, "fingers": fingers,
                 "tip_mu": tip_mu, "states": list(self.flat.x_names), "units": self.units,
+                "aliases": self.flat.aliases,
                 "title": pr.description or pr.name,
                 "conventions": lambda_conventions([t for t in tips if f"{t}.lambda" in self.flat.observed],
                                                   self.roles if type(self.roles) is GraspRoles else None)}

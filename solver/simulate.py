@@ -14,8 +14,7 @@ from __future__ import annotations
 import math
 import time as _time
 import warnings
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -25,6 +24,8 @@ from blindgrasp.solver.cache import build_integrator, is_compiled, upgrade
 from blindgrasp.solver.hybrid import ZENO_LIMIT, Hybrid, Point, contact_stats, locate
 from blindgrasp.solver.ida import IdaDriver, Unavailable
 from blindgrasp.solver.segments import SegmentRun
+
+from .result import Result
 
 
 @dataclass
@@ -41,50 +42,6 @@ class SolverOptions:
                                       # with events that compiles (jit) or switches routinely (friction),
                                       # else CasADi's IDAS; "ida" | "idas": that one (idas: events at
                                       # the output samples)
-
-
-@dataclass
-class Result:
-    """Samples at the output times; `columns` holds every state, observed variable and diagnostic."""
-
-    time: np.ndarray
-    columns: dict[str, np.ndarray]
-    status: str = "ok"               # ok | contact_lost | failed
-    message: str = ""
-    stats: dict = field(default_factory=dict)
-    p: np.ndarray | None = None      # parameter values used, captured values included
-    mismatches: list[dict] = field(default_factory=list)   # own-valued controller knowledge != plant
-    info: dict = field(default_factory=dict)   # what the judgement needs: tips, limits, scenario, units
-    events: list = field(default_factory=list)   # mode switches in time order: {time, component,
-                                                 # before, after, why} (modes rolling/stick/slip/separated)
-
-    def __getitem__(self, name):
-        """The column `name` (a state, observed variable or diagnostic), sampled at `time`."""
-        return self.columns[name]
-
-    def __contains__(self, name):
-        return name in self.columns
-
-    def __repr__(self):
-        t = f"t = {self.time[0]:g}..{self.time[-1]:g} s" if len(self.time) else "no samples"
-        return f"Result({self.status}, {len(self.time)} samples, {t}, {len(self.columns)} columns)"
-
-    @property
-    def ok(self):
-        """True if the run reached its stop time without an event or failure."""
-        return self.status == "ok"
-
-    def summary(self, settings=None) -> dict:
-        """The judged outcome (converged | not_settled | friction_exceeded | contact_lost | failed),
-        its reason and the figures behind it, as in summary.json: see blindgrasp.solver.outcome.
-        settings: a JudgementSettings (default: the problem's, stored by Prepared.simulate)."""
-        from .outcome import judge
-        return judge(self, settings)
-
-    def to_csv(self, path) -> "Path":
-        """results.csv (FMI cross-check style) and, beside it, <name>.units.json; both atomic."""
-        from .table import write_table
-        return write_table(self, path)
 
 
 class Simulator:

@@ -54,7 +54,7 @@ def _tip_r_claims(r):
 def test_tip_radius_alone_through_the_cli_converges(tmp_path, scenario_dir):
     out = tmp_path / "run"
     p = subprocess.run([sys.executable, "-m", "blindgrasp.cli", "run", str(scenario_dir / "paper_2d.yaml"),
-                        "-o", str(out), "--set", "components.tip1.r=0.015"],
+                        "-o", str(out), "--set", "components.tip1.r=0.015", "--columns", "variables"],
                        capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
     r = read_csv(out / "results.csv")

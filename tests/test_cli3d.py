@@ -156,7 +156,7 @@ def test_the_animation_moves_with_the_run(run3d, tmp_path):
 def test_run_writes_the_3d_outputs_with_a_unit_for_every_column(tmp_path):
     out = tmp_path / "out"
     sets = [a for s in SHORT for a in ("--set", s)]
-    p = cli("run", PAPER_3D, "-o", out, "--plots", "--animate", "--no-progress", *sets)
+    p = cli("run", PAPER_3D, "-o", out, "--plots", "--animate", "--no-progress", "--columns", "all", *sets)
     assert p.returncode == 1, p.stdout + p.stderr                # judged: 0.2 s of 400 s does not settle
     assert {f.name for f in out.iterdir()} == {"results.csv", "results.units.json", "summary.json",
                                                "scenario.yaml", "fig6.png", "joints.png", "pinch.gif"}

@@ -43,14 +43,15 @@ def _scenario(scenario_dir, folder: Path, section: dict, name="cosim.yaml") -> P
 
 @pytest.fixture(scope="module")
 def cosim_runs(tmp_path_factory, scenario_dir):
-    """The section's step (5e-4 s) and half of it (--step), both with --compare."""
+    """The section's step (5e-4 s; --columns variables: every variable, as the by-path runs are
+    compared on) and half of it (--step; the default columns), both with --compare."""
     d = tmp_path_factory.mktemp("cosim_scenario")
     cache = d / "cache"
     path = _scenario(scenario_dir, d, {"slaves": {"plant": {"from": "components"},
                                                   "controller": {"from": "controller", "fmi": 2}},
                                        "step": 5e-4, "algorithm": "gauss-seidel", "coupling": "zoh"})
     runs = {}
-    for h, extra in ((5e-4, []), (2.5e-4, ["--step", "2.5e-4"])):
+    for h, extra in ((5e-4, ["--columns", "variables"]), (2.5e-4, ["--step", "2.5e-4"])):
         out = d / f"out_{h:g}"
         p = _cli("cosim", path, "-o", out, "--compare", "-q", *extra, cache=cache)
         runs[h] = (p, out)
@@ -65,7 +66,9 @@ def test_cosim_cli_writes_the_outputs_of_run(cosim_runs, paper_2d, tmp_path):
     cols = read_csv(out / "results.csv")
     _, mono = paper_2d
     header = (out / "results.csv").read_text().splitlines()[0]
-    assert header == mono.to_csv(tmp_path / "mono.csv").read_text().splitlines()[0]   # run's columns, in order
+    assert header == mono.to_csv(tmp_path / "mono.csv", columns="variables").read_text().splitlines()[0]   # run's
+    default = (runs[2.5e-4][1] / "results.csv").read_text().splitlines()[0]               # columns, in order
+    assert default == mono.to_csv(tmp_path / "paper.csv").read_text().splitlines()[0]
     units = json.loads((out / "results.units.json").read_text())["units"]
     assert units["theta"] == "rad" and units["f1"] == "N"
     for name in ("theta", "f1", "f2", "delta_M", "S", "dY", "E", "passivity_residual", "tip1.lambda"):

@@ -24,9 +24,10 @@ def short_run(scenario_dir):
 
 
 def test_cli_writes_every_output_with_units(tmp_path, scenario_dir):
-    out = tmp_path / "out"
+    out = tmp_path / "out"                                    # --columns all: every variable, every port's
     p = subprocess.run([sys.executable, "-m", "blindgrasp.cli", "run", str(scenario_dir / "paper_2d.yaml"), "-o",
-                        str(out), *[a for s in SETS for a in ("--set", s)]], capture_output=True, text=True)
+                        str(out), "--columns", "all", *[a for s in SETS for a in ("--set", s)]],
+                       capture_output=True, text=True)
     assert p.returncode == 1, p.stdout + p.stderr            # 0.3 s: not settled
     assert {f.name for f in out.iterdir()} == {"results.csv", "results.units.json", "summary.json", "scenario.yaml"}
     cols = read_csv(out / "results.csv")
@@ -70,7 +71,7 @@ def test_a_failing_writer_leaves_no_partial_file(tmp_path, short_run, monkeypatc
     target.write_text("old complete file\n")
     import blindgrasp.solver.table as table
 
-    def broken(res, path, states):
+    def broken(res, path, *args):
         with open(path, "w") as fh:
             fh.write('"time","half a row')
         raise OSError("disk full")

@@ -173,6 +173,7 @@ EXPECTED = {
                                       "longer than stop_time = 6 s"],
     "contact_loss_policy.yaml": ["contact_loss_policy.yaml:4: simulation.on_contact_loss: expected 'stop' or "
                                  "'continue', got 'pause'"],
+    "output_format.yaml": ["output_format.yaml:4: output.format: expected 'csv' or 'parquet', got 'xlsx'"],
     "component_without_type.yaml": ["component_without_type.yaml:4: components.tip3: component 'tip3' needs a "
                                     "'type' (one of PlanarFinger, SoftTip"],
     "unknown_type.yaml": ["unknown_type.yaml:4: components.tip1.type", "unknown type 'SoftTipp'",

@@ -24,15 +24,15 @@ TIPS = ("tip1", "tip2")
 
 @pytest.fixture(scope="module")
 def friction_run(tmp_path_factory, scenario_dir):
-    """`blindgrasp run scenarios/paper_2d_friction.yaml --plots` over 0.3 s, in-process: what the
-    CLI writes, and the Prepared and Result it wrote them from."""
+    """`blindgrasp run scenarios/paper_2d_friction.yaml --plots --columns variables` over 0.3 s,
+    in-process: what the CLI writes, and the Prepared and Result it wrote them from."""
     out = tmp_path_factory.mktemp("friction")
     scenario = Scenario.load(scenario_dir / "paper_2d_friction.yaml",
                              [f"simulation.stop_time={HORIZON}", "solver.jit=false"])
     prepared = prepare(scenario)
     result = prepared.simulate()
     result.info.update(title=figure_title(scenario), overrides=list(scenario.overrides))
-    summary, written = write_outputs(prepared, scenario, result, out, plots=True)
+    summary, written = write_outputs(prepared, scenario, result, out, plots=True, columns="variables")
     return prepared, result, summary, out
 
 
