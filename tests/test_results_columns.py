@@ -148,3 +148,19 @@ def test_run_writes_parquet(scenario_dir, tmp_path):
     assert json.loads((tmp_path / "summary.json").read_text())["files"][0] == "results.parquet"
     cols = read_table(tmp_path / "results.parquet")
     assert "finger1.tip.r[1]" in cols and "tip1.frame_a.r[1]" not in cols and cols["time"][-1] == 0.2
+
+
+def test_the_aliases_of_a_3d_grasp_hold_the_same_value(scenario_dir):
+    """paper_3d's connections (Frame3D: r, R's 9 entries, v, w, a, dw as potentials, f and t as
+    flows; the joint signals): each alias evaluates to its owner (negated for a flow) at any point
+    (x, z, p), bit for bit, because flattening gives both the one expression."""
+    flat = Scenario.load(scenario_dir / "paper_3d.yaml").problem().build().flatten()
+    aliases = flat.aliases
+    assert aliases["tip1.frame_a.R[9]"] == "finger1.tip.R[9]" and aliases["tip2.frame_b.r[3]"] == "object.surface2.r[3]"
+    assert aliases["object.surface1.f[2]"] == "-tip1.frame_b.f[2]" and len(aliases) == 135
+    rng = np.random.default_rng(3)
+    point = [rng.normal(size=v.numel()) for v in (flat.x, flat.z, flat.p)]
+    value = np.array(flat.function("aliases", [flat.expr(a) for a in aliases])(*point)).ravel()
+    owner = np.array(flat.function("owners", [(-1 if o[0] == "-" else 1) * flat.expr(o.lstrip("-"))
+                                              for o in aliases.values()])(*point)).ravel()
+    assert np.array_equal(value, owner)
