@@ -1,6 +1,6 @@
 """The layer diagram (README "Layout", DESIGN.md): an import only points down, nothing below the face
-imports matplotlib, and no import circle inside solver/. Every import counts, a function's lazy
-one too (it is a dependency all the same)."""
+imports matplotlib (the circles inside solver/: tests/test_solver_imports.py). Every import
+counts, a function's lazy one too (it is a dependency all the same)."""
 import ast
 from pathlib import Path
 
@@ -59,29 +59,6 @@ def test_imports_point_down(folder, name, path):
     if folder != "blindgrasp":
         plotting = sorted(m for m in imports(name, path) if m.split(".")[0] == "matplotlib")
         assert not plotting, f"{path.relative_to(ROOT)} imports {plotting}: figures are the face's"
-
-
-def test_no_import_circle_in_solver():
-    names = {name: path for folder, name, path in ALL if folder == "solver"}
-    graph = {n: {m for m in imports(n, p) if m in names and m != n} for n, p in names.items()}
-    graph = {n: {m for m in deps if m != "blindgrasp.solver"} for n, deps in graph.items()}   # its __init__
-    state, stack = {}, []
-
-    def visit(n):
-        state[n] = "open"
-        stack.append(n)
-        for m in sorted(graph[n]):
-            if state.get(m) == "open":
-                cycle = stack[stack.index(m):] + [m]
-                pytest.fail("import circle in solver/: " + " -> ".join(c.rpartition(".")[2] for c in cycle))
-            if m not in state:
-                visit(m)
-        stack.pop()
-        state[n] = "done"
-
-    for n in sorted(graph):
-        if n not in state:
-            visit(n)
 
 
 def test_the_walker_sees_lazy_and_relative_imports(tmp_path):
