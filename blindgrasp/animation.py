@@ -53,7 +53,6 @@ def animate(prepared: Prepared, result: Result, path: str | Path, frames: int = 
     c, t = result.columns, result.time
     if not len(t):
         raise ValueError("nothing to animate: the run has no samples")
-    idx = frame_indices(len(t), frames)
     fingers = _fingers(prepared, result)
     tips = result.info.get("tips", [])
     obj = [n for n, comp in prepared.flat.components.items() if comp.type_name == "RigidObject2D"]
@@ -83,10 +82,17 @@ def animate(prepared: Prepared, result: Result, path: str | Path, frames: int = 
                        angles="xy", scale_units="xy", scale=f_peak / (0.3 * pad), width=0.006, zorder=5) \
         if tips else None
     label = ax.set_title("", fontsize=9)
+    # what the eye sees move, in metres: the links, the object's faces and the force arrows' heads
+    moved = list(fingers.values())
+    moved += [np.stack([c[f"{obj[0]}.{s}.r[{j}]"] for j in (1, 2)], axis=-1)[:, None] for s in faces] if obj else []
+    moved += [np.stack([c[f"{tip}.force[{j}]"] for j in (1, 2)], axis=-1)[:, None] * 0.3 * pad / f_peak
+              for tip in tips]
+    view = max(hi - lo) + 2 * pad
+    idx = frame_indices(np.concatenate(moved, axis=1), frames, t, resolution=VISIBLE * view)
     note = ax.text(0.5, 0.02, "", transform=ax.transAxes, ha="center", color="red", fontsize=7)
 
     def draw(k):
-        label.set_text(f"{title}\nt = {t[k]:.3f} s" if title else f"t = {t[k]:.3f} s")
+        label.set_text(time_label(title, t[k]))
         if body is not None:
             corners = []
             for s in faces:
@@ -113,9 +119,68 @@ def animate(prepared: Prepared, result: Result, path: str | Path, frames: int = 
     return write_frames(record(fig, moving, draw, idx), path, fps)
 
 
-def frame_indices(n_samples: int, frames: int):
-    """Up to `frames` sample indices spread evenly over the run, first and last included."""
-    return np.unique(np.linspace(0, n_samples - 1, max(2, min(frames, n_samples))).round().astype(int))
+FLOOR = 0.25      # the share of the frames spread evenly in time, so slow stretches still get some
+VISIBLE = 1 / 100  # the ruler of the arc length: this share of the view (4 px of a 400 px frame)
+
+
+def arc_length(path, resolution: float = 0.0) -> np.ndarray:
+    """The distance travelled up to each sample by a path of poses (samples, points, dims), or
+    (samples, coordinates) for a single point: each step is the largest displacement of a point,
+    measured with a ruler of length `resolution` (a step counts once some point has moved that far
+    from where the last counted step left it), so jitter smaller than the ruler (a plate rocking by
+    a fraction of a pixel for a hundred seconds) adds nothing and a real move counts in full."""
+    p = np.nan_to_num(np.asarray(path, float))
+    p = p.reshape(len(p), -1, p.shape[-1]) if p.ndim > 2 else p.reshape(len(p), 1, -1)
+    if resolution <= 0:
+        steps = np.linalg.norm(np.diff(p, axis=0), axis=2).max(axis=1, initial=0.0)
+        return np.concatenate([[0.0], np.cumsum(steps)])
+    s, ref, done = np.zeros(len(p)), p[0], 0.0
+    for k in range(1, len(p)):
+        d = float(np.linalg.norm(p[k] - ref, axis=1).max(initial=0.0))
+        if d >= resolution:
+            done, ref = done + d, p[k]
+        s[k] = done
+    return s
+
+
+def frame_indices(path, frames: int, time=None, floor: float = FLOOR, resolution: float = 0.0) -> np.ndarray:
+    """min(frames, samples) sample indices, strictly increasing, the first and the last included,
+    dense where the picture moves fast: evenly spaced in
+
+        u = (1 - floor) s / s_end + floor (t - t_0) / (t_end - t_0),
+
+    s the arc length of `path` (arc_length: the drawn points in metres, what the eye sees move,
+    measured with a ruler of `resolution`), t the sample times (default: the sample numbers). A
+    stretch holding a share a of the arc length and a share b of the time gets about
+    ((1 - floor) a + floor b) of the frames: the transient, where the forces load and the tips
+    switch, most of them; a still path (s_end = 0) is sampled evenly in time."""
+    path = np.asarray(path, float)
+    n = len(path)
+    if n == 0:
+        raise ValueError("no samples to take frames from")
+    if not 0 <= floor <= 1:
+        raise ValueError(f"floor = {floor:g}: the share of frames spread evenly in time is between 0 and 1")
+    m = min(max(2, frames), n)
+    if m == 1:
+        return np.zeros(1, int)
+    s = arc_length(path, resolution)
+    t = np.arange(n, dtype=float) if time is None else np.asarray(time, float)
+    tau = (t - t[0]) / (t[-1] - t[0]) if t[-1] > t[0] else np.linspace(0.0, 1.0, n)
+    u = floor * tau + (1 - floor) * (s / s[-1] if s[-1] > 0 else tau)
+    targets = np.linspace(0.0, 1.0, m)
+    above = np.clip(np.searchsorted(u, targets), 1, n - 1)            # u[above - 1] < target <= u[above]
+    idx = np.where(u[above] - targets <= targets - u[above - 1], above, above - 1)    # the nearer sample
+    idx[0], idx[-1] = 0, n - 1
+    for j in range(1, m):                     # strictly increasing, and room for the frames after
+        idx[j] = max(idx[j], idx[j - 1] + 1)
+    for j in range(m - 2, -1, -1):
+        idx[j] = min(idx[j], idx[j + 1] - 1)
+    return idx
+
+
+def time_label(title: str, t: float) -> str:
+    """A frame's label: the title over the time (the frames are not evenly spaced in time)."""
+    return f"{title}\nt = {t:.3f} s" if title else f"t = {t:.3f} s"
 
 
 def record(fig, moving, draw, idx, before_draw=None) -> list[np.ndarray]:

@@ -20,7 +20,7 @@ import numpy as np
 from blindgrasp.components import kinematics3d
 from blindgrasp.solver import Prepared, Result
 
-from .animation import frame_indices, record, write_frames
+from .animation import VISIBLE, frame_indices, record, time_label, write_frames
 
 VIEW = {"elev": 18.0, "azim": -68.0}        # degrees: along +z (into the page), a little from above/left
 FINGER, TIP, OBJECT = "SpatialFinger", "SoftTip3D", "RigidObject3D"
@@ -100,6 +100,7 @@ class Pinch3D:
         halves = np.array([half, max(0.35 * half, 0.55 * (hi[1] - lo[1]) + 0.01), half])
         f_peak = max([np.nanmax(np.abs(_vectors(c, f"{tip}.force"))) for tip in self.tip_names] + [1e-9])
         self.force_scale = 0.3 * half / f_peak          # [m/N]: the largest force a third of the view
+        self.view = 2 * half                            # [m] across the view
 
         fig = Figure(figsize=(5.5, 5.5), dpi=80)
         ax = fig.add_subplot(projection="3d")
@@ -126,6 +127,17 @@ class Pinch3D:
         self.label = fig.text(0.5, 0.97, "", ha="center", va="top", fontsize=9)
         self.note = fig.text(0.5, 0.01, "", ha="center", color="red", fontsize=7)
 
+    def motion(self) -> np.ndarray:
+        """(samples, points, 3) of what the eye sees move, in metres: the fingers' joints and tip
+        centres, the plate's centre and the ends of its X and Y axes at its size, the force lines'
+        ends (relative to their contact points)."""
+        moved = list(self.chains.values())
+        if self.obj:
+            x, R = self.vec(f"{self.obj}.x"), self.vec(f"{self.obj}.R", 9).reshape(-1, 3, 3)
+            moved += [x[:, None], (x + max(self.box) * R[:, 0])[:, None], (x + max(self.box) * R[:, 1])[:, None]]
+        moved += [self.force_scale * self.vec(f"{tip}.force")[:, None] for tip in self.tip_names]
+        return np.concatenate(moved, axis=1)
+
     def vec(self, name: str, size: int = 3) -> np.ndarray:
         """The columns name[1..size] as (samples, size), stacked once."""
         if name not in self._memo:
@@ -140,7 +152,7 @@ class Pinch3D:
     def draw(self, k: int):
         """Move every artist to sample k."""
         r = self.result
-        self.label.set_text(f"{self.title}\nt = {r.time[k]:.3f} s" if self.title else f"t = {r.time[k]:.3f} s")
+        self.label.set_text(time_label(self.title, r.time[k]))
         if self.plate is not None:
             self.plate.set_verts(self._faces(k))
         for f, line in self.links.items():
@@ -185,5 +197,5 @@ def animate3d(prepared: Prepared, result: Result, path: str | Path, frames: int 
               title: str = "") -> Path:
     """Write the 3-D animation (GIF unless the path ends in .mp4 and ffmpeg exists); returns its path."""
     scene = Pinch3D(prepared, result, title)
-    idx = frame_indices(len(result.time), frames)
+    idx = frame_indices(scene.motion(), frames, result.time, resolution=VISIBLE * scene.view)
     return write_frames(record(scene.fig, scene.moving, scene.draw, idx, before_draw=_project), path, fps)

@@ -8,7 +8,8 @@ next to a 100 mm slide); slip episodes are shaded in every panel, and a mode too
 column's scale gets a mark. The lines run through the output samples and the rows just before and
 after each switch (solver/events.py), so a switch between two samples is drawn at its located time
 (diamonds in the transient column; dots mark the samples when they are few there, with a note that a
-finer output interval resolves the slip between them). The title carries the judged outcome.
+finer output interval resolves the slip between them). The title carries the judged outcome
+(plots.headline) and its reason.
 """
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from blindgrasp.solver import events
-from blindgrasp.plots import _save as save
+from blindgrasp.plots import headline, save
 
 TRANSIENT = 0.05                 # [s] the left column's span
 VISIBLE = 0.004                  # a mode shorter than this share of a column is marked by a line too
@@ -135,8 +136,7 @@ def contact_figure(prepared, result, title: str = "", summary: dict | None = Non
     if sparse:                # below the panels, clear of the data and the title
         fig.text(0.08, 0.08 / fig.get_figheight(), textwrap.fill(note, 100), ha="left", va="bottom", fontsize=8,
                  color="0.3")
-    verdict = textwrap.fill(f"{summary['outcome'].upper().replace('_', ' ')}: {summary['reason']}", 150)
-    head = (title + "\n" if title else "") + verdict
+    head = headline(result, title, summary) + "\n" + textwrap.fill(summary["reason"], 150)
     height = fig.get_figheight()
     fig.suptitle(head, fontsize=10, x=0.06, ha="left", y=1 - 0.1 / height, va="top")
     top = 1 - (0.42 + 0.2 * (head.count("\n") + 1)) / height

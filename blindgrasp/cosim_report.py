@@ -45,6 +45,7 @@ import numpy as np
 from blindgrasp.solver.cache import cache_dir
 from blindgrasp.solver.files import write_text
 
+from .plots import decorate, figure, horizon_of, outcome_phrase, pairs, save, transient_span, unit_of, unit_text
 from .report import figure_title, output_dir, write_outputs
 from .scenario import Scenario, ScenarioError
 
@@ -347,26 +348,26 @@ def write_comparison(mono, co, out: Path, title: str, plots: bool = True):
               f"{r['max_abs_monolithic']!r}" for r in rows]
     files = [write_text(out / "compare.csv", "\n".join(lines) + "\n")]
     if plots and len(co.time):
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        from blindgrasp.solver.files import atomic_path
         shown = [n for n in ("theta", "f1", "f2") if n in co.columns and n in mono.columns] or \
             [r["quantity"] for r in rows[:3]]
-        fig, axes = plt.subplots(len(shown), 1, figsize=(7, 2.2 * len(shown)), sharex=True, squeeze=False)
-        for ax, n in zip(axes[:, 0], shown):
-            ax.plot(co.time, np.asarray(co[n]) - np.interp(co.time, mono.time, mono[n]), lw=1)
-            ax.set_ylabel(f"Δ{n}")
-            ax.grid(alpha=0.3)
-        axes[-1, 0].set_xlabel("t [s]")
-        fig.suptitle(title + "\nco-simulation − monolithic", fontsize=9)
-        fig.tight_layout()
-        with atomic_path(out / "compare.png") as tmp:
-            fig.savefig(tmp, dpi=110, format="png")
-        plt.close(fig)
+        save(comparison_figure(mono, co, shown, title), out / "compare.png")
         files.append(out / "compare.png")
     return rows, files
+
+
+def comparison_figure(mono, co, shown, title: str = ""):
+    """co-simulation - monolithic of the quantities `shown` in time, one panel each (the first 0.2 s
+    beside the horizon, blindgrasp/plots.py), the unit on each y axis; the title says both runs'
+    judged outcomes (the co-simulation's first)."""
+    fig = figure((10, 2.3 * len(shown) + 1.3))
+    span, horizon = transient_span(co), horizon_of(co)
+    for pair, n in zip(pairs(fig, len(shown), 1), shown):
+        pair.plot(co.time, np.asarray(co[n]) - np.interp(co.time, mono.time, mono[n]), lw=1)
+        unit = unit_of(mono, n) or unit_of(co, n)
+        pair.caption(f"{n}: co-simulation − monolithic", f"Δ{n} [{unit_text(unit)}]" if unit else f"Δ{n}")
+        pair.finish(span, horizon)
+    head = f"monolithic run: {outcome_phrase(mono.summary())}" + (f"\n{title}" if title else "")
+    return decorate(fig, co, head, None, len(shown))
 
 
 def comparison_table(rows, limit: int = 8) -> str:

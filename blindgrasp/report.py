@@ -100,13 +100,15 @@ def write_outputs(prepared, scenario, result, out: Path, plots=False, animate=Fa
     if (plots or animate) and len(result.time):
         in_3d = spatial(prepared)
         try:
+            judged = result.summary()             # the outcome each figure's title states
             if plots and prepared.roles is not None:
                 kind = "fig6" if in_3d else "fig4"
-                written.append(plot(result, out / f"{kind}.png", kind=kind))
+                written.append(plot(result, out / f"{kind}.png", kind=kind, summary=judged))
             if plots:
-                written.append(plot(result, out / "joints.png", kind="joints"))
+                written.append(plot(result, out / "joints.png", kind="joints", summary=judged))
             if plots and coulomb_tips(result):
-                written.append(contact_plot(prepared, result, out / "contact.png", result.info.get("title", "")))
+                written.append(contact_plot(prepared, result, out / "contact.png", result.info.get("title", ""),
+                                            judged))
             if animate:
                 if in_3d:
                     from .animation3d import animate3d as draw

@@ -43,10 +43,11 @@ def test_run_writes_results_and_fig4(tmp_path, scenario_dir):
 
 
 def test_fig4_panels_have_symbol_and_unit():
+    from blindgrasp.solver.outcome import PAPER_QUANTITIES
     assert len(FIG4_PANELS) == 10
-    for col, title in FIG4_PANELS:
+    for col, caption, unit in FIG4_PANELS:
         assert col in DIAGNOSTICS
-        assert "$" in title and title.rstrip().endswith("]")        # a symbol and [unit]
+        assert "$" in caption and unit == PAPER_QUANTITIES[col][2]     # a symbol; the judgement's unit
 
 
 def test_export_controller_cli_writes_valid_fmus(tmp_path, scenario_dir):

@@ -23,7 +23,7 @@ from blindgrasp.results import read_csv
 from blindgrasp.runner import prepare
 from blindgrasp.scenario import Scenario
 from blindgrasp.solver.diagnostics3d import PANELS_3D
-from blindgrasp.plots import fig6_figure, joints_figure
+from blindgrasp.plots import fig6_figure, joints_figure, outcome_phrase
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER_3D = ROOT / "scenarios" / "paper_3d.yaml"
@@ -55,20 +55,27 @@ def test_fig6_has_the_paper_panels_with_the_run_data(run3d):
     scenario, _, result = run3d
     title = figure_title(scenario)
     fig = fig6_figure(result, title)
-    axes = [ax for ax in fig.axes if ax.get_visible()]
-    assert [ax.get_title() for ax in axes] == [f"{label} [{unit}]" for label, _, unit in PANELS_3D]
-    for ax, (_, columns, _) in zip(axes, PANELS_3D):
-        lines = _labelled(ax)
+    firsts, wholes = fig.axes[0::2], fig.axes[1::2]          # each panel: the transient, the horizon
+    assert [ax.get_title(loc="left") for ax in firsts] == [label for label, _, _ in PANELS_3D]
+    units = {"N": "[N]", "kg": "[kg]", "N.m": "[N$\\cdot$m]", "rad": "[rad]", "m": "[m]", "J": "[J]"}
+    assert [ax.get_ylabel() for ax in firsts] == [units[unit] for _, _, unit in PANELS_3D]
+    for first, whole, (_, columns, _) in zip(firsts, wholes, PANELS_3D):
+        lines = _labelled(whole)
         assert list(lines) == columns
         for col, line in lines.items():
             assert np.array_equal(line.get_xdata(), result.time)
             assert np.array_equal(line.get_ydata(), result[col], equal_nan=True), col
+        assert first.get_shared_y_axes().joined(first, whole)           # one y scale: the unit holds for both
+        assert whole.get_xlim() == (0.0, 0.2) and first.get_xlim() == (0.0, 0.1)   # short run: half of it
     plotted = {col for _, columns, _ in PANELS_3D for col in columns}
     paper = {"delta_f1", "delta_f2", "delta_lambdaY1", "delta_lambdaY2", "delta_lambdaZ1", "delta_lambdaZ2",
              "delta_M", "delta_N1", "delta_N2", "delta_N0", "S_Y", "S_Z"}        # the layout of Figs. 6-7
     assert paper <= plotted
-    assert fig._suptitle.get_text() == title
-    assert title.splitlines() == [scenario.model.description, "--set " + ", ".join(SETS)]
+    head = fig._suptitle.get_text().splitlines()
+    assert head[1:] == title.splitlines() == [scenario.model.description, "--set " + ", ".join(SETS)]
+    summary = result.summary()
+    assert head[0] == f"paper_3d — {outcome_phrase(summary)}"
+    assert head[0].startswith(f"paper_3d — {summary['outcome'].replace('_', ' ')} (")      # the judged word
 
 
 def test_a_panel_spec_naming_a_missing_column_is_refused(run3d):
@@ -81,7 +88,7 @@ def test_a_panel_spec_naming_a_missing_column_is_refused(run3d):
 def test_joints_figure_shows_every_joint_and_both_tangential_forces(run3d):
     _, _, result = run3d
     fig = joints_figure(result, "t")
-    aq, au, af, al = fig.axes
+    aq, au, af, al = fig.axes[1::2]                 # the horizon axes of each panel (the legends)
     assert len(_labelled(aq)) == 2 + 3 == len(_labelled(au))         # finger 2 has the base joint q_20
     lam = _labelled(al)
     assert set(lam) == {f"tip{i} $\\lambda_{{{a}{i}}}$" for i in (1, 2) for a in "YZ"}

@@ -10,6 +10,7 @@ from blindgrasp.cli import main
 from blindgrasp.components.contact import MODE_CODES
 from blindgrasp.contact_plot import ROWS, TRANSIENT, contact_figure, mode_spans
 from blindgrasp.errors import ScenarioError, ScenarioWarning
+from blindgrasp.plots import outcome_phrase
 from blindgrasp.report import figure_title, write_outputs
 from blindgrasp.runner import prepare
 from blindgrasp.scenario import Scenario
@@ -48,7 +49,9 @@ def test_contact_png_shows_the_switches_in_the_first_50_ms_and_the_horizon(frict
     times = [e["time"] for e in result.events]
     assert 0 < min(times) and max(times) < TRANSIENT          # the transient column holds every switch
     head = fig._suptitle.get_text()
-    assert summary["outcome"].upper().replace("_", " ") in head and "simulation.stop_time=0.3" in head
+    assert head.splitlines()[0] == f"paper_2d_friction — {outcome_phrase(summary)}"
+    assert summary["outcome"] == "not_settled" and head.splitlines()[0].startswith("paper_2d_friction — not settled")
+    assert "simulation.stop_time=0.3" in head and " ".join(head.split()).endswith(summary["reason"])
     for k, tip in enumerate(TIPS):
         strip = axes[len(ROWS) * k][0]
         assert strip.get_title(loc="left").startswith(tip)
