@@ -91,6 +91,10 @@ class IdaDriver:
         self.no = outputs.numel() if outputs is not None else 0
         outputs = ca.densify(outputs) if self.no else ca.DM.zeros(1)
         template = (resources.files(__package__) / "templates" / TEMPLATE).read_text()
+        self.n = self.nx + self.nz + self.nq
+        # the discrete states (x' = 0 structurally) are not IDA's unknowns: constant in a segment
+        self.discrete = [i for i in range(self.nx) if ca.SX(ode[i]).is_zero()]
+        keep = [i for i in range(self.n) if i not in set(self.discrete)]
 
         def source() -> str:              # on a cache miss only: the Jacobians and the C code
             F = ca.vertcat(ode, alg, quad)
@@ -104,9 +108,13 @@ class IdaDriver:
             sp = J.sparsity()
             sizes = {k: max(getattr(fn, f"sz_{k}")() for fn in fns) for k in ("arg", "res", "iw", "w")}
             defines = {"BG_NX": self.nx, "BG_NZ": self.nz, "BG_NQ": self.nq, "BG_NG": self.ng, "BG_NO": self.no,
+                       "BG_M": len(keep),
                        "BG_JNNZ": sp.nnz(), "BG_SZ_ARG": max(sizes["arg"], 5), "BG_SZ_RES": max(sizes["res"], 1),
                        "BG_SZ_IW": sizes["iw"], "BG_SZ_W": sizes["w"], "sunindextype": index}
-            arrays = {"bg_jcol": sp.colind(), "bg_jrow": sp.row() or [0]}
+            red = [-1] * self.n
+            for k, i in enumerate(keep):
+                red[i] = k
+            arrays = {"bg_jcol": sp.colind(), "bg_jrow": sp.row() or [0], "bg_keep": keep or [0], "bg_red": red}
             gen = ca.CodeGenerator("bg_ida.c", {"with_header": False})
             for fn in fns:
                 gen.add(fn)
@@ -144,7 +152,6 @@ class IdaDriver:
         self._run.restype = ctypes.c_int
         self._outputs = lib.bg_outputs
         self._outputs.restype = ctypes.c_int
-        self.n = self.nx + self.nz + self.nq
         self.y0, self.y_root = np.zeros(self.n), np.zeros(self.n)
         self.roots = np.zeros(max(self.ng, 1), dtype=np.intc)
         self.counters = np.zeros(len(COUNTERS), dtype=np.int64)   # C long (LP64)

@@ -64,12 +64,20 @@ class RootClock(Component):
         return "plus" if ctx.discrete("m") > 0 else "minus"
 
 
+# A discontinuous indicator (step) is seen only where it is checked, at IDA's steps: on the bare
+# clock (a linear problem, no local error) IDA doubles its step to beyond the 0.3 s between the
+# step shape's roots; the oscillator y'' = -w^2 y (2 pi rad/s, amplitude 1) bounds the steps at
+# the default tolerances to a small part of its 1 s period.
+W_STEP = 2 * math.pi
+
+
 def clock(kind, roots, stop_time=1.0, dt=0.1, **solver):
     def build():
         sys_ = System("clock")
-        sys_.add(RootClock("c", kind, roots))
+        sys_.add(RootClock("c", kind, roots, w=W_STEP if kind == "step" else 0.0))
         return sys_
-    return prepare(Problem("clock", build, InitialSpec({"c.s": 0.0, "c.y[1]": 0.0, "c.y[2]": 0.0}),
+    y2 = 1.0 if kind == "step" else 0.0
+    return prepare(Problem("clock", build, InitialSpec({"c.s": 0.0, "c.y[1]": 0.0, "c.y[2]": y2}),
                            SolverOptions(**solver), stop_time, dt, "continue"))
 
 
@@ -243,4 +251,5 @@ def test_progress_chunks_give_the_same_run(clocks):
     assert [e["time"] for e in a.events] == [e["time"] for e in b.events] and len(a.events) == 3
     for name in ("c.s", "c.m", "c.v"):
         np.testing.assert_array_equal(a[name], b[name])
-    assert len(seen) >= 40 and seen == sorted(seen) and seen[-1] == pytest.approx(1.0)
+    # a chunk ends at the first internal step past it: one long step (before a crossing) spans several
+    assert len(seen) >= 30 and seen == sorted(seen) and seen[-1] == pytest.approx(1.0)

@@ -27,8 +27,15 @@
  *
  * SUNDIALS is called through a table of function pointers filled from the shared libraries by
  * Python (no SUNDIALS headers or link step needed); the generated CasADi code is prepended.
+ * The discrete states (x' = 0 structurally: the contact modes, constant between events) are not
+ * IDA's unknowns: a segment keeps them at their start values, and IDA integrates the BG_M others,
+ * y_r = y[bg_keep] (the dense Newton matrix is BG_M x BG_M: for paper_2d 29 instead of 35). Every
+ * function of the DAE is evaluated at the full y, bg_expand() filling the kept entries in.
+ *
  * Preamble #defines: BG_NX, BG_NZ, BG_NQ, BG_NG, BG_NO (outputs), BG_JNNZ, BG_SZ_ARG, BG_SZ_RES, BG_SZ_IW, BG_SZ_W,
- * sunindextype; arrays bg_jcol[BG_NX + BG_NZ + 1], bg_jrow[BG_JNNZ] (CCS of the Jacobian). */
+ * BG_M (IDA's unknowns), sunindextype; arrays bg_jcol[BG_NX + BG_NZ + 1], bg_jrow[BG_JNNZ] (CCS of the
+ * Jacobian), bg_keep[BG_M] (the full index of each unknown), bg_red[BG_N] (the unknown of each full
+ * index, -1 for a discrete state). */
 
 #include <math.h>
 #include <stdio.h>
@@ -109,6 +116,8 @@ enum { IDA_ONE_STEP_ = 2 };
 #define BG_FAR 2.0            /* ... unless all are this many (step x end rate) away from 0 (bg_check) */
 #define BG_ROOT_ITER 100      /* trials of the refinement at most */
 #define BG_DIP_ITER 40        /* trials of the search for a dip below 0 at most */
+#define BG_EARLIER 8          /* points before a crossing found at which an earlier one is looked for */
+#define BG_EARLIER_DEPTH 4    /* ... and how often, each time before the earlier one found */
 
 typedef struct {
     struct bg_sundials S;
@@ -123,6 +132,7 @@ typedef struct {
     casadi_int iw[BG_SZ_IW > 0 ? BG_SZ_IW : 1];
     casadi_real w[BG_SZ_W > 0 ? BG_SZ_W : 1];
     double F[BG_N > 0 ? BG_N : 1];
+    double full[BG_N], fullg[BG_N], fulld[BG_N];   /* full y for the DAE, the indicators, their rates */
     double jnz[BG_JNNZ > 0 ? BG_JNNZ : 1];
     double g0[BG_NG1], g[BG_NG1], glo[BG_NG1], gdlo[BG_NG1], tlo;   /* at the start; the last point
                                                                     checked: g, dg/dt, t */
@@ -165,35 +175,46 @@ static int bg_finite(const double *v, int n) {
     return 1;
 }
 
+/* The full y (discrete states from the segment's start, already in `buf`) with IDA's unknowns yr. */
+static const double *bg_expand(const double *yr, double *buf) {
+    for (int i = 0; i < BG_M; i++) buf[bg_keep[i]] = yr[i];
+    return buf;
+}
+
+static int bg_algebraic(int f) { return f >= BG_NX && f < BG_NX + BG_NZ; }
+
 static int bg_residual(double t, N_Vector yy, N_Vector yp, N_Vector rr, void *ud) {
     bg_ida *m = (bg_ida *)ud;
     const double *y = m->S.N_VGetArrayPointer(yy), *d = m->S.N_VGetArrayPointer(yp);
     double *r = m->S.N_VGetArrayPointer(rr);
     (void)t;
-    if (bg_eval(m, 0, y, m->F)) return -1;
+    if (bg_eval(m, 0, bg_expand(y, m->full), m->F)) return -1;
     if (!bg_finite(m->F, BG_N)) { m->nonfinite++; return 1; }   /* recoverable: IDA tries a smaller step */
-    for (int i = 0; i < BG_NX; i++) r[i] = d[i] - m->F[i];
-    for (int i = BG_NX; i < BG_NX + BG_NZ; i++) r[i] = m->F[i];
-    for (int i = BG_NX + BG_NZ; i < BG_N; i++) r[i] = d[i] - m->F[i];
+    for (int i = 0; i < BG_M; i++) {
+        int f = bg_keep[i];
+        r[i] = bg_algebraic(f) ? m->F[f] : d[i] - m->F[f];
+    }
     return 0;
 }
 
 static int bg_jacobian(double t, double cj, N_Vector yy, N_Vector yp, N_Vector rr, SUNMatrix J, void *ud,
                        N_Vector t1, N_Vector t2, N_Vector t3) {
     bg_ida *m = (bg_ida *)ud;
-    double *A = m->S.SUNDenseMatrix_Data(J);               /* column-major, BG_N x BG_N */
+    double *A = m->S.SUNDenseMatrix_Data(J);               /* column-major, BG_M x BG_M */
     (void)t, (void)yp, (void)rr, (void)t1, (void)t2, (void)t3;
-    if (bg_eval(m, 1, m->S.N_VGetArrayPointer(yy), m->jnz)) return -1;
+    if (bg_eval(m, 1, bg_expand(m->S.N_VGetArrayPointer(yy), m->full), m->jnz)) return -1;
     if (!bg_finite(m->jnz, BG_JNNZ)) return 1;
-    memset(A, 0, sizeof(double) * BG_N * BG_N);
-    for (int j = 0; j < BG_NX + BG_NZ; j++)
+    memset(A, 0, sizeof(double) * BG_M * BG_M);
+    for (int j = 0; j < BG_NX + BG_NZ; j++) {
+        int jr = bg_red[j];
+        if (jr < 0) continue;                              /* a discrete state: a parameter here */
         for (int k = bg_jcol[j]; k < bg_jcol[j + 1]; k++) {
-            int i = bg_jrow[k];
-            int alg = i >= BG_NX && i < BG_NX + BG_NZ;
-            A[i + j * BG_N] = alg ? m->jnz[k] : -m->jnz[k];
+            int i = bg_jrow[k], ir = bg_red[i];
+            if (ir >= 0) A[ir + jr * BG_M] = bg_algebraic(i) ? m->jnz[k] : -m->jnz[k];
         }
-    for (int i = 0; i < BG_NX; i++) A[i + i * BG_N] += cj;
-    for (int i = BG_NX + BG_NZ; i < BG_N; i++) A[i + i * BG_N] += cj;
+    }
+    for (int i = 0; i < BG_M; i++)
+        if (!bg_algebraic(bg_keep[i])) A[i + i * BG_M] += cj;
     return 0;
 }
 
@@ -236,13 +257,13 @@ BG_EXPORT bg_ida *bg_ida_new(const struct bg_sundials *S) {
     if (m->S.SUNContext_Create(0, &m->ctx)) goto fail;
     m->S.SUNContext_ClearErrHandlers(m->ctx);              /* no printing: messages go to m->msg */
     m->S.SUNContext_PushErrHandler(m->ctx, bg_error, m);
-    m->y = m->S.N_VNew_Serial(BG_N, m->ctx);
-    m->yp = m->S.N_VNew_Serial(BG_N, m->ctx);
-    m->id = m->S.N_VNew_Serial(BG_N, m->ctx);
-    m->tmp = m->S.N_VNew_Serial(BG_N, m->ctx);
-    m->tmpd = m->S.N_VNew_Serial(BG_N, m->ctx);
-    m->atolv = m->S.N_VNew_Serial(BG_N, m->ctx);
-    m->A = m->S.SUNDenseMatrix(BG_N, BG_N, m->ctx);
+    m->y = m->S.N_VNew_Serial(BG_M, m->ctx);
+    m->yp = m->S.N_VNew_Serial(BG_M, m->ctx);
+    m->id = m->S.N_VNew_Serial(BG_M, m->ctx);
+    m->tmp = m->S.N_VNew_Serial(BG_M, m->ctx);
+    m->tmpd = m->S.N_VNew_Serial(BG_M, m->ctx);
+    m->atolv = m->S.N_VNew_Serial(BG_M, m->ctx);
+    m->A = m->S.SUNDenseMatrix(BG_M, BG_M, m->ctx);
     if (!m->y || !m->yp || !m->id || !m->tmp || !m->tmpd || !m->atolv || !m->A) goto fail;
     m->LS = m->S.SUNLinSol_Dense(m->y, m->A, m->ctx);
     m->mem = m->S.IDACreate(m->ctx);
@@ -288,18 +309,22 @@ static void bg_counters(bg_ida *m, long *c) {
     }
 }
 
-/* (Re)start at t0 from y0 = [x; z; q] (z consistent): y' = [ode; 0; quad]. */
+/* (Re)start at t0 from y0 = [x; z; q] (z consistent): y' = [ode; 0; quad]; the discrete states are
+ * kept at their values in y0 until the next restart. */
 static int bg_start(bg_ida *m, double t0, const double *y0, double rtol, double atol, int suppress, long max_steps) {
     double *y = m->S.N_VGetArrayPointer(m->y), *yp = m->S.N_VGetArrayPointer(m->yp);
     double *id = m->S.N_VGetArrayPointer(m->id);
-    memcpy(y, y0, sizeof(double) * BG_N);
-    if (bg_eval(m, 0, y, m->F) || !bg_finite(m->F, BG_N)) {
+    memcpy(m->full, y0, sizeof(double) * BG_N);
+    memcpy(m->fullg, y0, sizeof(double) * BG_N);
+    memset(m->fulld, 0, sizeof(double) * BG_N);            /* a discrete state's rate: 0 */
+    if (bg_eval(m, 0, m->full, m->F) || !bg_finite(m->F, BG_N)) {
         snprintf(m->msg, sizeof m->msg, "the DAE cannot be evaluated at the start (t = %.9g s)", t0);
         return BG_SETUP;
     }
-    for (int i = 0; i < BG_N; i++) {
-        int diff = i < BG_NX;
-        yp[i] = diff || i >= BG_NX + BG_NZ ? m->F[i] : 0.0;
+    for (int i = 0; i < BG_M; i++) {
+        int f = bg_keep[i], diff = f < BG_NX;
+        y[i] = y0[f];
+        yp[i] = diff || f >= BG_NX + BG_NZ ? m->F[f] : 0.0;
         id[i] = diff ? 1.0 : 0.0;    /* 0: algebraic, and the quadratures: out of the error test */
     }
     int rc;
@@ -313,7 +338,7 @@ static int bg_start(bg_ida *m, double t0, const double *y0, double rtol, double 
         rc = m->S.IDAReInit(m->mem, t0, m->y, m->yp);
     }
     double *av = m->S.N_VGetArrayPointer(m->atolv);
-    for (int i = 0; i < BG_N; i++) av[i] = i >= BG_NX && i < BG_NX + BG_NZ && m->atol_z > 0 ? m->atol_z : atol;
+    for (int i = 0; i < BG_M; i++) av[i] = bg_algebraic(bg_keep[i]) && m->atol_z > 0 ? m->atol_z : atol;
     rc = rc ? rc : m->S.IDASVtolerances(m->mem, rtol, m->atolv);
     rc = rc ? rc : m->S.IDASetId(m->mem, m->id);
     rc = rc ? rc : m->S.IDASetSuppressAlg(m->mem, suppress);
@@ -327,9 +352,9 @@ static int bg_start(bg_ida *m, double t0, const double *y0, double rtol, double 
         return BG_SETUP;
     }
     if (BG_NG > 0) {
-        bg_eval(m, 2, y, m->g0);
+        bg_eval(m, 2, m->full, m->g0);
         memcpy(m->glo, m->g0, sizeof(double) * BG_NG);
-        bg_eval_rate(m, y, yp, m->gdlo);
+        bg_eval_rate(m, m->full, bg_expand(yp, m->fulld), m->gdlo);
     }
     m->tlo = t0;
     return 0;
@@ -338,13 +363,13 @@ static int bg_start(bg_ida *m, double t0, const double *y0, double rtol, double 
 /* The indicators at t on the last step's interpolant (y there in m->tmp); 0 or -1. */
 static int bg_g_at(bg_ida *m, double t, double *g) {
     if (m->S.IDAGetDky(m->mem, t, 0, m->tmp)) return -1;
-    return bg_eval(m, 2, m->S.N_VGetArrayPointer(m->tmp), g);
+    return bg_eval(m, 2, bg_expand(m->S.N_VGetArrayPointer(m->tmp), m->fullg), g);
 }
 
 /* ... and their rates dg/dt there. */
 static int bg_g_rate_at(bg_ida *m, double t, double *g, double *gd) {
     if (bg_g_at(m, t, g) || m->S.IDAGetDky(m->mem, t, 1, m->tmpd)) return -1;
-    return bg_eval_rate(m, m->S.N_VGetArrayPointer(m->tmp), m->S.N_VGetArrayPointer(m->tmpd), gd);
+    return bg_eval_rate(m, m->fullg, bg_expand(m->S.N_VGetArrayPointer(m->tmpd), m->fulld), gd);
 }
 
 /* An indicator positive at both ends of [a, b] may dip below 0 between (two crossings inside one
@@ -425,6 +450,34 @@ static double bg_refine(bg_ida *m, int i, double a, double ga, double b, double 
     return b;
 }
 
+/* A bracket (a, b] with g_i(a) > 0 >= g_i(b) holds an odd number of crossings, and the refinement
+ * finds one of them, t: the earliest is wanted. Before t, BG_EARLIER - 1 points (and the dip check
+ * between them) look for an earlier sign change; where one is, it is refined and the search repeats
+ * before it (BG_EARLIER_DEPTH times at most) -> the earliest crossing seen. Called at crossings only. */
+static double bg_earliest(bg_ida *m, int i, double a, double ga, double gda, double t, double width) {
+    double g[BG_NG1], gd[BG_NG1], gi[BG_NG1];
+    for (int depth = 0; depth < BG_EARLIER_DEPTH; depth++) {
+        double lo = a, g_lo = ga, gd_lo = gda, found = t;
+        for (int j = 1; j < BG_EARLIER && found == t; j++) {
+            double tj = a + (t - a) * j / BG_EARLIER, end, g_end;
+            if (!(tj - lo > width) || bg_g_rate_at(m, tj, g, gd)) continue;
+            end = tj, g_end = g[i];
+            if (g[i] > 0) {
+                end = bg_dip(m, i, lo, g_lo, gd_lo, tj, g[i], gd[i]);
+                if (end < tj) {
+                    if (bg_g_at(m, end, gi)) return t;
+                    g_end = gi[i];
+                }
+            }
+            if (!(g_end > 0)) found = bg_refine(m, i, lo, g_lo, end, g_end, width);
+            else lo = tj, g_lo = g[i], gd_lo = gd[i];
+        }
+        if (found == t) return t;
+        t = found;
+    }
+    return t;
+}
+
 /* Check the step (m->tlo, t] -> 0 (no crossing), BG_ROOT (t_root, roots set) or BG_ROOT_AT_START. */
 static int bg_check(bg_ida *m, double t, double h, double *t_root, int *roots) {
     double g[BG_NG1], gd[BG_NG1], tcross[BG_NG1], width = 100 * 2.220446049250313e-16 * (fabs(t) + fabs(h));
@@ -475,7 +528,8 @@ static int bg_check(bg_ida *m, double t, double h, double *t_root, int *roots) {
                 }
                 if (!(g_end > 0)) {
                     roots[i] = 1;
-                    tcross[i] = bg_refine(m, i, m->tlo, m->glo[i], end, g_end, width);
+                    tcross[i] = bg_earliest(m, i, m->tlo, m->glo[i], m->gdlo[i],
+                                            bg_refine(m, i, m->tlo, m->glo[i], end, g_end, width), width);
                     if (tcross[i] < first) first = tcross[i];
                     found = 1;
                 }
@@ -504,7 +558,7 @@ static int bg_write(bg_ida *m, long *k, long k1, long k_end, double dt, double t
             snprintf(m->msg, sizeof m->msg, "IDA could not interpolate at t = %.9g s", tk);
             return -1;
         }
-        const double *v = m->S.N_VGetArrayPointer(m->tmp);
+        const double *v = bg_expand(m->S.N_VGetArrayPointer(m->tmp), m->fullg);
         memcpy(X + *k * BG_NX, v, sizeof(double) * BG_NX);
         memcpy(Z + *k * BG_NZ, v + BG_NX, sizeof(double) * BG_NZ);
         memcpy(Q + *k * BG_NQ, v + BG_NX + BG_NZ, sizeof(double) * BG_NQ);
@@ -583,7 +637,7 @@ BG_EXPORT int bg_ida_run(bg_ida *m, const double *p, int reinit, double t0, cons
                 rc = BG_FAILED;
                 break;
             }
-            memcpy(y_root, m->S.N_VGetArrayPointer(m->tmp), sizeof(double) * BG_N);
+            memcpy(y_root, bg_expand(m->S.N_VGetArrayPointer(m->tmp), m->fullg), sizeof(double) * BG_N);
             rc = BG_ROOT;
             break;
         }
