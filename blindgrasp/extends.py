@@ -3,6 +3,8 @@
     extends: paper_2d.yaml            # relative to this file; the base may extend another in turn
     components:
       tip1: {k: 1.0e5}                # mappings merge key by key (the rest of tip1 is the base's)
+      tip2: {type: RigidTip}          # another type: the base's values it has too (r, alpha) stay, the
+                                      # rest (k, c of a SoftTip) go
     connections: [...]                # lists and numbers replace the base's value
     initial: {free: null}             # null removes the base's entry
 
@@ -117,7 +119,10 @@ def resolve(path: Path, name: str | None = None, _chain: tuple = ()) -> tuple[di
 
 def merge(base: dict, child: dict, origins: Origins, child_origins: Origins, path: tuple) -> dict:
     """Deep-merge child into base (both modified): mappings key by key, anything else replaced,
-    None removes the base's entry. `origins` (the base's) is updated to the result's."""
+    None removes the base's entry. A component given another `type` than the base's keeps the base's
+    values of the parameters its new type also has and drops the others (a SoftTip's k and c when it
+    becomes a RigidTip); the child's own keys are all kept (a k given with a RigidTip is an error,
+    listing the parameters it has). `origins` (the base's) is updated to the result's."""
     for key, value in child.items():
         here = path + (key,)
         if value is None:
@@ -128,12 +133,28 @@ def merge(base: dict, child: dict, origins: Origins, child_origins: Origins, pat
             origins.drop(here)
         elif isinstance(value, dict) and isinstance(base.get(key), dict):
             origins[here] = child_origins[here]
+            retyped = path == ("components",) and "type" in value and value["type"] != base[key].get("type")
             merge(base[key], value, origins, child_origins, here)
+            if retyped:
+                _keep_parameters_of(value["type"], base[key], value, origins, here)
         else:
             base[key] = value
             origins.drop(here)
             origins.update({p: o for p, o in child_origins.items() if p[:len(here)] == here})
     return base
+
+
+def _keep_parameters_of(type_name, entry: dict, child: dict, origins: Origins, here: tuple):
+    """Drop from a retyped component `entry` the base's keys that `type_name` does not accept."""
+    from blindgrasp.components import COMPONENT_TYPES
+    from .scenario import constructor_parameters
+    cls = COMPONENT_TYPES.get(type_name) if isinstance(type_name, str) else None
+    if cls is None:
+        return                       # an unknown type: the schema check names it
+    accepted = constructor_parameters(cls)
+    for k in [k for k in entry if k != "type" and k not in child and k not in accepted]:
+        del entry[k]
+        origins.drop(here + (k,))
 
 
 def _kind(value) -> str:

@@ -52,6 +52,7 @@ _RIGHT_ANGLE = math.pi / 2 - 1e-9
 RANGES: dict[tuple[str, str], tuple[float, float, str]] = {
     **{("PlanarFinger", k): v for k, v in _FINGER.items()},
     **{("SoftTip", k): v for k, v in _TIP.items()},
+    **{("RigidTip", k): _TIP[k] for k in ("r", "alpha")},
     **{("RigidObject2D", k): v for k, v in _OBJECT.items()},
     ("RigidObject2D", "I"): (1e-15, 1e3, "an object inertia"),
     ("RigidObject2D", "theta0"): (-_RIGHT_ANGLE, _RIGHT_ANGLE, "a surface inclination (|theta0| < 90 deg)"),

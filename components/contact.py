@@ -4,10 +4,12 @@ modes of docs/contact-modes.md."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import casadi as ca
 
 from .errors import ModelError
+from .frames import moment, omega, r_X, r_Y
 from .parameters import non_negative, positive
 
 LAWS = {"paper": (2.0, "N/m2"), "hertz": (1.5, "N/m1.5"), "linear": (1.0, "N/m")}   # exponent, unit of k
@@ -49,6 +51,51 @@ def normal_force(k, c, expo, dx, dxd, off):
 def stored_energy(k, expo, dx, touching):
     """The tip's elastic energy k dx^(n+1)/(n+1) while touching (the integral of k dx^n), else 0."""
     return ca.if_else(touching, k * ca.fmax(dx, 0) ** (expo + 1) / (expo + 1), 0)
+
+
+@dataclass
+class OnPlane:
+    """The kinematics of a hemisphere of radius r (centre frame_a) on a flat surface (frame_b's origin
+    on it, its X axis r_X(phi_b) the outward normal n, t = r_Y(phi_b)): SoftTip's and RigidTip's.
+      rho = (r_a - r_b) . n, dx = r - rho (eq. 1), dxd = dx', the contact point c = r_a - rho n (eq. 2),
+      the slip velocity s = [v_a + w_a OMEGA(c - r_a) - v_b - w_b OMEGA(c - r_b)] . t (rolling: s = 0)
+    and rate(e), d/dt of an expression of the frames' positions and velocities."""
+
+    a: object
+    b: object
+    r: ca.SX
+
+    def __post_init__(self):
+        a, b = self.a, self.b
+        self.pos = ca.vertcat(a.position, b.position)
+        self.vel = ca.vertcat(a.velocity, b.velocity)
+        self.acc = ca.vertcat(a.acceleration, b.acceleration)
+        self.n, self.t = r_X(b.phi), r_Y(b.phi)
+        self.rho = ca.dot(a.r - b.r, self.n)
+        self.dx = self.r - self.rho
+        self.dxd = -self.rate(self.rho)
+        self.cp = a.r - self.rho * self.n
+        self.slip = ca.dot(a.v + a.w * omega(self.cp - a.r) - b.v - b.w * omega(self.cp - b.r), self.t)
+
+    def rate(self, expr):
+        return ca.jtimes(expr, self.pos, self.vel) + ca.jtimes(expr, self.vel, self.acc)
+
+    def press(self, comp, f, lam):
+        """The force on the finger F = f n + lambda t at c, the object's -F (comp defines the ports' flows) -> F."""
+        a, b, cp = self.a, self.b, self.cp
+        F = f * self.n + lam * self.t
+        comp.define(a.f, -F)
+        comp.define(a.t, -moment(cp - a.r, F))
+        comp.define(b.f, F)
+        comp.define(b.t, moment(cp - b.r, F))
+        return F
+
+    def observe(self, comp, f, F, elastic):
+        """SoftTip's observed names (dx, dxd, f, slip, contact, normal, tangent, force, elastic_energy)."""
+        for key, expr, unit in (("dx", self.dx, "m"), ("dxd", self.dxd, "m/s"), ("f", f, "N"),
+                                ("slip", self.slip, "m/s"), ("contact", self.cp, "m"), ("normal", self.n, "1"),
+                                ("tangent", self.t, "1"), ("force", F, "N"), ("elastic_energy", elastic, "J")):
+            comp.observe(key, expr, unit)
 
 
 def face_of(system, path: str):

@@ -4,10 +4,9 @@ from __future__ import annotations
 import casadi as ca
 
 from .component import Component
-from .contact import (_GRIP, _SLIDING, _ZERO, CONTACTS, LAWS, MODE_CODES, ContactModes, check_contact, check_law,
-                      normal_force, stored_energy)
+from .contact import (_GRIP, _SLIDING, _ZERO, CONTACTS, LAWS, MODE_CODES, ContactModes, OnPlane, check_contact,
+                      check_law, normal_force, stored_energy)
 from .errors import ModelError
-from .frames import moment, omega, r_X, r_Y
 from .parameters import non_negative, positive
 from .ports import Frame2D
 
@@ -91,22 +90,11 @@ class SoftTip(ContactModes, Component):
             work = self.state("friction_work", 1, "J", "work dissipated by friction")
 
         # equations
-        pos = ca.vertcat(a.position, b.position)
-        vel = ca.vertcat(a.velocity, b.velocity)
-        acc = ca.vertcat(a.acceleration, b.acceleration)
-
-        def rate(expr):          # d/dt of an expression of positions and velocities
-            return ca.jtimes(expr, pos, vel) + ca.jtimes(expr, vel, acc)
-
-        n, t = r_X(b.phi), r_Y(b.phi)
-        rho = ca.dot(a.r - b.r, n)
-        dx = r - rho
-        dxd = -rate(rho)
+        geo = OnPlane(a, b, r)
+        dx, dxd, slip = geo.dx, geo.dxd, geo.slip
         touching, elastic, f = normal_force(k, c, expo, dx, dxd, off)
-        cp = a.r - rho * n
-        slip = ca.dot(a.v + a.w * omega(cp - a.r) - b.v - b.w * omega(cp - b.r), t)
-        self._edges([ca.dot(cp - b.r, t)], ("Y",), sep)
-        rolling = rate(slip) + alpha * slip
+        self._edges([ca.dot(geo.cp - b.r, geo.t)], ("Y",), sep)
+        rolling = geo.rate(slip) + alpha * slip
         if contact == "rolling":
             tangential = rolling
         else:
@@ -115,19 +103,12 @@ class SoftTip(ContactModes, Component):
         self.equation((1 - sep) * tangential + sep * lam,
                       "tangential contact: rolling (eqs. 5-7, CSM) / Coulomb slip / free")
 
-        F = f * n + lam * t
-        self.define(a.f, -F)
-        self.define(a.t, -moment(cp - a.r, F))
-        self.define(b.f, F)
-        self.define(b.t, moment(cp - b.r, F))
+        F = geo.press(self, f, lam)
         deformation = stored_energy(k, expo, dx, touching)
         self.energy = deformation + off * released
         friction_power = -lam * slip
         self.dissipation = ca.if_else(touching, (f - elastic) * dxd, 0) + friction_power
-        for key, expr, unit in (("dx", dx, "m"), ("dxd", dxd, "m/s"), ("f", f, "N"), ("slip", slip, "m/s"),
-                                ("contact", cp, "m"), ("normal", n, "1"), ("tangent", t, "1"), ("force", F, "N"),
-                                ("elastic_energy", deformation, "J")):
-            self.observe(key, expr, unit)
+        geo.observe(self, f, F, deformation)
         self.monitor("f", f, "contact lost")     # for callers that do not run the events (co-simulation)
         if contact == "rolling":
             self.invariant("slip", slip, "the initial velocities must roll without slip")

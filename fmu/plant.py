@@ -134,6 +134,12 @@ def plant_ode(problem: Problem, model_name: str = "BlindGraspPlant") -> PlantOde
     except ModelError as err:
         raise FmuExportError(f"{problem.source}: the plant without the controller does not flatten: {err}") \
             from None
+    rigid = [f"{c.name} (RigidTip)" for c in flat.components.values() if c.type_name == "RigidTip"]
+    if rigid:          # its indicators and outputs are the soft tip's dx; a rigid tip's dx is held at 0
+        raise FmuExportError(f"{problem.source}: the plant FMU has soft tips only, not the rigid "
+                             f"{', '.join(rigid)} (normal force: the multiplier of dx = 0, contact lost when it "
+                             "reaches 0): run it monolithically or co-simulate with the IDAS plant slave "
+                             "(cosim.PlantSlave)")
     switching = [c.name for c in flat.components.values() if getattr(c, "frequent_events", False)]
     no_rules = [f"{n} ({flat.components[n].type_name})" for n in switching
                 if not hasattr(flat.components[n], "switch_expr")]

@@ -17,6 +17,8 @@ from blindgrasp.components.system import FlatSystem, System
 from blindgrasp.components import kinematics as kin
 
 E_Y = ca.DM([0, 1])   # gravity direction (y points down)
+TIPS_2D = ("SoftTip", "RigidTip")                 # the 2-D tips: the same ports and observed names
+TIP_TYPES = (*TIPS_2D, "SoftTip3D")               # every tip a run reports on (summary, judgement)
 
 
 @dataclass(frozen=True)
@@ -29,8 +31,10 @@ class GraspRoles:
     controller: str
 
     @classmethod
-    def infer(cls, system: System, controller="BlindGraspController", tip="SoftTip") -> "GraspRoles":
-        """The roles from the connections: controller and tip are the type names to look for."""
+    def infer(cls, system: System, controller="BlindGraspController", tip=TIPS_2D) -> "GraspRoles":
+        """The roles from the connections: controller is the type name to look for, tip one or a
+        tuple of tip type names."""
+        tip = (tip,) if isinstance(tip, str) else tuple(tip)
         ctrl = [c for c in system.components.values() if c.type_name == controller]
         if len(ctrl) != 1:
             raise ModelError(f"grasp diagnostics need exactly one {controller}")
@@ -42,9 +46,9 @@ class GraspRoles:
         tips, objs = [], []
         for i, f in enumerate(fingers, start=1):
             on_tip = [p.component for p in peer.get(f"{f}.tip", [])
-                      if system.components[p.component].type_name == tip]
+                      if system.components[p.component].type_name in tip]
             if len(on_tip) != 1:
-                raise ModelError(f"grasp diagnostics: {f}.tip must connect to one {tip}")
+                raise ModelError(f"grasp diagnostics: {f}.tip must connect to one {' or '.join(tip)}")
             surf = peer.get(f"{on_tip[0]}.frame_b", [])
             if len(surf) != 1 or surf[0].name != f"surface{i}":
                 raise ModelError(f"grasp diagnostics: {on_tip[0]}.frame_b must connect to the object's surface{i}")

@@ -11,7 +11,7 @@ import numpy as np
 from blindgrasp.components import FlatSystem, System
 
 from . import events
-from .diagnostics import GraspRoles, grasp_diagnostics, lambda_conventions
+from .diagnostics import TIP_TYPES, GraspRoles, grasp_diagnostics, lambda_conventions
 from .diagnostics3d import CONTROLLER as CONTROLLER_3D, GraspRoles3D, grasp_diagnostics_3d
 from .initialize import InitialSpec, consistent_state
 from .problem import Problem
@@ -77,7 +77,7 @@ class Prepared:
     def run_info(self, p) -> dict:
         """Tips and fingers, the tips' own mu, the scenario's identity, the units: for summary/to_csv."""
         pr = self.problem
-        tips = [c.name for c in self.system.components.values() if c.type_name in ("SoftTip", "SoftTip3D")]
+        tips = [c.name for c in self.system.components.values() if c.type_name in TIP_TYPES]
         fingers = [c.name for c in self.system.components.values()
                    if c.type_name in ("PlanarFinger", "SpatialFinger")]
         # a tip with its own (Coulomb, static) friction coefficient is judged against it

@@ -75,6 +75,11 @@ sampling: {latin: 10, seed: SEED}
     ("axes: {tip1.mu: {lin: [0.1, 0.9]}}\nfind: {axis: mu, tolerance: 1.0e-4}\n", "'mu' is not an axis"),
     ("axes: {mu: {lin: [0.1, 0.9], linked: [tip1.k]}}\nfind: {axis: mu, tolerance: 1.0e-4, max_runs: 10}\n",
      "takes 15 runs, more than max_runs = 10"),
+    ("axes: {tips: {variants: {rigid: [1, 2]}}}\n", "variants.rigid: expected a mapping path -> value"),
+    ("axes: {tips: {variants: {rigid: {tipp1.k: 1.0}}}}\n", "no component 'tipp1'"),
+    ("axes: {tips: {variants: {soft: {}}, n: 2}}\n", "a variant axis has variants: only"),
+    ("axes: {tips: {variants: {soft: {}}}, tip1.k: {log: [1.0e4, 1.0e5]}}\nsampling: {random: 4}\n",
+     "variants: are named choices"),
 ])
 def test_bad_sweep_files_name_the_file_and_entry(tmp_path, body, expected):
     path = sweep_file(tmp_path, body)
@@ -119,6 +124,35 @@ axes:
         for key in ("outcome", "reason", "min_normal_force", "max_friction_ratio", "rest_friction_ratio", "final_theta"):
             assert row[key] == expected[key], key
     assert rows[0]["final_theta"] != rows[1]["final_theta"]
+
+
+def test_a_variant_axis_sets_its_own_overrides(tmp_path):
+    """tips: {variants: {soft: {}, rigid: {tip1: {type: RigidTip, ...}, ...}}}: the values are the names,
+    each sets its own overrides (a whole component: structural, one build per variant); the rigid
+    cases really run rigid tips: their normal force is the constraint's multiplier, 2.1 N from t = 0 on,
+    while the soft tips start from f = 0 (dx = 0) and press with 0.5 N at the first sample (5 ms)."""
+    s = Sweep.load(sweep_file(tmp_path, """
+set: {simulation.stop_time: 0.05}
+axes:
+  tips:
+    variants:
+      soft: {}
+      rigid:
+        tip1: {type: RigidTip, r: 0.010}
+        tip2: {type: RigidTip, r: 0.020}
+  object.M: [0.02, 0.04]
+"""))
+    cases = s.cases()
+    assert [c.values["tips"] for c in cases] == ["soft", "soft", "rigid", "rigid"]
+    assert cases[0].overrides == ["simulation.stop_time=0.05", "components.object.M=0.02"]
+    rigid = cases[3]
+    assert 'components.tip1={"type": "RigidTip", "r": 0.01}' in rigid.overrides
+    params, structural = s.split(rigid.overrides)
+    assert params == {"object.M": 0.04} and len(structural) == 3
+    s.check()
+    assert s.units["object.M"] == "kg" and s.units["tips"] == ""
+    soft_row, rigid_row = run_case(s.task(cases[1])), run_case(s.task(rigid))
+    assert rigid_row["min_normal_force"] > 1.5 > 0.75 > soft_row["min_normal_force"]
 
 
 @pytest.mark.parametrize("path", sorted((SCENARIOS / "sweeps").glob("*.yaml")), ids=lambda p: p.name)

@@ -1,5 +1,6 @@
 """Axes of a sweep and the points they span: lists, `{lin: [a, b], n: N}`, `{log: [a, b], n: N}`,
-`linked:` parameters that move together, and grid, random or Latin-hypercube sampling with a seed.
+`linked:` parameters that move together, `variants:` (named sets of overrides: a structural choice
+such as soft against rigid tips), and grid, random or Latin-hypercube sampling with a seed.
 
 Engine layer (no scenario files here): an axis is a label, the override paths it sets and its values;
 `points(axes, sampling)` is the list of cases, each a dict label -> value, in a fixed order (a grid:
@@ -24,13 +25,14 @@ class SweepError(ValueError):
 class Axis:
     """label: the table's column; paths: the override keys it sets (several when linked);
     values: its points (a grid axis) or None for a range sampled at random; scale: lin | log | list;
-    bounds: (a, b) of a range."""
+    bounds: (a, b) of a range; variants: a variant axis's values, each name -> its ((path, value), ...)."""
 
     label: str
     paths: tuple[str, ...]
     values: tuple | None = None
     scale: str = "list"
     bounds: tuple[float, float] | None = None
+    variants: tuple[tuple[str, tuple], ...] | None = None
 
     @property
     def numeric(self) -> bool:
@@ -38,7 +40,9 @@ class Axis:
         return all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals)
 
     def overrides(self, value) -> list[str]:
-        """The `--set` items of this axis at value (one per linked path)."""
+        """The `--set` items of this axis at value (one per linked path; a variant's own items)."""
+        if self.variants is not None:
+            return [f"{p}={format_value(v)}" for p, v in dict(self.variants)[value]]
         return [f"{p}={format_value(value)}" for p in self.paths]
 
     def midpoint(self, lo: float, hi: float) -> float:
@@ -110,6 +114,23 @@ def parse_axis(label: str, spec, paths: tuple[str, ...], where: str, ranged: boo
         raise SweepError(f"{where}: {kind}: [a, b] needs n: an integer >= 2 (points, ends included), got {n!r}")
     vals = np.geomspace(a, b, n) if kind == "log" else np.linspace(a, b, n)
     return Axis(label, paths, tuple(float(v) for v in vals), kind, (a, b))
+
+
+def variant_axis(label: str, variants: dict, where: str, ranged: bool) -> Axis:
+    """`{variants: {name: {path: value, ...}, ...}}` (paths already resolved to override keys): an
+    axis whose values are the names, each setting its own overrides (a whole component: `tip1:
+    {type: RigidTip, ...}` replaces the base's entry). Not for random/latin sampling or a search."""
+    if ranged:
+        raise SweepError(f"{where}: variants: are named choices; random/latin sampling and find: need a range")
+    if not isinstance(variants, dict) or not variants:
+        raise SweepError(f"{where}: variants: expected a mapping name -> {{path: value, ...}}, got {variants!r}")
+    for name, items in variants.items():
+        if not isinstance(items, dict):
+            raise SweepError(f"{where}: variants.{name}: expected a mapping path -> value ({{}}: the base as it "
+                             f"is), got {items!r}")
+    paths = tuple(dict.fromkeys(p for items in variants.values() for p in items))
+    return Axis(label, paths, tuple(str(n) for n in variants), "list",
+                variants=tuple((str(n), tuple(items.items())) for n, items in variants.items()))
 
 
 def parse_sampling(spec, where: str) -> tuple[str, int, int]:

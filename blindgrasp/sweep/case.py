@@ -21,8 +21,8 @@ from blindgrasp import yamlfile
 
 # metric -> unit; `outcome` and `reason` are always kept
 METRICS = {"outcome": "", "settling_time": "s", "min_normal_force": "N", "max_friction_ratio": "1",
-           "rest_friction_ratio": "1", "slip_distance": "m", "final_theta": "rad", "roll_swing": "rad",
-           "roll_efold": "s", "sim_time": "s", "simulate_time": "s", "wall_time": "s"}
+           "rest_friction_ratio": "1", "slip_distance": "m", "final_theta": "rad", "theta_efold": "s",
+           "roll_swing": "rad", "roll_efold": "s", "sim_time": "s", "simulate_time": "s", "wall_time": "s"}
 DESCRIPTIONS = {
     "settling_time": "the time the last paper quantity settled (null unless every one did)",
     "min_normal_force": "smallest normal force of any tip over t > 0",
@@ -30,6 +30,8 @@ DESCRIPTIONS = {
     "rest_friction_ratio": "largest |lambda_i|/f_i at the end: the friction the grasp at rest needs",
     "slip_distance": "largest distance a Coulomb tip slipped (0 for rolling tips)",
     "final_theta": "object angle theta at the end",
+    "theta_efold": "e-folding time of theta's motion, from its swing over the second and the last tenth "
+                   "(the slowest mode of the grasp: a smaller time, a larger stability margin)",
     "roll_swing": "3-D: peak-to-peak of the roll phi over the last 10 % of the horizon",
     "roll_efold": "3-D: e-folding time of the roll swing, from its swing over the second and the last tenth",
     "sim_time": "IDA's integration alone (summary.json's timing.integrate) [s]",
@@ -117,20 +119,26 @@ def metrics(s: dict, result) -> dict:
             "rest_friction_ratio": max(rest) if rest else None,
             "slip_distance": max(slips) if slips else None,
             "final_theta": final.get("theta"),
+            "theta_efold": efold(result, "theta")[1],
             **roll(result),
             "sim_time": (s.get("timing") or {}).get("integrate")}
 
 
+def efold(result, column) -> tuple:
+    """(swing, e-folding time) of a column: its peak-to-peak over the last tenth of the horizon, and
+    the e-folding time of that swing between the second tenth and the last (inf if it does not
+    decay); (None, None) without the column or with fewer than 20 samples."""
+    t = np.asarray(result.time)
+    if column not in result.columns or len(t) < 20:
+        return None, None
+    q, T = np.asarray(result.columns[column]), float(t[-1])
+    swing = lambda a, b: float(np.ptp(q[(t >= a * T) & (t <= b * T)]))   # noqa: E731
+    early, late = swing(0.1, 0.2), swing(0.9, 1.0)
+    return late, 0.8 * T / math.log(early / late) if late > 0 and early > late else math.inf
+
+
 def roll(result) -> dict:
     """3-D: the plate's roll phi about the line through the contacts, its swing (peak-to-peak) over
-    the last tenth of the horizon and the e-folding time of the swing between the second tenth and
-    the last (inf if it does not decay); None without phi or with fewer than 20 samples."""
-    t = np.asarray(result.time)
-    if "phi" not in result.columns or len(t) < 20:
-        return {"roll_swing": None, "roll_efold": None}
-    phi, T = np.asarray(result.columns["phi"]), float(t[-1])
-    swing = lambda a, b: float(np.ptp(phi[(t >= a * T) & (t <= b * T)]))   # noqa: E731
-    early, late = swing(0.1, 0.2), swing(0.9, 1.0)
-    tau = 0.8 * T / math.log(early / late) if late > 0 and early > late else math.inf
-    return {"roll_swing": late, "roll_efold": tau}
-
+    the last tenth of the horizon and the e-folding time of the swing (efold)."""
+    swing, tau = efold(result, "phi")
+    return {"roll_swing": swing, "roll_efold": tau}

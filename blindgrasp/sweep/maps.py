@@ -2,7 +2,8 @@
 
 - 2-D (two numeric axes): map_<x>_<y>.png, the cases coloured by outcome with the contours of a
   metric (settling time if any case settled, else the smallest normal force); with more axes, one
-  map per pair at the first value of the others;
+  map per pair at the first value of the others; an axis of names (variants, soft / rigid tips):
+  every figure once per name, map_<x>_<y>_<name>.png;
 - 1-D: <metric>.png, each metric against the parameter, the outcomes as bands behind it (one at a
   time: <axis>_<metric>.png, each axis's own cases);
 - a threshold search: boundary.png, the boundary (with its bracket) against the other axis.
@@ -51,19 +52,33 @@ def figures(out) -> list[tuple[Path, object]]:
     if manifest.get("find") and (out / "boundary.json").exists():
         written.append(_boundary(out, manifest, json.loads((out / "boundary.json").read_text()), units))
         return written
+    # an axis of names (variants: soft / rigid tips): the figures once per name (per combination)
+    named = [a for a in manifest["axes"] if a not in axes and a.get("values")
+             and manifest["sampling"][0] != "one_at_a_time"]     # there each axis has its own figures
+    for combo in itertools.product(*[a["values"] for a in named]):
+        chosen = {a["label"]: v for a, v in zip(named, combo)}
+        mine = [r for r in rows if all(r[k] == v for k, v in chosen.items())]
+        written += _figures(out, axes, mine, manifest, units, chosen)
+    return written
+
+
+def _figures(out, axes, rows, manifest, units, chosen):
+    """The figures of rows that share the values `chosen` of the named axes (none: every row)."""
+    tag = "".join(f"_{_safe(str(v))}" for v in chosen.values())
+    written = []
     if manifest["sampling"][0] == "one_at_a_time":          # each axis alone: its cases, 1-D
         for a in axes:
             mine = [r for r in rows if r[a["label"]] is not None]
             if len(mine) > 1:
-                written += _lines(out, a, mine, manifest, units, prefix=f"{_safe(a['label'])}_")
+                written += _lines(out, a, mine, manifest, units, prefix=f"{_safe(a['label'])}{tag}_")
     elif len(axes) >= 2:
         for a, b in itertools.combinations(axes, 2):
             rest = [c for c in axes if c["label"] not in (a["label"], b["label"])]
             firsts = {c["label"]: min(r[c["label"]] for r in rows) for c in rest}
             sel = [r for r in rows if all(r[k] == v for k, v in firsts.items())]
-            written.append(_map(out, a, b, sel, manifest, units, firsts))
+            written.append(_map(out, a, b, sel, manifest, units, {**chosen, **firsts}, tag))
     elif len(axes) == 1:
-        written += _lines(out, axes[0], rows, manifest, units)
+        written += _lines(out, axes[0], rows, manifest, units, prefix=tag.lstrip("_") + "_" if tag else "")
     return written
 
 
@@ -86,7 +101,7 @@ def _legend(ax, present):
               loc="upper left", bbox_to_anchor=(1.01, 1.0))
 
 
-def _map(out, a, b, rows, manifest, units, fixed):
+def _map(out, a, b, rows, manifest, units, fixed, tag=""):
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(7.5, 5.5))
     x = np.array([r[a["label"]] for r in rows], float)
@@ -108,14 +123,15 @@ def _map(out, a, b, rows, manifest, units, fixed):
             except (ValueError, RuntimeError):
                 pass
         ax.set_title(f"{manifest['name']}: outcome; contours: {_label(metric, units.get(metric, ''))}"
-                     + ("\n" + ", ".join(f"{k} = {v:g}" for k, v in fixed.items()) if fixed else ""), fontsize=9)
+                     + ("\n" + ", ".join(f"{k} = {_shown(v)}" for k, v in fixed.items()) if fixed else ""),
+                     fontsize=9)
     _scale(ax, a, "x")
     _scale(ax, b, "y")
     ax.set_xlabel(_label(a["label"], units.get(a["label"], "")))
     ax.set_ylabel(_label(b["label"], units.get(b["label"], "")))
     _legend(ax, {r["outcome"] for r in rows})
     fig.tight_layout()
-    return out / f"map_{_safe(a['label'])}_{_safe(b['label'])}.png", fig
+    return out / f"map_{_safe(a['label'])}_{_safe(b['label'])}{tag}.png", fig
 
 
 def _bands(ax, x, outcomes, log):
@@ -183,6 +199,10 @@ def _boundary(out, manifest, boundary, units):
     ax.set_title(f"{manifest['name']}: where {' / '.join(manifest['find']['holds'])} begins", fontsize=9)
     fig.tight_layout()
     return out / "boundary.png", fig
+
+
+def _shown(v) -> str:
+    return f"{v:g}" if isinstance(v, (int, float)) else str(v)
 
 
 def _safe(name: str) -> str:

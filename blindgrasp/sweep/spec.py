@@ -12,6 +12,12 @@ case's overrides against the scenario schema and the components before the first
         linked: [tip1.c, tip2.c]
         lin: [0.5, 2.0]
         n: 4
+      tips:                            # a variant axis: named sets of overrides (values: the names)
+        variants:
+          soft: {}                     # the base as it is
+          rigid:                       # a component of another type replaces the base's entry whole
+            tip1: {type: RigidTip, r: 0.010}
+            tip2: {type: RigidTip, r: 0.020}
     sampling: grid                     # or one_at_a_time (the base, then each axis alone),
                                        # {random: N, seed: S}, {latin: N, seed: S} (axes are ranges)
     metrics: [settling_time, min_normal_force]   # default: all of case.METRICS
@@ -34,7 +40,7 @@ from blindgrasp import yamlfile
 from blindgrasp.errors import ScenarioError, suggest
 from blindgrasp.extends import resolve, shown
 
-from .axes import Axis, SweepError, parse_axis, parse_sampling, points
+from .axes import Axis, SweepError, parse_axis, parse_sampling, points, variant_axis
 from .case import METRICS
 from .check import CaseChecks
 
@@ -136,12 +142,15 @@ class Sweep(CaseChecks):
         axes = []
         for label, spec in axes_spec.items():
             at = where("axes", label)
+            ranged = sampling[0] in ("random", "latin") or (find is not None and find.axis == label)
+            if isinstance(spec, dict) and "variants" in spec:
+                axes.append(_variants(label, spec, at, ranged, components))
+                continue
             linked = spec.get("linked") if isinstance(spec, dict) else None
             if linked is not None and (not isinstance(linked, list) or not linked
                                        or not all(isinstance(p, str) for p in linked)):
                 raise ScenarioError(f"{at}: linked: expected a list of parameter names, got {linked!r}")
             paths = tuple(_path(p, at, components) for p in (linked or [label]))
-            ranged = sampling[0] in ("random", "latin") or (find is not None and find.axis == label)
             try:
                 axes.append(parse_axis(label, spec, paths, at, ranged))
             except SweepError as err:
@@ -218,9 +227,27 @@ class Sweep(CaseChecks):
         return table
 
 
-def _path(name: str, where: str, components: dict) -> str:
+def _variants(label, spec, where, ranged, components) -> Axis:
+    extra = [k for k in spec if k != "variants"]
+    if extra:
+        raise ScenarioError(f"{where}: a variant axis has variants: only, got '{extra[0]}'")
+    variants = spec["variants"]
+    if isinstance(variants, dict):
+        variants = {name: ({_path(p, f"{where}.variants.{name}", components, whole=True): v
+                            for p, v in items.items()} if isinstance(items, dict) else items)
+                    for name, items in variants.items()}
+    try:
+        return variant_axis(label, variants, where, ranged)
+    except SweepError as err:
+        raise ScenarioError(str(err)) from None
+
+
+def _path(name: str, where: str, components: dict, whole: bool = False) -> str:
     """An axis's parameter name -> its override key: tip1.k -> components.tip1.k; a section path
-    (simulation.stop_time, components.tip1.k) as it is."""
+    (simulation.stop_time, components.tip1.k) as it is; whole: a component's name alone (tip1 ->
+    components.tip1, its whole entry, in a variant)."""
+    if whole and isinstance(name, str) and name in components:
+        return f"components.{name}"
     if not isinstance(name, str) or "." not in name.strip("."):
         raise ScenarioError(f"{where}: '{name}': expected a parameter name component.parameter (e.g. tip1.k) or "
                             "a scenario path (e.g. simulation.stop_time)")
