@@ -53,3 +53,32 @@ metrics: [min_normal_force, final_theta]
     ax = figs[tmp_path / "one" / "final_theta.png"].axes[0]
     assert ax.get_xscale() == "log" and ax.get_xlabel() == "controller.f_d [N]" and ax.get_ylabel() == "final_theta [rad]"
     assert len(ax.patches) == 3                      # one outcome band per case
+
+
+def test_a_variant_axis_gets_its_own_maps(tmp_path):
+    """tips: soft / rigid over a 2 x 2 grid: one map per variant, each with that variant's 4 cases only
+    and its name in the title (drawn together they would overlap, case on case)."""
+    path = tmp_path / "v.yaml"
+    path.write_text(f"""name: v
+extends: {PAPER}
+set: {{simulation.stop_time: 0.05}}
+axes:
+  tips:
+    variants:
+      soft: {{}}
+      rigid:
+        tip1: {{type: RigidTip, r: 0.010}}
+        tip2: {{type: RigidTip, r: 0.020}}
+  object.M: [0.02, 0.04]
+  controller.f_d: [1.0, 1.5]
+metrics: [min_normal_force]
+""")
+    out = tmp_path / "v"
+    Sweep.load(path).run(out=out)
+    figs = dict(maps.figures(out))
+    assert set(figs) == {out / "map_object_M_controller_f_d_soft.png", out / "map_object_M_controller_f_d_rigid.png"}
+    for name, fig in figs.items():
+        (ax,) = [a for a in fig.axes if a.get_xlabel()]
+        assert len(ax.collections[0].get_offsets()) == 4
+        assert ("tips = rigid" in ax.get_title()) == name.name.endswith("_rigid.png")
+        plt.close(fig)
