@@ -4,6 +4,7 @@ energy W of eq. 30 never increases with no tip energy, SoftTip's trajectory appr
 k grows at the rate dx ~ (f/k)^(1/2) predicts, and a rigid tip whose multiplier f reaches 0 separates
 for good at the instant the analytic solution gives."""
 import math
+import subprocess
 import sys
 from pathlib import Path
 
@@ -214,3 +215,34 @@ def test_a_rigid_tip_given_a_stiffness_says_which_parameters_it_has(tmp_path):
 def test_the_plant_fmu_refuses_rigid_tips_naming_them():
     with pytest.raises(FmuExportError, match=r"not the rigid tip1 \(RigidTip\), tip2 \(RigidTip\).*PlantSlave"):
         plant_ode(Scenario.load(RIGID).problem())
+
+
+def test_cosimulation_with_the_idas_plant_slave_converges_at_first_order(tmp_path):
+    """The plant slave integrates the DAE as it is (f a multiplier): the co-simulated run approaches
+    the monolithic one as the zero-order hold's step halves, errors in theta, f1, f2 halving (>= 1.6)."""
+    errors = {}
+    for h in (5e-4, 2.5e-4):
+        out = tmp_path / f"h{h:g}"
+        p = subprocess.run([sys.executable, "-m", "blindgrasp.cli", "cosim", str(RIGID), "-o", str(out), "--step",
+                            str(h), "--compare", "-q", "--set", "simulation.stop_time=0.1"], capture_output=True,
+                           text=True)
+        assert p.returncode in (0, 1), p.stderr              # 1: judged not settled within 0.1 s
+        rows = (out / "compare.csv").read_text().splitlines()[1:]
+        errors[h] = {r.split(",")[0]: float(r.split(",")[2]) for r in rows}
+    for q in ("theta", "f1", "f2"):
+        assert errors[2.5e-4][q] > 0 and errors[5e-4][q] / errors[2.5e-4][q] >= 1.6, (q, errors)
+    assert errors[5e-4]["f1"] < 0.01
+
+
+def test_a_rigid_tip_rolling_off_its_face_is_free_for_good():
+    """paper_2d_rigid's tip 2 rolls from Y = -4.85 mm to -5.57 mm along its face: with the face 10.4 mm
+    long (h2) it crosses the edge at Y = -5.2 mm (ContactModes' edge event) and is free from then on."""
+    r = prepare(Scenario.load(RIGID, ["components.object.h2=0.0104", "simulation.stop_time=0.5",
+                                      "simulation.on_contact_loss=continue"])).simulate()
+    (edge,) = [e for e in r.events if e["component"] == "tip2"]
+    assert edge["after"] == "separated" and "rolled off the face" in edge["why"]
+    k = np.searchsorted(r.time, edge["time"])
+    assert r["tip2.Y"][k - 1] > -5.2e-3 and abs(r["tip2.f"][k + 1:]).max() < 1e-15
+    assert np.all(r["tip2.mode"][k + 1:] == 3)
+    s = r.summary()
+    assert s["outcome"] == "contact_lost" and s["reason"].startswith("tip2 rolled off the face")
