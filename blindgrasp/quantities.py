@@ -25,7 +25,7 @@ UNITS = {
 }
 _NAMED = {"angle": "an angle", "length": "a length", "mass": "a mass", "time": "a time", "force": "a force",
           "dimensionless": "a dimensionless number"}
-_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|[-+]?(?i:nan|inf|infinity)"   # nan, inf: refused as not physical, naming the parameter
 _VALUE = re.compile(rf"^\s*({_NUMBER})\s*([A-Za-z][A-Za-z0-9./]*)?\s*$")
 PATTERN = _VALUE.pattern          # the JSON schema's (blindgrasp/catalog.py)
 

@@ -358,7 +358,9 @@ def test_W_without_gravity_compensation_keeps_the_fingers_weight():
              "simulation.on_contact_loss=continue")
     assert r.status == "ok" and r.columns["delta_M"][-1] > 0.02          # 15 times the card's mass
     switches = [(e["component"], e["after"]) for e in r.events]
-    assert switches == [("tip1", "separated"), ("tip2", "separated"), ("tip1", "rolling"), ("tip2", "rolling")]
+    # both leave at t = 0 (which the search takes first is the round-off of equal sags), then re-touch
+    assert sorted(switches[:2]) == [("tip1", "separated"), ("tip2", "separated")]
+    assert switches[2:] == [("tip1", "rolling"), ("tip2", "rolling")]
     assert r.events[0]["time"] == r.events[1]["time"] == 0 and 5e-4 < r.events[-1]["time"] < 2e-3
     W = r.columns["W"]
     assert np.diff(W).max() <= 1e-12 * abs(W[0])
