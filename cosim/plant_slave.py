@@ -56,6 +56,7 @@ from blindgrasp.solver.cache import build_integrator
 from blindgrasp.solver.plant import plant_system as _plant_system
 from blindgrasp.solver.jit import jit_opts, jit_workdir
 from blindgrasp.solver import Problem
+from blindgrasp.solver.quiet import held_stderr
 from blindgrasp.solver.simulate import SolverOptions, first_line
 
 from .fastcall import FastCall
@@ -333,7 +334,8 @@ class PlantSlave(Slave):
             return
         F = self._by_h.get(h) or self.step_function(h)
         try:
-            x, z, mon = (a.copy() for a in F(self.x, self.z, None, h))
+            with held_stderr():             # CasADi's IDAS prints its failures' inputs to fd 2
+                x, z, mon = (a.copy() for a in F(self.x, self.z, None, h))
         except RuntimeError as err:         # (StepFailed is one)
             raise SlaveError(f"{self.name}: {'IDAS' if self.method == 'idas' else 'the plant step'} failed "
                              f"between t = {t:.6g} s and t = {t + h:.6g} s: {first_line(err)}") from None

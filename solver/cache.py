@@ -45,7 +45,10 @@ import casadi as ca
 
 from ._compile import compile_entry, sha256_file, write_atomic
 
-FLAGS = ("-O2", "-ffp-contract=off", "-fPIC", "-shared")   # -O2: 0.026 s per paper_2d run, -O0/-O1 0.04 s
+# -O2: 0.026 s per paper_2d run, -O0/-O1 0.04 s. $BLINDGRASP_OPT (-O1, say) sets the level for a cache of
+# short runs, where the compile dominates (the test suite's: paper_3d's driver 5.8 s at -O2, 3.8 s at -O1);
+# the numbers are the same at any level (no fast-math, no contraction: IEEE arithmetic as written).
+FLAGS = (os.environ.get("BLINDGRASP_OPT", "-O2"), "-ffp-contract=off", "-fPIC", "-shared")
 LOCK_STALE = 900.0          # [s] a lock older than this belongs to a compile that died
 RETRY_FAILED = 3600.0       # [s] a failed compile is not retried before (it would fail again)
 FORMAT = 2                  # bump when the entry layout changes

@@ -12,6 +12,7 @@ A run that loses contact or fails keeps the samples computed so far and says at 
 from __future__ import annotations
 
 import math
+import re
 import time as _time
 import warnings
 from dataclasses import dataclass
@@ -23,6 +24,7 @@ from blindgrasp.components.system import FlatSystem
 from blindgrasp.solver.cache import build_integrator, is_compiled, upgrade
 from blindgrasp.solver.hybrid import ZENO_LIMIT, Hybrid, Point, contact_stats, locate
 from blindgrasp.solver.ida import IdaDriver, Unavailable
+from blindgrasp.solver.quiet import held_stderr
 from blindgrasp.solver.segments import SegmentRun
 
 from .result import Result
@@ -255,7 +257,8 @@ class Simulator:
 
     def _tally(self, F: ca.Function, **args):
         try:
-            return F(**args)
+            with held_stderr():            # CasADi's IDAS prints its failures' inputs to fd 2
+                return F(**args)
         finally:
             stats = F.stats()
             for key, name in self._COUNTERS.items():
@@ -468,7 +471,26 @@ class _Run:
         return best
 
 
+# SUNDIALS' return codes in CasADi's messages, said in words (the source path of CasADi's C++ dropped)
+SUNDIALS_REASONS = {
+    "IDA_ERR_FAIL": "the error test failed repeatedly (the state changes faster than the smallest step "
+                    "resolves: a diverging or unstable step)",
+    "IDA_CONV_FAIL": "Newton's iteration failed to converge repeatedly",
+    "IDA_TOO_MUCH_WORK": "more than max_num_steps internal steps",
+    "IDA_LSETUP_FAIL": "the Newton matrix could not be factorised (singular)",
+    "IDA_LSOLVE_FAIL": "the linear solve failed (a singular Newton matrix)",
+    "IDA_RES_FAIL": "the residual could not be evaluated (not finite)",
+    "IDA_REP_RES_ERR": "the residual was repeatedly not finite",
+}
+
+
 def first_line(err) -> str:
-    lines = [l.strip() for l in str(err).splitlines() if l.strip()]
+    """The one line of a CasADi / SUNDIALS error a user can act on, without CasADi's source paths."""
+    text = str(err)
+    for code, reason in SUNDIALS_REASONS.items():
+        if f'"{code}"' in text or f"'{code}'" in text:
+            return f"{reason} (SUNDIALS {code})"
+    lines = [l.strip() for l in text.splitlines() if l.strip()]
     useful = [l for l in lines if "IDAS" in l or "idas" in l or "at t" in l]
-    return (useful or lines or ["unknown error"])[-1][:300]
+    line = (useful or lines or ["unknown error"])[-1]
+    return re.sub(r"\.\.\./casadi/\S+:\d+:\s*", "", line)[:300]

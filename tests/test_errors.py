@@ -132,3 +132,16 @@ def test_cli_reports_errors_without_traceback(tmp_path, base):
     assert p.returncode == 2
     assert "bad.yaml" in p.stderr and "component 'tip1'" in p.stderr
     assert "Traceback" not in p.stderr
+
+
+def test_an_unstable_cosimulation_fails_in_one_line(tmp_path):
+    """A communication step 38 times the critical one (paper_2d at 50 ms): the plant's IDAS fails; the
+    verdict says when and why in words (SUNDIALS' code named), and none of CasADi's dump of the
+    failed call's inputs reaches stderr (solver/quiet.py holds it)."""
+    p = subprocess.run([sys.executable, "-m", "blindgrasp", "cosim", "scenarios/paper_2d.yaml", "-o",
+                        str(tmp_path / "o"), "--step", "0.05", "--set", "simulation.stop_time=0.3"],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 4, p.stderr
+    assert "IDAS failed between t = 0.1 s and t = 0.15 s: the error test failed repeatedly" in p.stdout
+    assert "(SUNDIALS IDA_ERR_FAIL)" in p.stdout and ".../casadi/" not in p.stdout
+    assert "Input 0" not in p.stderr and "Function plant_idas" not in p.stderr, p.stderr
