@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench bench-anchor bench-run clean
+.PHONY: demo test bench bench-radau bench-anchor bench-run clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -21,7 +21,10 @@ TEST_WORKERS ?= logical
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup --no-loadscope-reorder --durations=15
 
-bench: $(STAMP)
+bench: $(STAMP)        # every speed figure in one table (blindgrasp/bench/all.py; --quick: fewer pairs)
+	$(BIN)/python -m blindgrasp.bench.all
+
+bench-radau: $(STAMP)  # paper_2d: IDAS against scipy's Radau on the same equations
 	$(BIN)/python -m blindgrasp.bench.radau
 
 bench-anchor: $(STAMP)  # paper_2d: the project's integration vs the hand-derived DAE, rtol 1e-10 and 1e-6
