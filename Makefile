@@ -17,9 +17,11 @@ demo: $(STAMP)
 
 # one pytest-xdist worker per CPU (TEST_WORKERS=1: one); each xdist_group (a module's tests that
 # share a module fixture, the 400 s paper_3d's) on one worker, in tests/conftest.py's order: slow first
+# The suite's compile cache at -O1 (solver/cache.py FLAGS): its runs are short, the compiles dominate
+# (the same numbers at any level; 10 % less CPU for the suite, measured)
 TEST_WORKERS ?= logical
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup --no-loadscope-reorder --durations=15
+	BLINDGRASP_OPT=-O1 $(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup --no-loadscope-reorder --durations=15
 
 bench: $(STAMP)        # every speed figure in one table (blindgrasp/bench/all.py; --quick: fewer pairs)
 	$(BIN)/python -m blindgrasp.bench.all
