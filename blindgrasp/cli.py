@@ -102,12 +102,14 @@ def _cosim(args) -> int:
     summary, written, cs, rows = run(args.scenario, args.set, args.output, step=args.step,
                                      algorithm=args.algorithm, coupling=args.coupling, fmi=args.fmi,
                                      compare=args.compare, plots=args.plots, progress=not args.quiet,
-                                     strict=args.strict, columns=args.columns, fmt=args.format)
+                                     strict=args.strict, columns=args.columns, fmt=args.format,
+                                     engine=args.plant)
     lines = [l for l in verdict(summary, written).splitlines() if not l.startswith("  time ")]
     if summary.get("stability") and not summary["stability"]["stable"]:
         lines.insert(1, f"  warning   {summary['stability']['message']}")
     sv = summary["solver"]
     lines.insert(-1, f"  cosim     h = {cs.step:g} s, {cs.algorithm}, {cs.coupling}"
+                     + (", plant MuJoCo" if cs.engine == "mujoco" else "")
                      + (f", controller FMI {cs.fmi}" if cs.fmi else "") + f": {sv.get('steps')} steps in "
                      f"{summary['timing']['integrate']:.2f} s")
     if rows is not None:
@@ -124,7 +126,11 @@ def _stability(args) -> int:
 
     try:
         problem = Scenario.load(args.scenario, args.set).problem()
-        model = LoopModel(problem, at=args.at)
+        if args.plant == "mujoco":
+            from blindgrasp.cosim.mujoco_stability import MujocoLoopModel
+            model = MujocoLoopModel(problem, at=args.at)
+        else:
+            model = LoopModel(problem, at=args.at)
         reports = [check(problem, args.step, a, model) for a in args.algorithm or ("gauss-seidel", "jacobi")]
     except CosimError as err:
         print(f"error: {err}", file=sys.stderr)
@@ -193,6 +199,10 @@ def main(argv=None) -> int:
     co.add_argument("--compare", action="store_true",
                     help="also run the monolithic simulation; write compare.csv and compare.png (the difference)")
     co.add_argument("--plots", action="store_true", help="also write fig4.png and joints.png")
+    co.add_argument("--plant", choices=("idas", "mujoco"), default="idas",
+                    help="what simulates the {from: components} plant: idas (ours, default) or mujoco (an MJCF "
+                         "model of the same components, soft contacts tuned to the tips; needs the mujoco "
+                         "package; docs/mujoco.md); --compare then also writes plants.png")
     co.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override a scenario entry, e.g. --set cosimulation.step=5e-4")
     co.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
@@ -209,6 +219,8 @@ def main(argv=None) -> int:
                     help="master algorithm (repeatable; default: both)")
     st.add_argument("--at", choices=("rest", "initial"), default="rest",
                     help="linearise at the monolithic run's rest state (default) or the initial state")
+    st.add_argument("--plant", choices=("idas", "mujoco"), default="idas",
+                    help="the plant linearised: idas (our DAE, default) or mujoco (MuJoCo's step, mjd_transitionFD)")
     st.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     st.set_defaults(func=_stability)
     st.epilog = ("examples:\n"

@@ -91,10 +91,13 @@ class CosimSetup:
     coupling: str
     fmi: int
     jacobian: object = None        # the cosim.coupling.JacobianCoupling attached to the plant slave, if any
+    engine: str = "idas"           # the {from: components} plant: "idas" (cosim.PlantSlave) or "mujoco"
 
 
-def setup(scenario: Scenario, step=None, algorithm=None, coupling=None, fmi=None, progress=None) -> CosimSetup:
-    """The master and slaves of the scenario's `cosimulation:` section; CLI values override it."""
+def setup(scenario: Scenario, step=None, algorithm=None, coupling=None, fmi=None, progress=None,
+          engine: str = "idas") -> CosimSetup:
+    """The master and slaves of the scenario's `cosimulation:` section; CLI values override it.
+    engine: what simulates the {from: components} plant, "idas" (ours) or "mujoco" (cosim/mujoco_plant.py)."""
     from blindgrasp.cosim import ALGORITHMS, CosimError, FmuSlave, PlantSlave, controller_connections, fmu_slave
     from blindgrasp.fmu.controller import controller_of
 
@@ -106,12 +109,21 @@ def setup(scenario: Scenario, step=None, algorithm=None, coupling=None, fmi=None
     if not (step > 0 and step <= problem.stop_time):
         raise ScenarioError(f"{scenario.where('cosimulation', 'step')}: communication step h = {step:g} s: "
                             f"expected 0 < h <= the horizon (simulation.stop_time = {problem.stop_time:g} s)")
+    if engine not in ("idas", "mujoco"):
+        raise ScenarioError(f"plant engine {engine!r}: expected 'idas' or 'mujoco'")
+    if engine == "mujoco" and coupling == "jacobian":
+        raise ScenarioError(f"{scenario.where('cosimulation', 'coupling')}: the MuJoCo plant takes held torques "
+                            "(coupling: zoh); the Jacobian coupling needs our plant's DAE (--plant idas)")
     slaves, plant, ctrl = [], None, None
     # the LIMEX step locates no events: a plant whose contact modes switch (coulomb tips) steps on IDA
     switching = any(c.frequent_events for c in problem.build().components.values())
     for name, spec in sec.slaves.items():
         try:
-            if spec.source == "components":
+            if spec.source == "components" and engine == "mujoco":
+                from blindgrasp.cosim.mujoco_plant import MujocoSlave
+                slaves.append(MujocoSlave(problem, step, name))
+                plant = name
+            elif spec.source == "components":
                 # with the Jacobian coupling the plant steps in generated C (cosim/limex_c.py, issue 7.5)
                 method = "limex" if coupling == "jacobian" and not switching else "idas"
                 slaves.append(PlantSlave(problem, name, method=method))
@@ -154,7 +166,7 @@ def setup(scenario: Scenario, step=None, algorithm=None, coupling=None, fmi=None
             jacobian = JacobianCoupling(master.slaves[plant], others[0], master.connections, algorithm)
     except CosimError as err:
         raise ScenarioError(f"{scenario.where('cosimulation')}: {err}") from None
-    return CosimSetup(master, plant, ctrl, float(step), algorithm, coupling, fmi or 0, jacobian)
+    return CosimSetup(master, plant, ctrl, float(step), algorithm, coupling, fmi or 0, jacobian, engine)
 
 
 def stability(scenario: Scenario, cs: CosimSetup):
@@ -165,6 +177,10 @@ def stability(scenario: Scenario, cs: CosimSetup):
     from blindgrasp.cosim import CosimError
     from blindgrasp.cosim.stability import check
     try:
+        if cs.engine == "mujoco":
+            from blindgrasp.cosim.mujoco_stability import MujocoLoopModel
+            problem = scenario.problem()
+            return check(problem, cs.step, cs.algorithm, MujocoLoopModel(problem))
         return check(scenario.problem(), cs.step, cs.algorithm)
     except CosimError as err:
         raise ScenarioError(f"{scenario.where('cosimulation')}: stability check: {err}") from None
@@ -244,11 +260,13 @@ def monolithic_columns(prepared, cosim, p) -> "object":
 
 
 def run(path, overrides, out, step=None, algorithm=None, coupling=None, fmi=None, compare=False,
-        plots=False, progress=False, strict=False, columns=None, fmt=None):
+        plots=False, progress=False, strict=False, columns=None, fmt=None, engine="idas"):
     """Co-simulate a scenario file and write its outputs (and with compare, compare.csv and
     compare.png); returns (summary, written, setup, comparison rows or None). A zero-order-hold
     step beyond the critical one (cosim.stability.check) is noted in the summary ("stability")
-    and, with strict, refused before the run."""
+    and, with strict, refused before the run. engine "mujoco": the plant is MuJoCo's
+    (cosim/mujoco_plant.py; its forces in the result: blindgrasp/mujoco_report.py), and compare also
+    writes plants.png (IDAS plant against MuJoCo's)."""
     from blindgrasp.solver import prepare
     from blindgrasp.solver.initialize import consistent_state
 
@@ -263,7 +281,7 @@ def run(path, overrides, out, step=None, algorithm=None, coupling=None, fmi=None
         def progress(p):
             bar.total = p.t_end
             bar.update(p.t - bar.n)
-    cs = setup(scenario, step, algorithm, coupling, fmi, progress=progress or None)
+    cs = setup(scenario, step, algorithm, coupling, fmi, progress=progress or None, engine=engine)
     report = stability(scenario, cs)
     if report is not None and not report.stable and strict:
         raise ScenarioError(f"{scenario.source}: --strict: {report.message}")
@@ -282,9 +300,13 @@ def run(path, overrides, out, step=None, algorithm=None, coupling=None, fmi=None
     p = consistent_state(prepared.flat, prepared.flat.p_vector(None), prepared.problem.initial)[2]
     missing = [n for n in prepared.flat.x_names if n not in cosim.columns]
     result = (recorded_columns(prepared, cosim, p, missing) if missing else monolithic_columns(prepared, cosim, p))
+    if cs.engine == "mujoco" and not missing:
+        from .mujoco_report import measured_forces
+        measured_forces(prepared, cosim, result)
     result.events = list(cosim.events)       # contact mode switches located in the plant slave's steps
     result.stats.update(load_time=load_time, prepare_time=prepared.prepare_time,
-                        solver={"kind": "co-simulation", "algorithm": cs.algorithm, "coupling": cs.coupling,
+                        solver={"kind": "co-simulation", "plant": cs.engine, "algorithm": cs.algorithm,
+                                "coupling": cs.coupling,
                                 "step": cs.step, "steps": cosim.stats.get("steps"), "fmi": cs.fmi or None,
                                 "slave_time": cosim.stats.get("slave_time")})
     if report is not None:
@@ -303,6 +325,10 @@ def run(path, overrides, out, step=None, algorithm=None, coupling=None, fmi=None
     if compare:
         mono = prepared.simulate()
         rows, files = write_comparison(mono, result, out, result.info["title"], plots=True)
+        if cs.engine == "mujoco":
+            from .mujoco_report import plant_figure
+            M = float(prepared.flat.p_values[prepared.flat.p_index(f"{prepared.roles.object}.M")])
+            files.append(plant_figure(mono, result, out / "plants.png", figure_title(scenario), M))
         written[-1:-1] = files
         summary["files"] = [Path(p).name for p in written]
         summary["compare"] = {r["quantity"]: r["max_abs_error"] for r in rows}

@@ -170,7 +170,8 @@ def verdict(summary: dict, written) -> str:
     lines = [f"{s['scenario']['name']}: {s['outcome'].upper().replace('_', ' ')} - {s['reason']}"]
     if s["min_normal_force"] is not None:
         kept = "kept" if s["contact_kept"] else f"lost at t = {s['contact_lost_at']:.4g} s ({s['contact_lost_tip']})"
-        lines.append(f"  contact   min f = {s['min_normal_force']:.3g} N ({s['min_normal_force_tip']}, t > 0); {kept}")
+        lines.append(f"  contact   min f = {s['min_normal_force']:.3g} N ({s['min_normal_force_tip']}, t > {s.get('contact_from', 0):.3g}"
+                     + (" s, both tips first touching" if s.get("contact_from") else "") + f"); {kept}")
     if s["max_friction_ratio"] is not None:
         d = s["friction"][s["max_friction_ratio_tip"]]
         mu = "no limit (not judged)" if d["limit"] is None else f"mu = {d['limit']:g}"

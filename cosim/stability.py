@@ -151,6 +151,7 @@ class LoopModel:
         yk = ca.SX.sym("y", len(law.inputs))
         c0 = (C @ x0)[law._captured_from]                  # q_i(0), eqs. 19-20
         self._K = ca.Function("K", [yk], [S @ ca.jacobian(law.fn(yk, law.p, c0), yk)])
+        self.law = ca.Function("u", [yk], [S @ law.fn(yk, law.p, c0)])   # plant inputs u(y), the law itself
         self.C, self.x0 = C, x0
         self.x_names, self.in_names = flat.x_names, in_names
         self.damping = {f"{name}": float(cv) for name, cv in zip(ctrl.finger_names, _gains(ctrl))}
@@ -167,7 +168,7 @@ class LoopModel:
 
     def relinearise(self, x: np.ndarray, where: str = ""):
         """Linearise plant and law at the plant state x (the controller's q_i(0) stay those of t = 0)."""
-        x = np.asarray(x, dtype=float)
+        x = self.x_lin = np.asarray(x, dtype=float)
         A, B = (np.array(M) for M in self._lin(x, self._p))
         self.A, self.B, self.KC = A, B, np.array(self._K(self.C @ x)) @ self.C
         self.continuous = np.linalg.eigvals(A + B @ self.KC)

@@ -133,9 +133,10 @@ def friction_demand(t, f, lam, limit, settings: JudgementSettings) -> dict:
 
 
 def _contact(result, tips, settings):
-    """(min normal force over t > 0, the tip, when contact was lost or None, on which tip, why)."""
+    """(min normal force over t > 0, the tip, when contact was lost or None, on which tip, why).
+    t > info["contact_from"] instead where a run says so (the MuJoCo plant: both tips first touched then)."""
     t, c = result.time, result.columns
-    later = t > 0
+    later = t > result.info.get("contact_from", 0.0)     # a plant whose tips start apart (MuJoCo): from first touch
     f_min, f_tip = None, None
     lost_at, lost_tip, why = None, None, ""
     for tip in tips:
@@ -304,6 +305,8 @@ def judge(result, settings: JudgementSettings | None = None) -> dict:
         "contacts": stats.get("contacts"),
         "judgement": asdict(settings),
     }
+    if info.get("contact_from"):                  # the contact check's start, where a run gives one
+        summary["contact_from"] = float(info["contact_from"])
     return _clean(summary)
 
 

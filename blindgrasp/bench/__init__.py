@@ -9,6 +9,7 @@ the right answer (check.py). Run one as `python -m blindgrasp.bench.<name>`:
     contact  Coulomb contacts against the rolling run
     events   contact events independent of the output interval (the mu table)
     cosim    the co-simulation against the monolithic integration
+    mujoco   the MuJoCo plant + controller FMU against the monolithic IDAS run
     fmu      one controller round trip through the exported FMU
     sweep    sweep throughput and the per-case overhead, pool and Dask
     asan     memory safety of the generated FMI wrappers (ASan / valgrind)
