@@ -172,3 +172,15 @@ def test_cosim_command_with_the_mujoco_plant(scenario_dir, tmp_path, capsys):
     assert main(["stability", str(scenario_dir / "paper_2d.yaml"), "--plant", "mujoco", "--step", "2e-3",
                  "--algorithm", "gauss-seidel"]) == 1
     assert "critical step" in capsys.readouterr().out
+
+
+def test_mujoco_plant_refuses_what_it_cannot_build(scenario_dir, tmp_path, capsys):
+    """A 3-D plant and the Jacobian coupling are refused (exit 2), naming what and why."""
+    from blindgrasp.cli import main
+    assert main(["cosim", str(scenario_dir / "paper_3d.yaml"), "-o", str(tmp_path / "a"), "--plant", "mujoco",
+                 "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "cosimulation.slaves.plant" in err and "finger1 (SpatialFinger)" in err and "RigidObject3D" in err
+    assert main(["cosim", str(scenario_dir / "paper_2d.yaml"), "-o", str(tmp_path / "b"), "--plant", "mujoco",
+                 "--coupling", "jacobian", "-q"]) == 2
+    assert "cosimulation.coupling" in capsys.readouterr().err
