@@ -171,16 +171,20 @@ def setup(scenario: Scenario, step=None, algorithm=None, coupling=None, fmi=None
 
 def stability(scenario: Scenario, cs: CosimSetup):
     """cosim.stability.check of the sampled loop (zero-order hold, plant + controller), or None
-    when it does not apply (the Jacobian coupling, or no plant-controller loop)."""
+    when it does not apply (the Jacobian coupling, or no plant-controller loop). The MuJoCo plant: the
+    stricter of its initial state (the tips not yet touching: the free distal links limit the step) and
+    its rest state (cosim/mujoco_stability.py)."""
     if cs.coupling != "zoh" or cs.plant is None or len(cs.master.slaves) != 2:
         return None
     from blindgrasp.cosim import CosimError
     from blindgrasp.cosim.stability import check
     try:
-        if cs.engine == "mujoco":
+        if cs.engine == "mujoco":       # the stricter of the approach (tips apart, t = 0) and the grasp (rest)
             from blindgrasp.cosim.mujoco_stability import MujocoLoopModel
             problem = scenario.problem()
-            return check(problem, cs.step, cs.algorithm, MujocoLoopModel(problem))
+            reports = [check(problem, cs.step, cs.algorithm, MujocoLoopModel(problem, at=at))
+                       for at in ("initial", "rest")]
+            return min(reports, key=lambda r: r.critical_step)
         return check(scenario.problem(), cs.step, cs.algorithm)
     except CosimError as err:
         raise ScenarioError(f"{scenario.where('cosimulation')}: stability check: {err}") from None

@@ -462,7 +462,7 @@ class MujocoSlave(Slave):
             if f > 0:
                 self._touched[i] = True
             elif self._touched[i]:
-                note = f"{t_.tip}: contact lost at t = {self.t:.6g} s (MuJoCo's pair has no normal force)"
+                note = f"contact lost at t = {self.t:.6g} s ({t_.tip}.f = {f:.3e})"   # PlantSlave's words
                 if self.on_contact_loss == "stop":
                     raise ContactLost(f"{self.name}: {note}")
                 self.contact_note = self.contact_note or note + ", run continued as asked"
