@@ -399,6 +399,7 @@ class MujocoSlave(Slave):
         self._forces = np.zeros(len(forces))
         self._theta_adr = self._pos[f"{self.plant.object}.theta"]
         self._face0 = [self.plant.face_angle0[t.face - 1] for t in self.plant.tips]
+        self._pair_index = {(int(a), int(b)): i for i, (a, b) in enumerate(self._geoms)}
         self.t = float("nan")
         self.contact_note = ""
 
@@ -453,7 +454,9 @@ class MujocoSlave(Slave):
             m.opt.timestep = h / n
         mj.mj_step(m, d, n)
         mj.mj_forward(m, d)             # contacts and their forces at the step's end (torques of the step)
-        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+        # a sum is finite unless a term is not (or it overflows: then the exact test decides)
+        if not math.isfinite(float(d.qpos.sum() + d.qvel.sum())) and \
+                not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
             raise SlaveError(f"{self.name}: MuJoCo's state is not finite at t = {t + h:.6g} s")
         self.t = t + h
         self._read_forces()
@@ -473,23 +476,29 @@ class MujocoSlave(Slave):
         geom2), along the face's normal n and tangent t; tipK.slip: the tip's material point at MuJoCo's
         contact point against the face's, along t (efc_vel: the relative velocity of geom2 against geom1
         in the contact frame, sign turned). Of the state MuJoCo holds (mj_forward after the step)."""
-        d, k_of = self.data, len(MEASURED)
-        self._forces[:] = 0.0
+        d, k_of, out = self.data, len(MEASURED), self._forces
+        out[:] = 0.0
         n_con = d.ncon
         if not n_con:
             return
-        c = d.contact
-        g1, g2, adr = c.geom1[:n_con], c.geom2[:n_con], c.efc_address[:n_con]
-        th = d.qpos[self._theta_adr]
-        for i, (a, b) in enumerate(self._geoms):
-            for j in np.flatnonzero((g1 == a) & (g2 == b) & (adr >= 0)):
-                frame = c.frame[j].reshape(3, 3)              # rows: normal (geom1 -> geom2), tangents
-                e = int(adr[j])
-                F = -(frame.T @ d.efc_force[e: e + 3])       # on the tip (finger), world
-                v = -(frame.T @ d.efc_vel[e: e + 3])         # tip against face at the contact point
-                phi = self._face0[i] + th
-                cs, sn = math.cos(phi), math.sin(phi)
-                k = k_of * i
-                self._forces[k] += F[0] * cs - F[1] * sn        # . n = r_X(phi)
-                self._forces[k + 1] += F[0] * sn + F[1] * cs    # . t = r_Y(phi)
-                self._forces[k + 2] = v[0] * sn + v[1] * cs
+        c = d.contact                   # plain Python over the few contacts: numpy's per-call cost dominates
+        pairs = list(zip(c.geom1[:n_con].tolist(), c.geom2[:n_con].tolist(), c.efc_address[:n_con].tolist()))
+        th = float(d.qpos[self._theta_adr])
+        frames, force, vel = None, None, None
+        for j, (a, b, e) in enumerate(pairs):
+            i = self._pair_index.get((a, b))
+            if i is None or e < 0:
+                continue
+            if frames is None:
+                frames, force, vel = c.frame[:n_con], d.efc_force, d.efc_vel
+            # rows of the frame: normal (geom1 -> geom2), tangents; forces and velocities in that frame
+            (n0, n1, _, t0, t1, _, s0, s1, _), (fn, f1, f2), (vn, v1, v2) = \
+                frames[j].tolist(), force[e: e + 3].tolist(), vel[e: e + 3].tolist()
+            Fx, Fy = -(n0 * fn + t0 * f1 + s0 * f2), -(n1 * fn + t1 * f1 + s1 * f2)   # on the tip, world
+            vx, vy = -(n0 * vn + t0 * v1 + s0 * v2), -(n1 * vn + t1 * v1 + s1 * v2)   # tip against face
+            phi = self._face0[i] + th
+            cs, sn = math.cos(phi), math.sin(phi)
+            k = k_of * i
+            out[k] += Fx * cs - Fy * sn             # . n = r_X(phi)
+            out[k + 1] += Fx * sn + Fy * cs         # . t = r_Y(phi)
+            out[k + 2] = vx * sn + vy * cs
