@@ -2,7 +2,8 @@
 
 Slaves: FmuSlave (an FMI 2.0 / 3.0 Co-Simulation FMU through fmpy), MeSlave (a Model Exchange
 FMU with CVode and its events; `fmu_slave` picks one of the two), PlantSlave (a scenario's
-fingers, tips and object stepped with IDAS; coulomb tips switch modes inside its steps), FunctionSlave (a CasADi law evaluated in Python).
+fingers, tips and object stepped with IDAS; coulomb tips switch modes inside its steps), FunctionSlave (a CasADi law evaluated in Python), MujocoSlave (the
+plant as a MuJoCo model, cosim/mujoco_plant.py; the `mujoco` package is imported when one is built).
 `cosimulate` runs a problem with its controller exported as an FMU.
 """
 if __name__ != "blindgrasp.cosim":
@@ -13,10 +14,11 @@ from .fmu_slave import FmuSlave
 from .function_slave import FunctionSlave
 from .me_slave import MeSlave, fmu_slave
 from .master import ALGORITHMS, GaussSeidel, Jacobi, Master, Progress
+from .mujoco_plant import MujocoSlave
 from .plant_slave import PlantSlave, plant_system
 from .closed_loop import controller_connections, cosimulate
 from .slave import ContactLost, CosimError, Slave, SlaveError
 
 __all__ = ["ALGORITHMS", "ContactLost", "CosimError", "FmuSlave", "FunctionSlave", "GaussSeidel", "Jacobi",
-           "Master", "MeSlave", "PlantSlave", "Progress", "Slave", "SlaveError", "controller_connections",
+           "Master", "MeSlave", "MujocoSlave", "PlantSlave", "Progress", "Slave", "SlaveError", "controller_connections",
            "cosimulate", "fmu_slave", "plant_system"]
