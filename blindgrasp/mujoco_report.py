@@ -88,10 +88,11 @@ def slip_distance(result, tip: str) -> np.ndarray:
 
 def plant_figure(mono, co, path: str | Path, title: str = "", M: float | None = None) -> Path:
     """IDAS plant (monolithic) against the MuJoCo plant under the controller FMU: six panels."""
-    from .plots import _figure, _save
+    from .plots import figure, save
 
-    tips = [n[:-2] for n in co.columns if n.endswith(".f") and n.startswith("tip")]
-    fig, axes = _figure(3, 2, (10, 9))
+    tips = list(co.info.get("tips") or [n[:-2] for n in co.columns if n.endswith(".f") and n.startswith("tip")])
+    fig = figure((10, 9))
+    axes = fig.subplots(3, 2, sharex=True, squeeze=False)
     ax = axes.flat
     for k, tip in enumerate(tips, start=1):
         ax[0].plot(mono.time, mono[f"f{k}"], lw=1.2, label=f"$f_{k}$ IDAS")
@@ -120,4 +121,4 @@ def plant_figure(mono, co, path: str | Path, title: str = "", M: float | None = 
         a.set_xlabel("t [s]")
     fig.suptitle(title + "\nIDAS plant (monolithic) vs MuJoCo plant under the controller FMU", fontsize=10)
     fig.subplots_adjust(left=0.08, right=0.97, bottom=0.07, top=0.9, hspace=0.35, wspace=0.25)
-    return _save(fig, path)
+    return save(fig, path)

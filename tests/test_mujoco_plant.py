@@ -159,7 +159,7 @@ def test_cosim_command_with_the_mujoco_plant(scenario_dir, tmp_path, capsys):
     from blindgrasp.cli import main
     out = tmp_path / "mj"
     code = main(["cosim", str(scenario_dir / "paper_2d.yaml"), "-o", str(out), "--plant", "mujoco", "--compare", "-q",
-                 "--set", "simulation.stop_time=0.3"])
+                 "--columns", "variables", "--set", "simulation.stop_time=0.3"])
     text = capsys.readouterr().out
     assert "plant MuJoCo" in text
     summary = json.loads((out / "summary.json").read_text())
