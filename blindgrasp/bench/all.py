@@ -9,6 +9,7 @@ figures collected under one heading each.
   cosim    Jacobian-coupled co-simulation at 4 ms against the monolithic integration
   contact  Coulomb tips (events) against rolling ones
   sweep    sweep throughput on 1 and 2 workers, the per-case overhead
+  mujoco   the MuJoCo plant + controller FMU against the monolithic IDAS run (per simulated second)
 
 --quick: fewer pairs and repeats (a few minutes instead of about fifteen; the figures noisier).
 """
@@ -28,13 +29,13 @@ def benches(quick: bool) -> list[tuple[str, list[str]]]:
     n = ["--pairs", "3"] if quick else []
     r = ["--repeat", "1" if quick else "3"]
     return [("anchor", n), ("run3d", [*r, "scenarios/paper_3d.yaml"]), ("cosim", ["--step", "4e-3", *r]),
-            ("contact", r), ("sweep", ["--repeat", "1" if quick else "3"])]
+            ("contact", r), ("sweep", ["--repeat", "1" if quick else "3"]), ("mujoco", r)]
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer pairs and repeats")
-    ap.add_argument("--only", nargs="+", help="some of the benchmarks (anchor run3d cosim contact sweep)")
+    ap.add_argument("--only", nargs="+", help="some of the benchmarks (anchor run3d cosim contact sweep mujoco)")
     args = ap.parse_args(argv)
     table, status, t0 = [], 0, time.perf_counter()
     for name, extra in benches(args.quick):
