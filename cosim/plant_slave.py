@@ -42,6 +42,8 @@ The solution is the same as IDAS on x; the error test on e is slightly stricter 
 """
 from __future__ import annotations
 
+from contextlib import nullcontext
+
 from collections.abc import Mapping, Sequence
 
 import math
@@ -334,8 +336,8 @@ class PlantSlave(Slave):
             return
         F = self._by_h.get(h) or self.step_function(h)
         try:
-            with held_stderr():             # CasADi's IDAS prints its failures' inputs to fd 2
-                x, z, mon = (a.copy() for a in F(self.x, self.z, None, h))
+            with held_stderr() if self.method == "idas" else nullcontext():   # CasADi's IDAS prints
+                x, z, mon = (a.copy() for a in F(self.x, self.z, None, h))        # its failures' inputs
         except RuntimeError as err:         # (StepFailed is one)
             raise SlaveError(f"{self.name}: {'IDAS' if self.method == 'idas' else 'the plant step'} failed "
                              f"between t = {t:.6g} s and t = {t + h:.6g} s: {first_line(err)}") from None
