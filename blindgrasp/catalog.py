@@ -11,7 +11,7 @@ from pathlib import Path
 
 from blindgrasp.components import COMPONENT_TYPES
 
-from . import plausible
+from blindgrasp.components import plausible
 from .errors import ScenarioError
 from .errors import suggest
 from .quantities import PATTERN as QUANTITY_PATTERN

@@ -23,7 +23,7 @@ from blindgrasp.components import COMPONENT_TYPES, ModelError, System
 from blindgrasp.solver import InitialSpec, Problem, SolverOptions
 from blindgrasp.solver.outcome import PAPER_QUANTITIES, PAPER_QUANTITIES_3D, JudgementSettings
 
-from . import plausible
+from blindgrasp.components import plausible
 from .errors import ScenarioError, ScenarioWarning, suggest
 from .extends import Origins, merge, resolve, shown
 from .model_paths import constructor_parameters, schema_message
@@ -453,9 +453,6 @@ class Scenario:
             raise ScenarioError(f"{self.where(*at)}: {err}") from None
         for key, given in units.items():
             _check_units(component, key, given, self.where('components', name, key))
-        for key, message in plausible.implausible(component):
-            raise ScenarioError(f"{self.where('components', name, *key)}: component '{name}' ({type_name}): "
-                                f"{message}")
         for key, message in plausible.doubtful(component):
             warnings.warn(f"{self.where('components', name, *key)}: component '{name}' ({type_name}): {message}",
                           ScenarioWarning, stacklevel=2)

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from .errors import ModelError
+from .plausible import key_of, range_of
 from .parameters import Parameter, declare, finite
 from .ports import Port
 
@@ -86,7 +87,8 @@ class Component:
     # -- declarations ------------------------------------------------------------------------
     def parameter(self, name, value, unit, description, check=finite, size=None):
         """Declare a checked parameter `component.name` (a vector of `size` if given); its symbol(s)."""
-        params = declare(self.name, name, value, unit, description, check, size)
+        params = declare(self.name, name, value, unit, description, check, size,
+                         range_of(self.type_name, key_of(self.name, f"{self.name}.{name}")))
         self.parameters[name] = params
         syms = [p.symbol for p in params]
         return ca.vertcat(*syms) if size is not None else syms[0]

@@ -35,6 +35,7 @@ class Parameter:
     describes: str | None = None    # full name of the plant parameter this one is knowledge of
     binding: str | None = None      # = describes when bound (shares the plant's value and symbol)
     check: tuple = field(default=finite, repr=False, compare=False)   # (ok(v), what is expected)
+    plausible: tuple | None = field(default=None, repr=False, compare=False)   # (low, high, what): plausible.py
 
     def bind(self, target: "Parameter"):
         """Share target's value (and, in the flattened DAE, its symbol)."""
@@ -45,10 +46,15 @@ class Parameter:
         """ModelError naming this parameter unless v is finite and what its check expects (the same
         message wherever a value enters: the component's constructor, a scenario, simulate(p))."""
         ok, expected = self.check
+        component, _, label = self.name.partition(".")
         if not math.isfinite(v) or not ok(v):
-            component, _, label = self.name.partition(".")
             raise ModelError(f"component '{component}': parameter '{label}' = {v!r} [{self.unit}] "
                              f"is not physical: expected {expected} ({self.description})")
+        if self.plausible is not None and not self.plausible[0] <= v <= self.plausible[1]:
+            low, high, what = self.plausible
+            unit = "" if self.unit in ("1", "") else f" {self.unit}"
+            raise ModelError(f"component '{component}': parameter '{label}' = {v:g}{unit} is implausible for "
+                             f"{what}: expected {low:g} to {high:g}{unit}")
 
     def __repr__(self):
         bound = f" = {self.binding}" if self.binding else ""
@@ -56,15 +62,16 @@ class Parameter:
 
 
 def declare(component: str, name: str, value, unit: str, description: str,
-            check=finite, size: int | None = None) -> list[Parameter]:
-    """Check a user value and create its symbol(s). `size` given: a vector parameter of that length."""
+            check=finite, size: int | None = None, plausible: tuple | None = None) -> list[Parameter]:
+    """Check a user value and create its symbol(s). `size` given: a vector parameter of that length;
+    `plausible` (low, high, what): the range a value must also lie in (components/plausible.py)."""
     values = _as_list(component, name, value, size, description)
     ok, expected = check
     params = []
     for k, v in enumerate(values):
         label = f"{name}[{k + 1}]" if size is not None else name
         params.append(Parameter(f"{component}.{label}", float(v), unit, description,
-                                ca.SX.sym(f"{component}.{label}"), check=check))
+                                ca.SX.sym(f"{component}.{label}"), check=check, plausible=plausible))
         params[-1].validate(v)
     return params
 

@@ -72,6 +72,9 @@ def test_parameters_by_name_equal_the_full_vector(paper_2d):
     ({"object.M": float("nan")}, "component 'object': parameter 'M' = nan [kg] is not physical"),
     ({"tip1.c": -5}, "component 'tip1': parameter 'c' = -5.0 [N.s/m2] is not physical: expected >= 0"),
     ({"finger1.lengths": [0.065, -0.039, 0.026]}, "component 'finger1': parameter 'lengths[2]' = -0.039 [m]"),
+    ({"object.M": 1e300}, "component 'object': parameter 'M' = 1e+300 kg is implausible for an object mass: "
+                          "expected 1e-06 to 1000 kg"),
+    ({"tip2.k": 1e20}, "component 'tip2': parameter 'k' = 1e+20 N/m2 is implausible for a tip stiffness"),
 ])
 def test_simulate_checks_its_parameters_as_a_scenario_does(paper_2d, scenario_dir, given, message):
     """simulate(p) refuses what the component (and so a scenario file or --set) refuses, naming the
@@ -87,6 +90,15 @@ def test_simulate_checks_its_parameters_as_a_scenario_does(paper_2d, scenario_di
             prepared.simulate(p)
         with pytest.raises(ScenarioError, match=re.escape(message)):     # building the system checks it
             Scenario.load(scenario_dir / "paper_2d.yaml", [f"components.{name}={value}"]).problem().build()
+
+
+def test_a_component_built_in_python_is_checked_as_in_a_file():
+    """System.add's components check their values in their constructors, the plausible ranges
+    included (components/plausible.py): the message of the scenario file's, before anything is built."""
+    from blindgrasp.components import RigidObject2D
+    with pytest.raises(ModelError, match=re.escape("component 'object': parameter 'M' = 1e+300 kg is implausible")):
+        RigidObject2D("object", M=1e300, I=1.248e-5, l1=0.013, l2=0.023, h=0.05, theta0=0.0)
+    assert RigidObject2D("object", M=0.04, I=1.248e-5, l1=0.013, l2=0.023, h=0.05, theta0=0.0).value("M") == 0.04
 
 
 def assert_same_dae(a: FlatSystem, b: FlatSystem):

@@ -13,7 +13,7 @@ import jsonschema
 import numpy as np
 import pytest
 
-from blindgrasp import plausible
+from blindgrasp.components import plausible
 from blindgrasp.animation3d import Pinch3D, to_plot
 from blindgrasp.catalog import example, schema_dict
 from blindgrasp.components import COMPONENT_TYPES

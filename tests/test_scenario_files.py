@@ -286,7 +286,7 @@ EXPECTED = {
                                  "quaternion quat = (w, x, y, z) must have unit length"],
     "plate_negative_inertia.yaml": ["plate_negative_inertia.yaml:4: components.object.inertia",
                                     "'inertia[1]' = -1.889e-06 [kg.m2] is not physical", "expected > 0"],
-    "plate_absurd_mass.yaml": ["plate_absurd_mass.yaml:4: components.object.M", "(RigidObject3D)",
+    "plate_absurd_mass.yaml": ["plate_absurd_mass.yaml:4: components.object.M",
                                "'M' = 1e+300 kg is implausible", "expected 1e-06 to 1000 kg"],
     "two_base_joints.yaml": ["two_base_joints.yaml: components.controller", "(BlindGraspController3D)",
                              "finger1 and finger2 both have a base joint", "at most one finger may have one"],

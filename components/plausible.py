@@ -3,7 +3,9 @@
 The components check physics (a mass > 0); this table catches what is physical but absurd for a
 robot hand — a link 65 m long (millimetres written as metres), an object of 1e300 kg — before the
 solver meets it as a singular Jacobian. The ranges are wide on purpose (from a micro-gripper to an
-industrial hand); a value outside is refused with its parameter, unit and range. Keys are
+industrial hand); a value outside is refused with its parameter, unit and range, wherever it enters:
+a component's constructor (a scenario file, --set, System.add in Python) and simulate(p) both go
+through Parameter.validate, which holds the range (Component.parameter attaches it). Keys are
 (component type, parameter), a vector parameter's entries each checked; the controller's model of
 finger i ("finger<i>.lengths", ...) uses the finger's ranges.
 """
@@ -91,24 +93,6 @@ def key_of(component_name: str, parameter_name: str) -> str:
 def range_of(type_name: str, key: str):
     """(low, high, what) for a parameter, or None if it has no plausibility range."""
     return RANGES.get((type_name, key))
-
-
-def implausible(component) -> list[tuple[str, str]]:
-    """[(key path in the component's scenario entry, message)] for every value outside its range:
-    ('M',) for object.M, ('finger1', 'lengths') for a controller's own model of finger 1."""
-    out = []
-    for par in component.parameter_list():
-        key = key_of(component.name, par.name)
-        rng = range_of(component.type_name, key)
-        if rng is None or not math.isfinite(par.value):
-            continue
-        low, high, what = rng
-        if not low <= par.value <= high:
-            label = par.name[len(component.name) + 1:]
-            unit = "" if par.unit in ("1", "") else f" {par.unit}"
-            out.append((tuple(_INDEX.sub("", label).split(".")), f"parameter '{label}' = {par.value:g}{unit} is "
-                        f"implausible for {what}: expected {low:g} to {high:g}{unit}"))
-    return out
 
 
 def doubtful(component) -> list[tuple[str, str]]:
