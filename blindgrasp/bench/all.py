@@ -29,7 +29,7 @@ def benches(quick: bool) -> list[tuple[str, list[str]]]:
     n = ["--pairs", "3"] if quick else []
     r = ["--repeat", "1" if quick else "3"]
     return [("anchor", n), ("run3d", [*r, "scenarios/paper_3d.yaml"]), ("cosim", ["--step", "4e-3", *r]),
-            ("contact", r), ("sweep", ["--repeat", "1" if quick else "3"]), ("mujoco", r)]
+            ("contact", r), ("sweep", ["--repeat", "1" if quick else "2"]), ("mujoco", r)]
 
 
 def main(argv=None) -> int:

@@ -92,7 +92,8 @@ def measure(path: Path, make, workers: int, tmp: Path, label: str = "", refs: di
 @refusing
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--n", type=int, default=4, help="values per axis (n x n cases, default 4)")
+    ap.add_argument("--n", type=int, default=10, help="values per axis (n x n cases, default 10: with fewer the "
+                    "start and the tail of a pool weigh in the steady rate)")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--stop-time", type=float, default=5.0, help="horizon [s] (default: paper_2d's 5 s)")
     ap.add_argument("--scenario", default=str(PAPER), help="base scenario (default scenarios/paper_2d.yaml)")
