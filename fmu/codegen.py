@@ -9,6 +9,7 @@ library exporting the FMI API only.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import re
 import shutil
@@ -171,11 +172,42 @@ def compiler() -> str:
 
 
 def compile_shared(sources: Path, files: list[str], output: Path, extra_flags: tuple[str, ...] = ()) -> Path:
-    """Compile ``files`` (relative to ``sources``) into the shared library ``output``."""
+    """Compile ``files`` (relative to ``sources``) into the shared library ``output``. The library is
+    kept in the compile cache (solver/cache.py's directory), keyed by every file of ``sources`` (the
+    translation units and what they include), the compiler and the flags: exporting the same FMU
+    again (another directory, another cosim run) copies it instead of compiling (1-3 s of gcc)."""
     output.parent.mkdir(parents=True, exist_ok=True)
-    cmd = [compiler(), *CFLAGS, *extra_flags, f"-I{sources}", *LDFLAGS, "-o", str(output),
+    cc = compiler()
+    cmd = [cc, *CFLAGS, *extra_flags, f"-I{sources}", *LDFLAGS, "-o", str(output),
            *(str(sources / f) for f in files), *LIBS]
+    cached = _cached_library(sources, files, [cc, *CFLAGS, *extra_flags, *LDFLAGS, *LIBS])
+    if cached is not None and cached.is_file():
+        shutil.copyfile(cached, output)
+        return output
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
         raise FmuExportError(f"C compilation failed ({' '.join(cmd)}):\n{proc.stderr}")
+    if cached is not None:
+        try:                                 # another process may write the same entry: rename is atomic
+            tmp = cached.with_name(f"{cached.name}.{os.getpid()}.tmp")
+            shutil.copyfile(output, tmp)
+            os.replace(tmp, cached)
+        except OSError:
+            pass                             # an unwritable cache only costs the next compile
     return output
+
+
+def _cached_library(sources: Path, files: list[str], flags: list[str]) -> Path | None:
+    """The cache's path for this build, or None without a usable cache directory."""
+    from blindgrasp.solver.cache import cache_dir
+    h = hashlib.sha256("\0".join([*flags, *files]).encode())
+    st = os.stat(flags[0])
+    h.update(f"\0{st.st_size}\0{st.st_mtime_ns}".encode())          # the compiler itself
+    for path in sorted(p for p in sources.iterdir() if p.is_file()):
+        h.update(b"\0" + path.name.encode() + b"\0" + path.read_bytes())
+    try:
+        directory = cache_dir()
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return directory / f"fmu-{h.hexdigest()[:40]}.so"

@@ -684,3 +684,18 @@ def test_mx_function_with_structurally_zero_output(tmp_path, v):
         assert s.get([VR_U, VR_U + 1]) == [4.5, 0.0]
     finally:
         s.close()
+
+
+def test_the_same_fmu_again_is_copied_from_the_compile_cache(tmp_path, monkeypatch):
+    """Exporting an FMU whose sources were built before copies the cached library (no compiler run),
+    byte for byte; other sources (another size) compile anew."""
+    first = export_feedthrough(tmp_path / "a.fmu", 3)
+    calls = []
+    real = codegen.subprocess.run
+    monkeypatch.setattr(codegen.subprocess, "run", lambda *a, **k: calls.append(a) or real(*a, **k))
+    again = export_feedthrough(tmp_path / "b.fmu", 3)
+    assert calls == []
+    lib = [n for n in zipfile.ZipFile(first).namelist() if n.startswith("binaries/") and n.endswith(".so")]
+    assert lib and zipfile.ZipFile(first).read(lib[0]) == zipfile.ZipFile(again).read(lib[0])
+    export_feedthrough(tmp_path / "c.fmu", 4)
+    assert len(calls) == 1
