@@ -689,13 +689,13 @@ def test_mx_function_with_structurally_zero_output(tmp_path, v):
 def test_the_same_fmu_again_is_copied_from_the_compile_cache(tmp_path, monkeypatch):
     """Exporting an FMU whose sources were built before copies the cached library (no compiler run),
     byte for byte; other sources (another size) compile anew."""
-    first = export_feedthrough(tmp_path / "a.fmu", 3)
+    first = export_feedthrough(tmp_path / "a.fmu", 13)
     calls = []
     real = codegen.subprocess.run
     monkeypatch.setattr(codegen.subprocess, "run", lambda *a, **k: calls.append(a) or real(*a, **k))
-    again = export_feedthrough(tmp_path / "b.fmu", 3)
+    again = export_feedthrough(tmp_path / "b.fmu", 13)
     assert calls == []
     lib = [n for n in zipfile.ZipFile(first).namelist() if n.startswith("binaries/") and n.endswith(".so")]
     assert lib and zipfile.ZipFile(first).read(lib[0]) == zipfile.ZipFile(again).read(lib[0])
-    export_feedthrough(tmp_path / "c.fmu", 4)
+    export_feedthrough(tmp_path / "c.fmu", 17)         # no other test builds these sizes
     assert len(calls) == 1
