@@ -20,6 +20,7 @@ import pytest
 import yaml
 
 from blindgrasp.cosim import controller_connections
+from blindgrasp.cosim_report import controller_fmu
 from blindgrasp.scenario import Scenario, ScenarioError
 from blindgrasp.solver.table import read_csv
 
@@ -42,11 +43,13 @@ def _scenario(scenario_dir, folder: Path, section: dict, name="cosim.yaml") -> P
 
 
 @pytest.fixture(scope="module")
-def cosim_runs(tmp_path_factory, scenario_dir):
+def cosim_runs(tmp_path_factory, scenario_dir, compile_cache):
     """The section's step (5e-4 s; --columns variables: every variable, as the by-path runs are
-    compared on) and half of it (--step; the default columns), both with --compare."""
+    compared on) and half of it (--step; the default columns), both with --compare. They use the
+    suite's compile cache (the compiled DAE, plant step and controller FMU shared with the others);
+    the file first_run_ended says when the first one had ended."""
     d = tmp_path_factory.mktemp("cosim_scenario")
-    cache = d / "cache"
+    cache = compile_cache
     path = _scenario(scenario_dir, d, {"slaves": {"plant": {"from": "components"},
                                                   "controller": {"from": "controller", "fmi": 2}},
                                        "step": 5e-4, "algorithm": "gauss-seidel", "coupling": "zoh"})
@@ -55,11 +58,13 @@ def cosim_runs(tmp_path_factory, scenario_dir):
         out = d / f"out_{h:g}"
         p = _cli("cosim", path, "-o", out, "--compare", "-q", *extra, cache=cache)
         runs[h] = (p, out)
+        if not (d / "first_run_ended").exists():
+            (d / "first_run_ended").touch()
     return d, cache, path, runs
 
 
 def test_cosim_cli_writes_the_outputs_of_run(cosim_runs, paper_2d, tmp_path):
-    _, cache, _, runs = cosim_runs
+    d, cache, path, runs = cosim_runs
     p, out = runs[5e-4]
     assert p.returncode in (0, 1), p.stderr        # judged: 0.1 s is too short to settle (exit 1)
     assert "h = 0.0005 s, gauss-seidel, zoh, controller FMI 2: 200 steps" in p.stdout, p.stdout
@@ -85,7 +90,8 @@ def test_cosim_cli_writes_the_outputs_of_run(cosim_runs, paper_2d, tmp_path):
     assert {"results.csv", "results.units.json", "scenario.yaml", "compare.csv", "compare.png",
             "summary.json"} <= set(summary["files"])
     assert set(summary["compare"]) >= {"theta", "f1", "f2"}
-    assert len(list((cache / "fmu").rglob("*.fmu"))) == 1      # exported once, reused by the second run
+    fmu = controller_fmu(Scenario.load(path).problem(), 2)      # the cache's (it exists: no export)
+    assert fmu.stat().st_mtime <= (d / "first_run_ended").stat().st_mtime   # exported once, reused after
 
 
 def _compare(out):
