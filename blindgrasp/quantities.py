@@ -53,3 +53,33 @@ def check(unit: str | None, value, expected: str, where: str):
     what = _NAMED[given] if given else f"in unknown unit '{unit}' (known: {', '.join(u for u in UNITS if u != '1')})"
     need = f"{_NAMED[wanted]} in {expected}" if wanted else f"a value in {expected}"
     raise ScenarioError(f"{where}: {value!r} is {what}; expected {need}")
+
+
+def numbers(value, where: str, units: list, at=()):
+    """A parameter's value (a number, a list, a mapping of them) in SI; (path within it, unit, value
+    as given) of each entry given with a unit appended to `units`, for check_given once the
+    component has declared the parameter (and so its unit)."""
+    if isinstance(value, dict):          # e.g. a controller's own model of a finger: {lengths: [...]}
+        return {k: numbers(v, f"{where}.{k}", units, at + (k,)) for k, v in value.items()}
+    if isinstance(value, list):
+        return [numbers(v, f"{where}[{k + 1}]", units, at + (k + 1,)) for k, v in enumerate(value)]
+    number, unit = parse(value, where)
+    if unit is not None:
+        units.append((at, unit, value))
+    return number
+
+
+def check_given(component, key: str, units: list, where: str):
+    """Each entry of parameter `key` given with a unit (numbers' list) has its parameter's dimension;
+    one that sets no declared parameter may carry a known unit only."""
+    for at, unit, value in units:
+        name = ".".join([key] + [a for a in at if isinstance(a, str)])
+        index = [a for a in at if isinstance(a, int)]
+        params = component.parameters.get(name)
+        if not params:
+            if unit not in UNITS:
+                raise ScenarioError(f"{where}: {value!r} is in unknown unit '{unit}' (known: "
+                                    f"{', '.join(u for u in UNITS if u != '1')})")
+            continue
+        par = params[index[0] - 1 if index and len(params) > 1 else 0]
+        check(unit, value, par.unit, f"{where}: component '{component.name}': parameter '{par.name.partition('.')[2]}'")

@@ -27,7 +27,7 @@ from blindgrasp.components import plausible
 from .errors import ScenarioError, ScenarioWarning, suggest
 from .extends import Origins, merge, resolve, shown
 from .model_paths import constructor_parameters, schema_message
-from .quantities import UNITS, check, parse
+from .quantities import check, check_given, numbers, parse
 from .overrides import apply_override
 
 __all__ = ["SAMPLE_BUDGET", "Scenario", "ScenarioError", "ScenarioModel", "quantity"]
@@ -250,33 +250,6 @@ def quantity(value, where: str) -> float:
     return parse(value, where)[0]
 
 
-def _quantities(value, where, units: list, at=()):
-    """The numbers of a parameter's value; (path within it, unit, value as given) of each given with
-    a unit appended to `units`, to be checked against the parameter's unit once it is declared."""
-    if isinstance(value, dict):          # e.g. a controller's own model of a finger: {lengths: [...]}
-        return {k: _quantities(v, f"{where}.{k}", units, at + (k,)) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_quantities(v, f"{where}[{k + 1}]", units, at + (k + 1,)) for k, v in enumerate(value)]
-    number, unit = parse(value, where)
-    if unit is not None:
-        units.append((at, unit, value))
-    return number
-
-
-def _check_units(component, key, units, where):
-    """Each value given with a unit has the dimension of the parameter it set."""
-    for at, unit, value in units:
-        names = [key] + [str(a) for a in at if isinstance(a, str)]
-        index = [a for a in at if isinstance(a, int)]
-        params = component.parameters.get(".".join(names))
-        if not params:
-            check(unit, value, "(a number without unit)" if unit not in UNITS else unit, where)
-            continue
-        par = params[index[0] - 1 if index and len(params) > 1 else 0]
-        label = par.name.partition(".")[2]
-        check(unit, value, par.unit, f"{where}: component '{component.name}': parameter '{label}'")
-
-
 def _or_none(value):
     """The solver layer's spelling of off: None."""
     return None if value == "off" else value
@@ -442,8 +415,8 @@ class Scenario:
                 kwargs[key] = value
             else:
                 units[key] = []
-                kwargs[key] = _quantities(value, f"{self.where('components', name, key)}: component '{name}': "
-                                                 f"parameter '{key}'", units[key])
+                kwargs[key] = numbers(value, f"{self.where('components', name, key)}: component '{name}': "
+                                             f"parameter '{key}'", units[key])
         try:
             component = cls(name, **kwargs)
         except ModelError as err:        # point at the parameter's line when the message names one
@@ -452,7 +425,7 @@ class Scenario:
             at = ("components", name) + (key if key[:1] and key[0] in spec else ())
             raise ScenarioError(f"{self.where(*at)}: {err}") from None
         for key, given in units.items():
-            _check_units(component, key, given, self.where('components', name, key))
+            check_given(component, key, given, self.where('components', name, key))
         for key, message in plausible.doubtful(component):
             warnings.warn(f"{self.where('components', name, *key)}: component '{name}' ({type_name}): {message}",
                           ScenarioWarning, stacklevel=2)

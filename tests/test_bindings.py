@@ -3,7 +3,6 @@
 Issue 6 item 2: `--set components.tip1.r=0.015` alone used to settle at Delta N'_1 = 0.268 because
 the controller kept its own copy of the radius; bound, it converges. An own value that differs is
 a deliberate mismatch and is reported."""
-import copy
 import subprocess
 import sys
 
@@ -11,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from blindgrasp.components import (BlindGraspController, FreeFrame, ModelError, PlanarFinger, RigidObject2D,
+from blindgrasp.components import (BlindGraspController, FreeFrame, ModelError, PlanarFinger,
                                    SoftTip, System)
 from blindgrasp.fmu.controller import controller_spec
 from blindgrasp.results import read_csv

@@ -8,7 +8,7 @@ import pytest
 
 from blindgrasp.cli import main
 from blindgrasp.components.contact import MODE_CODES
-from blindgrasp.contact_plot import ROWS, TRANSIENT, contact_figure, mode_spans
+from blindgrasp.contact_plot import ROWS, TRANSIENT, contact_figure
 from blindgrasp.errors import ScenarioError, ScenarioWarning
 from blindgrasp.plots import outcome_phrase
 from blindgrasp.report import figure_title, write_outputs

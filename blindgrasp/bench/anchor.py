@@ -452,8 +452,8 @@ def main(argv=None):
     for rtol in args.rtol:
         out += level(args.scenario, rtol, ratio_atol, args.stop, args.pairs, args.expect, not args.no_driver,
                      args.breakdown)
-    print(f"checked: theta(t) of every anchor run = blindgrasp run's at every sample, theta(T) of every run timed "
-          f"(to the run's steps x (reltol |theta| + abstol))")
+    print("checked: theta(t) of every anchor run = blindgrasp run's at every sample, theta(T) of every run timed "
+          "(to the run's steps x (reltol |theta| + abstol))")
     print("\n".join(out))
     print(f"load average {' '.join(f'{v:.2f}' for v in os.getloadavg())} (2 cores); "
           f"benchmark took {time.perf_counter() - t0:.0f} s")
