@@ -21,8 +21,9 @@ import subprocess
 import sys
 import time
 
-FIGURE = re.compile(r"ratio|real time|x real|cases/min|overhead|median|whole|integrat|us a step|scaling",
-                    re.IGNORECASE)
+# the lines that carry figures: ratios and rates, and the rows of the run3d and sweep tables
+FIGURE = re.compile(r"ratio|real time|x real|cases/min|overhead|median|whole|integrat|us a step|scaling"
+                    r"|^\s*(pool|dask) \d|^\s*paper_\w+\s+\d", re.IGNORECASE)
 
 
 def benches(quick: bool) -> list[tuple[str, list[str]]]:
