@@ -80,6 +80,10 @@ sampling: {latin: 10, seed: SEED}
     ("axes: {tips: {variants: {soft: {}}, n: 2}}\n", "a variant axis has variants: only"),
     ("axes: {tips: {variants: {soft: {}}}, tip1.k: {log: [1.0e4, 1.0e5]}}\nsampling: {random: 4}\n",
      "variants: are named choices"),
+    ("axes: {object.M: [0.04]}\nderived: {object.I: \"{object.M} * __import__('os')\"}\n",
+     "only numbers, {names}, + - * / ** and parentheses are allowed (found Call)"),
+    ("axes: {object.M: [0.04]}\nderived: {object.I: 0.001}\n", "expected an expression over {component.parameter}"),
+    ("axes: {object.M: [0.04]}\nderived: {object.I: \"{objct.M} / 12\"}\n", "no component 'objct'"),
 ])
 def test_bad_sweep_files_name_the_file_and_entry(tmp_path, body, expected):
     path = sweep_file(tmp_path, body)
@@ -192,3 +196,25 @@ axes:
                                          {"spin": "coulomb"}]
     assert cases[0].overrides == [] and cases[3].overrides == ["initial.values.object.theta=0.1"]
     assert cases[4].overrides == ['components.tip1.contact="coulomb"', 'components.tip2.contact="coulomb"']
+
+
+def test_derived_parameters_follow_the_case(tmp_path):
+    """derived: object.I = M (w^2 + h^2) / 12 from each case's M and l1 = l2 (axes) and the base's h
+    (50 mm), units and all ('40 g' given in set:); a name without a value anywhere is refused."""
+    s = Sweep.load(sweep_file(tmp_path, """
+set: {object.h: 50 mm}
+axes:
+  half: {linked: [object.l1, object.l2], values: [0.005, 0.013]}
+  object.M: [0.001, 0.04]
+derived:
+  object.I: "{object.M} * (({object.l1} + {object.l2})**2 + {object.h}**2) / 12"
+"""))
+    for case in s.cases():
+        M, w = case.values["object.M"], 2 * case.values["half"]
+        [item] = [o for o in case.overrides if o.startswith("components.object.I=")]
+        assert float(item.split("=")[1]) == pytest.approx(M * (w ** 2 + 0.05 ** 2) / 12, rel=1e-15)
+    assert len(s.cases()) == 4
+    bad = Sweep.load(sweep_file(tmp_path, "axes: {object.M: [0.04]}\nderived: {object.I: \"{tip1.mu_s} * 2\"}\n",
+                                "b.yaml"))
+    with pytest.raises(ScenarioError, match=r"\{tip1.mu_s\} has no value in this case"):
+        bad.cases()

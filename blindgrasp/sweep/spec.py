@@ -44,7 +44,7 @@ from .axes import Axis, SweepError, parse_axis, parse_sampling, points, variant_
 from .case import METRICS
 from .check import CaseChecks
 
-KEYS = ("name", "description", "extends", "set", "axes", "sampling", "metrics", "find")
+KEYS = ("name", "description", "extends", "set", "axes", "derived", "sampling", "metrics", "find")
 FIND_KEYS = ("axis", "holds", "tolerance", "max_runs")
 SECTIONS = ("simulation", "solver", "judgement", "initial", "cosimulation", "components")
 
@@ -97,6 +97,7 @@ class Sweep(CaseChecks):
     lines: dict
     units: dict = field(default_factory=dict)   # axis label -> unit
     _checked: dict = field(default_factory=dict, repr=False)
+    derived: list = field(default_factory=list)  # Derived parameters, set per case after the axes
 
     # -- reading --------------------------------------------------------------------------------
     @classmethod
@@ -177,7 +178,8 @@ class Sweep(CaseChecks):
                                     f"{', '.join(METRICS)}")
         text = path.read_text(encoding="utf-8-sig")
         sweep = cls(path, str(data.get("name") or path.stem), str(data.get("description") or ""), base,
-                    base_source, fixed, axes, sampling, metrics, find, text, lines)
+                    base_source, fixed, axes, sampling, metrics, find, text, lines,
+                    derived=_derived(data.get("derived"), where, components))
         return sweep
 
     @property
@@ -194,7 +196,29 @@ class Sweep(CaseChecks):
         for a in self.axes:
             if a.label in values:
                 items += a.overrides(values[a.label])
+        if self.derived:
+            from .axes import format_value
+            known = dict(item.split("=", 1) for item in items)          # path -> value as written
+            for d in self.derived:
+                v = d.value(lambda path: self._number(path, known, d))
+                known[d.path] = format_value(v)
+                items.append(f"{d.path}={known[d.path]}")
         return Case(key, dict(values), items, dict(extra or {}))
+
+    def _number(self, path: str, known: dict, d) -> float:
+        """A derived expression's name: the case's value (axes, set:), else the base scenario's."""
+        from blindgrasp.quantities import parse
+        at = self.where("derived", d.path.removeprefix("components."))
+        if path in known:
+            value = yamlfile.parse(known[path], at)[0]
+        else:
+            value = self.base
+            for part in path.split("."):
+                if not isinstance(value, dict) or part not in value:
+                    raise ScenarioError(f"{at}: {{{path.removeprefix('components.')}}} has no value in this "
+                                        f"case: not an axis, not in set:, not in the base scenario {self.base_source}")
+                value = value[part]
+        return parse(value, f"{at}: {{{path.removeprefix('components.')}}}")[0]
 
     def cases(self) -> list[Case]:
         """The cases of a grid or sampled sweep, in table order (not a threshold search's)."""
@@ -268,6 +292,24 @@ def _fixed(spec, where, components) -> list[str]:
         raise ScenarioError(f"{where('set')}: expected a mapping key.path: value (as --set), got {spec!r}")
     from .axes import format_value
     return [f"{_path(k, where('set', k), components)}={format_value(v)}" for k, v in spec.items()]
+
+
+def _derived(spec, where, components) -> list:
+    """The `derived:` mapping, parsed (blindgrasp/sweep/derived.py)."""
+    from .derived import parse
+    if spec is None:
+        return []
+    if not isinstance(spec, dict):
+        raise ScenarioError(f"{where('derived')}: expected a mapping parameter: expression, e.g. "
+                            f"object.I: \"{{object.M}} * {{object.h}}**2 / 12\", got {spec!r}")
+    out = []
+    for target, text in spec.items():
+        at = where("derived", target)
+        try:
+            out.append(parse(_path(target, at, components), text, at, lambda n: _path(n, at, components)))
+        except ValueError as err:
+            raise ScenarioError(str(err)) from None
+    return out
 
 
 def _find(spec, where) -> Find | None:

@@ -9,11 +9,12 @@
 #   of its face whatever the width: finger 1 keeps paper_2d's pose, the root-finder places the object
 #   (x, y) and bends both joints of finger 2 (conditions tipK.dx = 0, tipK.Y = 0). paper_2d's own start
 #   (object height and finger 2's first joint fixed) puts tip 2 beyond the face's edge at w = 1 and 4 mm.
-# - The inertia I stays Table I's (1.248e-5 kg m^2): a sweep axis sets values, not a derived M (w^2 + h^2)/12.
+# - The inertia follows the mass and the width as a rectangle's: I = M (w^2 + h^2) / 12 (derived:),
+#   Table I's 1.248e-5 kg m^2 at its own 40 g, 36 mm x 50 mm.
 # - 20 s horizon: thin objects settle slowly (theta_efold, the e-folding time of theta's motion, is the
 #   slowest mode: the inverse of the stability margin), judged over the last 10 % as in paper_2d.
-# Measured (docs/rigid-tip.md): the same outcome for both tips: converged for w >= 5.1 mm at every mass, not
-# settled within 20 s for w <= 1.7 mm; the e-folding time of theta, 12-16 s at w = 1 mm, within 15 % of each other.
+# Measured (docs/rigid-tip.md): soft tips settle 40 of the 42 objects within 20 s, rigid tips 38 (they differ
+# at w = 1 mm, 9 g and 1.7 mm, 40 g); theta's e-folding time 0.6-0.8 s for w >= 5 mm, up to 12-14 s at 1 mm, 40 g.
 name: width_soft_vs_rigid
 description: "paper_2d: object width and mass against the outcome, soft (Table I) and rigid tips"
 extends: ../paper_2d.yaml
@@ -40,3 +41,5 @@ axes:
     log: [0.0005, 0.013]
     n: 7
   object.M: {log: [0.001, 0.04], n: 6}                 # 1, 2.1, 4.4, 9.1, 19, 40 g
+derived:                                               # per case, from the case's values (w = l1 + l2)
+  object.I: "{object.M} * (({object.l1} + {object.l2})**2 + {object.h}**2) / 12"
