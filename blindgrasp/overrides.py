@@ -32,7 +32,7 @@ def apply_override(data: dict, origins: Origins, item: str, root: type[BaseModel
         head = parts[0]
         if isinstance(node.get(head), dict):
             node, path = node[head], path + (parts.pop(0),)
-        elif head not in node and (is_section(root, path + (head,)) or _mapping_parameter(node, path, head)):
+        elif head not in node and (is_section(root, path + (head,)) or head in _accepted(node, path)):
             node[head] = {}
             node, path = node[head], path + (parts.pop(0),)
         else:
@@ -62,15 +62,10 @@ def apply_override(data: dict, origins: Origins, item: str, root: type[BaseModel
 
 
 def _accepted(node, path) -> set[str]:
-    """The keys a component's type accepts, at components.<name> (else none)."""
+    """The keys a component's type accepts, at components.<name> (else none): a mapping-valued one the
+    file lacks (a controller's own model of a finger, `finger1: {lengths: [...]}`) is created by --set."""
     cls = COMPONENT_TYPES.get(node.get("type")) if len(path) == 2 and path[0] == "components" else None
     return set(constructor_parameters(cls)) if cls is not None else set()
-
-
-def _mapping_parameter(node, path, head) -> bool:
-    """components.<name>.<head>: a parameter of the component's type given as a mapping in its own
-    right (a controller's own model of a finger, `finger1: {lengths: [...]}`), absent from the file."""
-    return head in _accepted(node, path)
 
 
 def _bad_path(item, node, path, head, source, root) -> str:

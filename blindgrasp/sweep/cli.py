@@ -60,8 +60,8 @@ def sweep_command(args) -> int:
     from .run import verdict
     from .spec import Sweep
     sweep = Sweep.load(args.sweep)
-    budget = (sweep.base.get("simulation") or {}).get("max_wall_time", 3600.0)
-    budget = budget if isinstance(budget, (int, float)) and not isinstance(budget, bool) else None   # off
+    # a case's wall budget: the base with set: (and the axes), validated (off: None)
+    budget = sweep.scenario(sweep.planned()[0].overrides).problem().max_wall_time
     timeout = args.case_timeout or (1.5 * budget + 60 if budget else None)
     ex = executor(args.jobs, args.dask_local, args.scheduler, timeout)
     try:
