@@ -46,13 +46,13 @@ class Reference:
                           "it did not integrate the scenario's trajectory; no figure is printed")
 
 
-def tolerance(result, reltol: float, abstol: float) -> float:
+def tolerance(result, reltol: float, abstol: float, column: str = "object.theta") -> float:
     """The run's tolerance on theta(T): IDAS holds each step's local error in theta to
     reltol |theta| + abstol; over the run's steps (Result.stats) the global error stays below their
     sum, taken at the largest |theta| of the run. Two runs of one integrator on the same input agree
     to the last bit; another integrator (Radau) at the same tolerances differs by its global error."""
     steps = max(int(result.stats.get("solver", {}).get("steps", 0)), 1)
-    theta = result.columns["object.theta"]
+    theta = result.columns[column]
     return steps * (reltol * float(np.max(np.abs(theta))) + abstol)
 
 

@@ -6,7 +6,10 @@ compile cache of the bench's own (and the bench waits for the background compile
 compiled DAE, integration, result files: what a user waits for), warm cache. Printed per scenario,
 medians: the command's wall time, the integration alone (summary.json: timing.integrate), each as a
 ratio to the simulated horizon (< 1: faster than real time), the judged outcome, and IDAS's
-statistics of the run (steps, Newton iterations, error-test and convergence failures).
+statistics of the run (steps, Newton iterations, error-test and convergence failures). Checked
+before anything is printed: every run timed ended at the theta(T) of the scenario simulated in this
+process as `blindgrasp run` does it (Prepared.simulate), to that run's tolerance; otherwise the bench
+refuses (exit 3).
 
     python -m blindgrasp.bench.run3d [SCENARIO ...] [--repeat N]
 """
@@ -19,8 +22,11 @@ import statistics
 import tempfile
 from pathlib import Path
 
-from .run import COMMAND, timed as run_timed, wait_for_compile
 from ..report import EXIT_CODES
+from ..runner import prepare
+from ..scenario import Scenario
+from .check import Refused, refusing, tolerance
+from .run import COMMAND, timed as run_timed, wait_for_compile
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 DEFAULT = [SCENARIOS / f"{name}.yaml" for name in ("paper_3d", "paper_3d_card", "paper_3d_card_stiff")]
@@ -32,8 +38,27 @@ def timed(cmd, env) -> float:
     return run_timed(cmd, env, ok=tuple(EXIT_CODES.values()))[0]
 
 
+def reference(scenario: Path) -> tuple[float, float]:
+    """theta(T) of the scenario as `blindgrasp run` computes it (in this process), and its tolerance."""
+    prepared = prepare(Scenario.load(scenario))
+    result = prepared.simulate()
+    o = prepared.problem.solver
+    return float(result.columns["theta"][-1]), tolerance(result, o.reltol, o.abstol, "theta")
+
+
+def checked(summary: dict, ref: tuple[float, float], what: str):
+    """Refused unless the run timed ended at the reference's theta(T)."""
+    theta, tol = ref
+    final = (summary.get("final") or {}).get("theta")
+    if final is None or not abs(final - theta) <= tol:
+        raise Refused(f"{what}: theta(T) = {final!r}, the in-process run's {theta:.12g} (tolerance {tol:.1e}); "
+                      "no figure is printed")
+
+
 def measure(scenario: Path, repeat: int, work: Path) -> dict:
-    """Medians over `repeat` warm runs of one scenario, and the last run's summary."""
+    """Medians over `repeat` warm runs of one scenario (each checked against the in-process
+    reference), and the last run's summary."""
+    ref = reference(scenario)
     env = {**os.environ, "BLINDGRASP_CACHE_DIR": str(work / "cache")}
     out = work / scenario.stem
     timed([*COMMAND, str(scenario), "-o", str(out), "--no-progress"], env)              # warm-up
@@ -44,14 +69,16 @@ def measure(scenario: Path, repeat: int, work: Path) -> dict:
     for _ in range(repeat):
         wall = timed([*COMMAND, str(scenario), "-o", str(out), "--no-progress"], env)
         summary = json.loads((out / "summary.json").read_text())
+        checked(summary, ref, f"{scenario.stem}, run {len(walls) + 1}")
         walls.append(wall)
         integrate.append(summary["timing"]["integrate"])
     horizon = summary["horizon"]["stop_time"]
-    return {"wall": statistics.median(walls), "walls": walls, "integrate": statistics.median(integrate),
+    return {"ref": ref, "wall": statistics.median(walls), "walls": walls, "integrate": statistics.median(integrate),
             "horizon": horizon, "reached": summary["horizon"]["reached"], "outcome": summary["outcome"],
             "solver": summary["solver"]}
 
 
+@refusing
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scenarios", nargs="*", type=Path, default=DEFAULT)
@@ -59,6 +86,8 @@ def main(argv=None):
     args = ap.parse_args(argv)
     work = Path(tempfile.mkdtemp(prefix="bench-3d-"))
     rows = [(sc.stem, measure(sc, args.repeat, work)) for sc in args.scenarios]
+    print("checked: every run timed ended at theta(T) of the scenario simulated in this process ("
+          + ", ".join(f"{name} {m['ref'][0]:.11g} rad to {m['ref'][1]:.1e}" for name, m in rows) + ")")
     print(f"blindgrasp run SCENARIO -o DIR, warm cache, median of {args.repeat} (subprocesses; "
           f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs)")
     head = (f"  {'scenario':22s}{'horizon':>9s}{'run':>9s}{'run/real':>10s}{'integrate':>11s}{'int/real':>10s}"
