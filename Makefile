@@ -18,7 +18,7 @@ demo: $(STAMP)
 # one pytest-xdist worker per CPU (TEST_WORKERS=1: one); each xdist_group (a module's tests that
 # share a module fixture, the 400 s paper_3d's) on one worker, in tests/conftest.py's order: slow first
 # The suite's compile cache at -O1 (solver/cache.py FLAGS): its runs are short, the compiles dominate
-# (the same numbers at any level; 10 % less CPU for the suite, measured)
+# (the same numbers at any level; one back-to-back pair on the idle machine: 374 s of CPU instead of 402)
 TEST_WORKERS ?= logical
 test: $(STAMP)
 	BLINDGRASP_OPT=-O1 $(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup --no-loadscope-reorder --durations=15
