@@ -17,8 +17,8 @@ from .master import ALGORITHMS, GaussSeidel, Jacobi, Master, Progress
 from .mujoco_plant import MujocoSlave
 from .plant_slave import PlantSlave, plant_system
 from .closed_loop import controller_connections, cosimulate
-from .slave import ContactLost, CosimError, Slave, SlaveError
+from .slave import ContactLost, CosimError, Slave, SlaveError, Terminated
 
 __all__ = ["ALGORITHMS", "ContactLost", "CosimError", "FmuSlave", "FunctionSlave", "GaussSeidel", "Jacobi",
-           "Master", "MeSlave", "MujocoSlave", "PlantSlave", "Progress", "Slave", "SlaveError", "controller_connections",
+           "Master", "MeSlave", "MujocoSlave", "PlantSlave", "Progress", "Slave", "SlaveError", "Terminated", "controller_connections",
            "cosimulate", "fmu_slave", "plant_system"]

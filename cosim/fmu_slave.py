@@ -31,10 +31,20 @@ Calling sequences (cited from the standards):
   - A doStep that returns Discard, Error or Fatal raises a SlaveError naming the slave, the
     communication point and the FMI status (`slave`, `time`, `fmi_status`). An FMI 3 doStep that
     returns early (earlyReturn = true, FMI 3.0 4.2.1 "fmi3DoStep", only allowed when the master
-    instantiated with earlyReturnAllowed: `early_return_allowed=True`) or asks to terminate
-    raises a SlaveError with the time it reached (lastSuccessfulTime) and fmi_status
-    "fmi3OK (earlyReturn)" / "fmi3OK (terminateSimulation)": this master does not yet restart
-    the other slaves from an intermediate time.
+    instantiated with earlyReturnAllowed: `early_return_allowed=True`) raises a SlaveError with
+    the time it reached (lastSuccessfulTime) and fmi_status "fmi3OK (earlyReturn)": this master
+    does not yet restart the other slaves from an intermediate time.
+  - A slave that asks to end the simulation: FMI 3 doStep's terminateSimulation = true (FMI 3.0,
+    4.2.1), FMI 2 doStep returning fmi2Discard with fmi2GetBooleanStatus(fmi2Terminated) = true
+    (FMI 2.0, 4.2.3; the time from fmi2GetRealStatus(fmi2LastSuccessfulTime)). At the end of the
+    step: `terminated` is set (slave.Terminated) and the master ends the run there, normally;
+    before it: Terminated is raised. Afterwards the FMU takes no inputs (FMI 2.0: in state
+    "stepFailed" only fmi2Get*, the status functions and fmi2Terminate are allowed): `set` does
+    nothing, `get` reads its final outputs.
+Parameters are checked when the slave is made: a value that is not a number, not an integer of the
+variable's type (Integer, Enumeration: one of its items), not a Boolean, or outside the variable's
+min / max is refused naming the parameter and what it expects. An FMU that has only Scheduled
+Execution (FMI 3.0, chapter 5: the importer activates model partitions by clocks) is refused.
 DefaultExperiment: `default_experiment` gives (startTime, stopTime, stepSize) for the master's
 defaults; its tolerance, when given, is passed to fmi2SetupExperiment / fmi3EnterInitializationMode.
 """
@@ -53,7 +63,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 
 from .fmi_direct import DoStep, Values, allowed
-from .slave import CosimError, Slave, SlaveError
+from .slave import CosimError, Slave, SlaveError, Terminated
 
 _STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 # FMI type -> (fmpy accessor suffix, integer range or None for floats / "bool")
@@ -112,6 +122,10 @@ class FmuSlave(Slave):
         if md.fmiVersion not in ("2.0", "3.0"):
             raise CosimError(f"FMU {self.path}: FMI {md.fmiVersion} is not supported (2.0 and 3.0 are)")
         kind = md.coSimulation if self.interface == "CoSimulation" else md.modelExchange
+        if md.coSimulation is None and md.modelExchange is None and getattr(md, "scheduledExecution", None):
+            raise CosimError(f"FMU {self.path}: has only the Scheduled Execution interface (FMI 3.0, chapter 5: "
+                             "the importer activates its model partitions by clocks); this master runs "
+                             "Co-Simulation and Model Exchange FMUs")
         if kind is None:
             other = "Model Exchange (use MeSlave)" if self.interface == "CoSimulation" else "Co-Simulation (use FmuSlave)"
             raise CosimError(f"FMU {self.path}: has no {self.interface} interface; it is {other}")
@@ -138,6 +152,7 @@ class FmuSlave(Slave):
     # -- variables -----------------------------------------------------------------------------
     def _scan_variables(self, md):
         types = _NUMERIC[self.fmi_version]
+        self._variables = {v.name: v for v in md.modelVariables}
         self._elements: dict[str, _Element] = {}
         self.arrays: dict[str, list[str]] = {}
         self.unsupported: dict[str, str] = {}
@@ -206,8 +221,40 @@ class FmuSlave(Slave):
                 if e not in self.parameter_names:
                     raise CosimError(f"FMU {self.path}: unknown parameter '{e}'; parameters are: "
                                      f"{', '.join(self.parameter_names) or 'none'}")
-                out[e] = float(x)
+                out[e] = self._parameter_value(self._elements[e], x)
         return out
+
+    def _parameter_value(self, e: _Element, x) -> float:
+        """x as the number parameter e takes, else a CosimError naming e and what it expects."""
+        def refuse(expected):
+            raise CosimError(f"FMU {self.path}: parameter '{e.name}' = {x!r}: expected {expected}")
+        kind = _NUMERIC[self.fmi_version][e.type][1]
+        if kind == "bool":
+            if isinstance(x, (bool, np.bool_)) or (isinstance(x, (int, float, np.number)) and x in (0, 1)):
+                return float(x)
+            refuse("a Boolean (true / false, or 1 / 0)")
+        if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, float, np.number, str)):
+            refuse(f"a number ({e.type})")
+        try:
+            value = float(x)
+        except ValueError:
+            refuse(f"a number ({e.type})")
+        if not math.isfinite(value):
+            refuse(f"a finite number ({e.type})")
+        problem = self._type_problem(e, value)
+        if problem:
+            refuse(f"{problem} ({e.type})")
+        v = self._variables[e.variable]
+        lo, hi = (_number(getattr(v, a, None) if getattr(v, a, None) is not None
+                          else getattr(v.declaredType, a, None)) for a in ("min", "max"))
+        if (lo is not None and value < lo) or (hi is not None and value > hi):
+            refuse(f"a value in the variable's range [{lo if lo is not None else '-inf'}, "
+                   f"{hi if hi is not None else 'inf'}] (its min / max)")
+        items = getattr(v.declaredType, "items", None) if e.type == "Enumeration" else None
+        if items and int(value) not in {int(i.value) for i in items}:
+            refuse(f"one of the values of its Enumeration type {v.declaredType.name}: "
+                   + ", ".join(f"{i.value} ({i.name})" for i in items))
+        return value
 
     def _check_known(self, names, what):
         for n in names:
@@ -245,9 +292,9 @@ class FmuSlave(Slave):
         self._call("instantiate", self._instantiate, kw)
         if self.parameters:
             self._set_values(self.parameters, "set parameters")
-        ex = md.defaultExperiment
-        self.tolerance = tol = _number(ex.tolerance) if ex is not None else None
+        self.tolerance = tol = self._experiment_tolerance()
         self._set_since_step = False
+        self.terminated = None
         self.t = float(t0)
         if self.fmi_version == 2:
             self._call("fmi2SetupExperiment", self._fmu.setupExperiment, tolerance=tol, startTime=t0)
@@ -256,6 +303,12 @@ class FmuSlave(Slave):
             self._call("fmi3EnterInitializationMode", self._fmu.enterInitializationMode, tolerance=tol,
                        startTime=t0)
         self._step_mode = False
+
+    def _experiment_tolerance(self) -> float | None:
+        """The relative tolerance passed to fmi2SetupExperiment / fmi3EnterInitializationMode:
+        the DefaultExperiment's (None: not defined)."""
+        ex = self.model_description.defaultExperiment
+        return _number(ex.tolerance) if ex is not None else None
 
     def _instantiate(self, kw):
         if self.fmi_version == 2:
@@ -296,6 +349,8 @@ class FmuSlave(Slave):
         self._step_mode, self._set_since_step = True, False
 
     def set(self, values: Mapping[str, float]):
+        if self.terminated is not None:
+            return                      # asked to terminate: takes no more inputs (see the module)
         plan = self._set_plans.get(tuple(values))
         if type(plan) is Values:                # planned before: known Float64 inputs, a live instance
             given = list(values.values())
@@ -375,6 +430,10 @@ class FmuSlave(Slave):
         try:
             out = self._direct_step(t, h)
         except FMICallException as err:
+            if err.status == 2 and v == 2 and self._fmi2_terminated():
+                return self._terminated_at(self._fmi2_last_time(t), t, h, "fmi2DoStep returned fmi2Discard and "
+                                           "fmi2GetBooleanStatus(fmi2Terminated) = fmi2True", "fmi2Discard (fmi2Terminated)",
+                                           n_before)
             status = f"fmi{v}{_STATUS[err.status]}" if 0 <= err.status < len(_STATUS) else f"status {err.status}"
             what = " (the FMU rejected the step)" if err.status == 2 else ""
             call = f"fmi{v}DoStep(t = {t:.9g} s, h = {h:.9g} s)"
@@ -384,14 +443,42 @@ class FmuSlave(Slave):
         self.t = t + h
         if v == 3:
             _event, terminate, early, last = out
-            if terminate or early:
+            if terminate:
+                self._terminated_at(float(last), t, h, "fmi3DoStep: terminateSimulation = true",
+                                    "fmi3OK (terminateSimulation)", n_before)
+            elif early:
                 call = f"fmi{v}DoStep(t = {t:.9g} s, h = {h:.9g} s)"
-                flag = "terminateSimulation" if terminate else "earlyReturn"
-                said = "asked to terminate" if terminate else "returned early"
-                raise SlaveError(f"{self.name}: {call} {said} at t = {last:.9g} s (fmi3OK, {flag} = true); "
-                                 "the master cannot continue the other slaves from there"
+                raise SlaveError(f"{self.name}: {call} returned early at t = {last:.9g} s (fmi3OK, earlyReturn = "
+                                 "true); the master cannot continue the other slaves from there"
                                  + self._last_message(n_before), slave=self.name, time=float(last),
-                                 fmi_status=f"fmi3OK ({flag})")
+                                 fmi_status="fmi3OK (earlyReturn)")
+
+    def _fmi2_terminated(self) -> bool:
+        """fmi2GetBooleanStatus(fmi2Terminated) after a Discard (False if the FMU cannot say)."""
+        try:
+            return bool(self._fmu.getBooleanStatus(3))          # fmi2Terminated
+        except (FMICallException, AttributeError, OSError):
+            return False
+
+    def _fmi2_last_time(self, t: float) -> float:
+        """fmi2GetRealStatus(fmi2LastSuccessfulTime); t if the FMU cannot say."""
+        try:
+            return float(self._fmu.getRealStatus(2))            # fmi2LastSuccessfulTime
+        except (FMICallException, AttributeError, OSError):
+            return t
+
+    def _terminated_at(self, last: float, t: float, h: float, how: str, status: str, n_before: int = 0):
+        """The FMU asked to end the simulation at `last` in the step (t, t + h): at its end, the
+        request is kept in `terminated`; before it, raised (see the module)."""
+        self._set_since_step = False
+        end = t + h
+        err = Terminated(f"{self.name} asked to terminate the simulation at t = {last:.9g} s ({how})"
+                         + self._last_message(n_before), slave=self.name, time=last, fmi_status=status)
+        self.t = last
+        if abs(last - end) <= 1e-9 * max(1.0, abs(end)):
+            self.t, self.terminated = end, err
+            return
+        raise err.inside_step(t, end)
 
     def terminate(self):
         fmu, self._fmu = self._fmu, None
@@ -418,6 +505,15 @@ class FmuSlave(Slave):
         if self._fmu is None:
             raise SlaveError(f"{self.name}: not set up (call setup(t0) first)")
 
+    def _type_problem(self, e: _Element, value: float) -> str | None:
+        """What e's FMI type expects, if the finite `value` is not of it; None if it is."""
+        kind = _NUMERIC[self.fmi_version][e.type][1]
+        if kind == "bool":
+            return None if value in (0.0, 1.0) else "0 or 1"
+        if kind is not None and (value != round(value) or not kind[0] <= value <= kind[1]):
+            return f"an integer in [{kind[0]}, {kind[1]}]"
+        return None
+
     def _converted(self, e: _Element, value: float):
         kind = _NUMERIC[self.fmi_version][e.type][1]
         value = float(value)
@@ -425,16 +521,11 @@ class FmuSlave(Slave):
             raise SlaveError(f"{self.name}: {e.name} = {value} is not finite", slave=self.name, variable=e.name)
         if kind is None:
             return value
-        if kind == "bool":
-            if value not in (0.0, 1.0):
-                raise SlaveError(f"{self.name}: {e.name} is Boolean; got {value:g} (expected 0 or 1)",
-                                 slave=self.name, variable=e.name)
-            return bool(value)
-        lo, hi = kind
-        if value != round(value) or not lo <= value <= hi:
-            raise SlaveError(f"{self.name}: {e.name} is {e.type}; got {value:g} (expected an integer in "
-                             f"[{lo}, {hi}])", slave=self.name, variable=e.name)
-        return int(value)
+        problem = self._type_problem(e, value)
+        if problem:
+            raise SlaveError(f"{self.name}: {e.name} is {e.type}; got {value:g} (expected {problem})",
+                             slave=self.name, variable=e.name)
+        return bool(value) if kind == "bool" else int(value)
 
     def _set_values(self, values: Mapping[str, float], what):
         """Set elements by name: one setter call per FMI type (planned once per set of names); an

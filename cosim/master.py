@@ -33,7 +33,9 @@ late; the coupling itself is unchanged).
 Failures stop the run, keep the samples so far and say at what time and why (Result.status,
 Result.message, and Result.stats["failure"] = {slave, time, fmi_status, variable} where known):
 a slave's error (an FMU's doStep returning Discard / Error / Fatal names the FMI status), and any
-output that is NaN or infinite, named with its slave and the time.
+output that is NaN or infinite, named with its slave and the time. A slave that asks to end the
+simulation (`Slave.terminated`: FMI terminateSimulation / fmi2Terminated) ends the run normally, status
+"terminated": at the communication point where it asked, recorded with every slave stepped to it.
 
 Connections are element-wise: a whole array (an FMU's FMI 3 array variable, `slave.expand(name)`)
 may be connected to another of the same size and is split into its elements. Variables a slave
@@ -325,6 +327,10 @@ class Master:
                     for s in self.order:
                         self._pass_on(s)
                 self._sample(0)
+                asked = self._asked_to_terminate()
+                if asked is not None:
+                    return self._result(points[:1], wall0, asked.status, f"at t = {self.t0:.6g} s: {asked}",
+                                        asked.details())
             except SlaveError as err:
                 err = self._located(err, None, self.t0)
                 return self._result(points[:0], wall0, err.status, f"initialisation at t = {self.t0:.6g} s: {err}",
@@ -341,6 +347,10 @@ class Master:
                     message = f"step from t = {t:.6g} s to t = {t_next:.6g} s: {err}"
                     break
                 done = k + 1
+                asked = self._asked_to_terminate()
+                if asked is not None:
+                    status, failure, message = asked.status, asked.details(), f"at t = {t_next:.6g} s: {asked}"
+                    break
                 if reporter and (_time.perf_counter() - last_report >= self.progress_interval or done == n):
                     reporter(Progress(t_next, t_end, _time.perf_counter() - wall0, done, self.t0))
                     last_report = _time.perf_counter()
@@ -353,6 +363,10 @@ class Master:
 
     def _step(self, k: int, t: float, h: float):
         raise NotImplementedError
+
+    def _asked_to_terminate(self) -> SlaveError | None:
+        """The first slave's (in `order`) request to end the simulation at this communication point."""
+        return next((s.terminated for s in map(self.slaves.get, self.order) if s.terminated is not None), None)
 
     @staticmethod
     def _located(err: SlaveError, slave: str | None, t: float) -> SlaveError:

@@ -13,14 +13,26 @@ and 3.2.2 "Event Iteration"; FMI 3.0, 3.2 "Model Exchange", 3.2.1 "Event Mode"):
     does: CVode's internal steps are not reported one by one);
 at each: fmi*EnterEventMode, the event iteration (fmi2NewDiscreteStates / fmi3UpdateDiscreteStates
 until no new discrete states are needed), fmi*EnterContinuousTimeMode, and CVode restarts from
-the states the FMU reports (they may jump: a bouncing ball's velocity). A discrete input (Integer,
-Boolean, or a Real of discrete variability) may only change in Event Mode (FMI 2.0 3.2.3 table,
-FMI 3.0 3.2.1): setting one in Continuous-Time Mode runs an event iteration around it.
-`events` lists (time, kind) of every event handled; terminateSimulation stops the run with a
-SlaveError naming the slave and the time.
+the states the FMU reports (they may jump: a bouncing ball's velocity).
 
-Tolerance: the DefaultExperiment tolerance, else `rtol` (default 1e-6); CVode's absolute
-tolerances are rtol times the states' nominal values (as fmpy does).
+Inputs. In Continuous-Time Mode only continuous inputs may be set: FMI 2.0, 3.2.3 (the calling
+sequence table: fmi2SetReal only for continuous Reals there; fmi2SetInteger, fmi2SetBoolean and
+fmi2SetString only in Initialization and Event Mode) and FMI 3.0, 3.2.1 (fmi3Set{VariableType} in
+Continuous-Time Mode "only for variables with causality = input and variability = continuous").
+A discrete input (Integer, Enumeration, Boolean, every FMI 3 integer type, and a Real / Float of
+variability discrete) is therefore sent only when its value changes, and a change is an external
+event at the slave's communication point: fmi*EnterEventMode, the changed discrete inputs (and the
+continuous ones) set, the event iteration, fmi*EnterContinuousTimeMode (an "input" event in
+`events`). Continuous inputs are set in Continuous-Time Mode; every input in Initialization Mode.
+
+`events` lists (time, kind) of every event handled. The FMU asking to terminate (terminateSimulation
+of fmi2NewDiscreteStates / fmi3UpdateDiscreteStates or of fmi*CompletedIntegratorStep) ends the
+integration there: at the end of the step (or at a communication point) `terminated` is set and the
+master ends the run there normally; inside the step a slave.Terminated is raised (see slave.Slave).
+
+Tolerance: `rtol` if given, else the DefaultExperiment tolerance, else 1e-6; it is CVode's relative
+tolerance and the tolerance given to fmi2SetupExperiment / fmi3EnterInitializationMode. CVode's
+absolute tolerances are rtol times the states' nominal values (as fmpy does).
 """
 from __future__ import annotations
 
@@ -29,7 +41,7 @@ from pathlib import Path
 
 
 from .fmu_slave import FmuSlave, _NUMERIC
-from .slave import CosimError, SlaveError
+from .slave import CosimError, SlaveError, Terminated
 
 
 class _HeldInputs:
@@ -43,19 +55,21 @@ class MeSlave(FmuSlave):
     """A Model Exchange FMU stepped by CVode between communication points, with its events.
 
     path, name, parameters, workdir, logging  as for FmuSlave
-    rtol       relative tolerance when the FMU's DefaultExperiment gives none
+    rtol       CVode's relative tolerance (default: the FMU's DefaultExperiment tolerance, else 1e-6)
     max_step   CVode's largest internal step [s] (default: unlimited)
     """
 
     interface = "ModelExchange"
 
     def __init__(self, path: str | Path, name: str | None = None, parameters: Mapping[str, object] | None = None,
-                 workdir: str | Path | None = None, logging: bool = False, rtol: float = 1e-6,
+                 workdir: str | Path | None = None, logging: bool = False, rtol: float | None = None,
                  max_step: float | None = None, max_events_per_step: int = 1000):
         super().__init__(path, name, parameters, workdir, logging)
         md = self.model_description
         self.nx = int(md.numberOfContinuousStates)
         self.nz = int(md.numberOfEventIndicators)
+        if rtol is not None and not (isinstance(rtol, (int, float)) and 0 < rtol < 1):
+            raise CosimError(f"slave '{self.name}': rtol = {rtol!r}: expected a relative tolerance in (0, 1)")
         self.rtol, self.max_step, self.max_events_per_step = rtol, max_step, max_events_per_step
         self._discrete_inputs = {n for n in self._inputs
                                  if self._elements[n].variability in ("discrete", "fixed", "tunable")
@@ -70,6 +84,12 @@ class MeSlave(FmuSlave):
         self._last_set: dict[str, float] = {}
         super().setup(t0)
 
+    def _experiment_tolerance(self) -> float:
+        """The integrator's relative tolerance, also given to the FMU (see the module)."""
+        if self.rtol is not None:
+            return float(self.rtol)
+        return super()._experiment_tolerance() or 1e-6
+
     def exit_initialization(self):
         self._require()
         # FMI 2.0 3.2.3 / FMI 3.0 3.2.1: after exitInitializationMode the FMU is in Event Mode
@@ -82,21 +102,31 @@ class MeSlave(FmuSlave):
 
     def set(self, values: Mapping[str, float]):
         self._require()
-        changed = [n for n in values if n in self._discrete_inputs and self._last_set.get(n) != values[n]]
-        self._last_set.update(values)
-        if self._mode == "continuous" and changed:
-            # FMI 2.0 3.2.3, FMI 3.0 3.2.1: discrete inputs change in Event Mode only
-            self._call(f"fmi{self.fmi_version}EnterEventMode", self._enter_event_mode)
-            self._mode = "event"
+        if self.terminated is not None:
+            return                              # asked to terminate: takes no more inputs
+        if self._mode != "continuous":          # Initialization (or Event) Mode: every input may be set
             super().set(values)
-            self._event_iteration(self.t, "input")
-            self._continuous_time()
         else:
-            super().set(values)
+            # FMI 2.0 3.2.3, FMI 3.0 3.2.1: discrete inputs change in Event Mode only, and are sent
+            # only when they change; continuous inputs are set in Continuous-Time Mode
+            discrete, last = self._discrete_inputs, self._last_set
+            changed = {n: v for n, v in values.items() if n in discrete and last.get(n) != v}
+            send = {n: v for n, v in values.items() if n not in discrete}
+            if changed:
+                self._call(f"fmi{self.fmi_version}EnterEventMode", self._enter_event_mode)
+                self._mode = "event"
+                super().set({**send, **changed})
+                self._event_iteration(self.t, "input")
+                self._continuous_time()
+            elif send:
+                super().set(send)
+        self._last_set.update(values)
         self._restart = True                # the right-hand side jumped: CVode restarts at t
 
     def do_step(self, t: float, h: float):
         self._require()
+        if self.terminated is not None:          # asked at this communication point (an input event)
+            raise self.terminated
         if not abs(t - self.t) <= 1e-9 * max(1.0, abs(t)):
             raise SlaveError(f"{self.name}: asked to step from t = {t:.9g} s, but it is at t = {self.t:.9g} s",
                              slave=self.name, time=t)
@@ -125,7 +155,8 @@ class MeSlave(FmuSlave):
             step_event, terminate = self._call(f"fmi{self.fmi_version}CompletedIntegratorStep",
                                                self._fmu.completedIntegratorStep)
             if terminate:
-                self._stop(time, "completedIntegratorStep")
+                self._stop(time, f"fmi{self.fmi_version}CompletedIntegratorStep")
+                break
             kind = ("state" if state_event else
                     "time" if time_event and time >= self._next_event - eps else "step" if step_event else None)
             if kind is not None:
@@ -136,8 +167,13 @@ class MeSlave(FmuSlave):
                 self._call(f"fmi{self.fmi_version}EnterEventMode", self._enter_event_mode)
                 self._mode = "event"
                 self._event_iteration(time, kind)
+                if self.terminated is not None:
+                    break
                 self._continuous_time()
                 self._solver.reset(time)
+        if self.terminated is not None and t_end - time > eps:       # inside the step: the run ends at t
+            self.t, err, self.terminated = time, self.terminated, None
+            raise err.inside_step(t, t_end)
         if time != t_end:
             self._call(f"fmi{self.fmi_version}SetTime", self._fmu.setTime, t_end)
         self.t = t_end
@@ -155,6 +191,8 @@ class MeSlave(FmuSlave):
             need, terminate, _nominals, _values, defined, next_time = self._call(name, update)
             if terminate:
                 self._stop(time, name)
+                self.events.append((float(time), kind))
+                return
             if not need:
                 break
         else:
@@ -164,6 +202,8 @@ class MeSlave(FmuSlave):
         self.events.append((float(time), kind))
 
     def _continuous_time(self):
+        if self.terminated is not None:
+            return                              # asked to terminate in Event Mode: it stays there
         self._call(f"fmi{self.fmi_version}EnterContinuousTimeMode", self._fmu.enterContinuousTimeMode)
         self._mode = "continuous"
         if self._solver is None:
@@ -178,12 +218,14 @@ class MeSlave(FmuSlave):
                            get_z=fmu.getEventIndicators, get_nominals=fmu.getNominalsOfContinuousStates,
                            set_time=fmu.setTime, input=_HeldInputs(), startTime=self.t,
                            maxStep=self.max_step if self.max_step is not None else float("inf"),
-                           relativeTolerance=self.tolerance or self.rtol, maxNumSteps=100000)
+                           relativeTolerance=self.tolerance, maxNumSteps=100000)
 
     def _stop(self, time, where):
-        raise SlaveError(f"{self.name}: the FMU asked to terminate ({where}: terminateSimulation = true) at "
-                         f"t = {time:.9g} s", slave=self.name, time=float(time),
-                         fmi_status=f"fmi{self.fmi_version}OK (terminateSimulation)")
+        """The FMU asked to terminate at `time`: kept in `terminated` (do_step raises it if that is
+        inside its step)."""
+        self.terminated = Terminated(f"{self.name} asked to terminate the simulation at t = {time:.9g} s "
+                                     f"({where}: terminateSimulation = true)", slave=self.name, time=float(time),
+                                     fmi_status=f"fmi{self.fmi_version}OK (terminateSimulation)")
 
     def terminate(self):
         self._solver = None                   # CVode's memory before the FMU's

@@ -55,6 +55,20 @@ class SlaveError(RuntimeError):
         return err
 
 
+class Terminated(SlaveError):
+    """A slave asked to end the simulation (FMI 3 terminateSimulation, FMI 2 fmi2Terminated after
+    fmi2Discard, a Model Exchange FMU's terminateSimulation): the run ends normally at `time`, with
+    the samples up to there, as status "terminated" (not a failure)."""
+
+    status = "terminated"
+
+    def inside_step(self, t: float, t_end: float) -> "Terminated":
+        """The same request, made inside the communication step (t, t_end): the run ends at t."""
+        return self.with_message(f"{self}, inside the communication step from t = {t:.9g} s to t = {t_end:.9g} s; "
+                                 "the run ends at its start (this master cannot continue the other slaves from "
+                                 "an intermediate time)")
+
+
 class ContactLost(SlaveError):
     """A monitored quantity of the plant (a tip contact force) is no longer > 0 and the scenario
     says to stop there."""
@@ -73,6 +87,11 @@ class Slave(ABC):
     """False: `get` must not follow `set` without a `do_step` in between (FMI 3 Step Mode)."""
     unsupported: Mapping[str, str] = {}
     """Variables the slave has but cannot exchange, name -> type (an FMU's String or Clock variables)."""
+    terminated: Terminated | None = None
+    """Set (in do_step, or in set at a communication point) when the slave asked to end the simulation
+    at its current communication point: the master completes that communication point (the other
+    slaves step to it, its samples are recorded) and ends the run there, status "terminated".
+    A slave that asks inside a step raises Terminated instead (the run ends at the step's start)."""
     mode_switches: Sequence[dict] = ()
     """Contact mode switches located inside the slave's steps since setup, in time order, as a
     monolithic Result.events lists them ({time, component, before, after, why, ...}, plus slave)."""

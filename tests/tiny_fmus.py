@@ -2,10 +2,11 @@
 FMI 2 or FMI 3 engine of tests/fmus/ (Model Exchange and Co-Simulation in one binary), and a
 modelDescription.xml written here. Only local sources and fmpy's FMI headers are used.
 
-    build(tmp_path, "mass", fmi=2)  ->  path of mass.fmu
+    build(tmp_path, "mass", fmi=2)  ->  path of mass_fmi2.fmu
 """
 from __future__ import annotations
 
+import dataclasses
 import os
 import subprocess
 import uuid
@@ -22,7 +23,7 @@ HEADERS = Path(fmpy.__file__).parent / "c-code"
 @dataclass
 class Var:
     name: str
-    type: str                  # FMI 3 type name (Float64, Int32, UInt8, Boolean, String, Clock)
+    type: str                  # FMI 3 type name (Float64, Int32, UInt8, Boolean, Enumeration, String, Clock)
     causality: str             # input | output | parameter | local
     vr: int                    # FMI 2: per type; FMI 3: global
     start: object = None       # a number, or a list for an array
@@ -30,16 +31,21 @@ class Var:
     derivative_of: str | None = None
     depends: list[str] | None = None     # outputs: the inputs/states they depend on (None: not given)
     size: int | None = None    # FMI 3 arrays: a Dimension of this size
+    vr3: int | None = None     # FMI 3 value reference where it differs from vr
+    declared: str | None = None   # Enumeration: the name of its type (a key of Model.enumerations)
+    min: object = None
+    max: object = None
 
 
 @dataclass
 class Model:
     header: str
     variables: list[Var]
-    kinds: tuple[str, ...] = ("cs",)
+    kinds: tuple[str, ...] = ("cs",)          # cs, me; se: FMI 3 Scheduled Execution (nothing else)
     indicators: int = 0
     states: list[str] = field(default_factory=list)
     default_experiment: dict = field(default_factory=dict)
+    enumerations: dict[str, list[tuple[str, int]]] = field(default_factory=dict)   # type -> (item, value)
 
 
 def _f(name, causality, vr, start=None, **kw):
@@ -66,7 +72,7 @@ MODELS = {
         _f("h", "output", 0, 1.0, depends=[]), _f("v", "output", 1, 0.0, depends=[]),
         _f("der(h)", "local", 2, derivative_of="h"), _f("der(v)", "local", 3, derivative_of="v"),
         _f("g", "parameter", 4, 9.81), _f("e", "parameter", 5, 0.7), _f("h0", "parameter", 6, 1.0),
-        _f("t_late", "parameter", 7, 0.7), Var("late", "Boolean", "output", 0, False, depends=[])],
+        _f("t_late", "parameter", 7, 0.7), Var("late", "Boolean", "output", 0, False, depends=[], vr3=8)],
         ("me",), indicators=1, states=["h", "v"], default_experiment={"stopTime": "3", "stepSize": "0.01"}),
     "ticker": Model("ticker.h", [
         _f("x", "output", 0, 0.0, depends=[]), _f("der(x)", "local", 1, derivative_of="x"),
@@ -77,11 +83,50 @@ MODELS = {
         _f("G", "parameter", 3, 2.0), Var("n", "Int32", "input", 4, 0), Var("m", "UInt8", "output", 5, depends=["n"]),
         Var("on", "Boolean", "input", 6, False), Var("off", "Boolean", "output", 7, depends=["on"]),
         _f("t_early", "parameter", 8, 1e300), Var("tick", "Clock", "input", 9)]),
+    "feedthrough": Model("feedthrough.h", [
+        _f("x", "output", 0, 0.0, depends=[]), _f("der(x)", "local", 1, derivative_of="x"),
+        _f("real_c_in", "input", 2, 0.0), _f("real_d_in", "input", 3, 0.0, variability="discrete"),
+        _f("real_c_out", "output", 4, depends=["real_c_in"]),
+        _f("real_d_out", "output", 5, variability="discrete", depends=["real_d_in"]),
+        Var("int_in", "Int32", "input", 0, 0, vr3=6), Var("int_out", "Int32", "output", 1, depends=["int_in"], vr3=7),
+        Var("enum_in", "Enumeration", "input", 2, 1, vr3=8, declared="Mode"),
+        Var("enum_out", "Enumeration", "output", 3, depends=["enum_in"], vr3=9, declared="Mode"),
+        Var("bool_in", "Boolean", "input", 0, False, vr3=10),
+        Var("bool_out", "Boolean", "output", 1, depends=["bool_in"], vr3=11)],
+        ("cs", "me"), states=["x"], enumerations={"Mode": [("off", 1), ("slow", 2), ("fast", 3)]}),
+    "pattern": Model("pattern.h", [
+        _f("y_c", "output", 0, depends=[]), _f("y_d", "output", 1, variability="discrete", depends=[]),
+        Var("n", "Int32", "output", 0, depends=[], vr3=2),
+        Var("mode", "Enumeration", "output", 1, depends=[], vr3=3, declared="Mode"),
+        Var("flag", "Boolean", "output", 0, depends=[], vr3=4)],
+        ("cs",), enumerations={"Mode": [("off", 1), ("slow", 2), ("fast", 3)]}),
+    "stopper": Model("stopper.h", [
+        _f("x", "output", 0, 0.0, depends=[]), _f("der(x)", "local", 1, derivative_of="x"),
+        _f("t_stop", "parameter", 2, 9.0, min=0.0, max=100.0),
+        Var("stopped", "Boolean", "output", 0, False, depends=[], vr3=3)], ("cs", "me"), states=["x"]),
 }
 
 
 def _fmi2_type(t):
-    return {"Float64": "Real", "Int32": "Integer", "UInt8": "Integer", "Boolean": "Boolean", "String": "String"}[t]
+    return {"Float64": "Real", "Int32": "Integer", "UInt8": "Integer", "Boolean": "Boolean", "String": "String",
+            "Enumeration": "Enumeration"}[t]
+
+
+def _type_attributes(v: Var) -> str:
+    """declaredType, min and max, where given."""
+    return "".join(f' {k}="{_value(x)}"' for k, x in (("declaredType", v.declared), ("min", v.min), ("max", v.max))
+                   if x is not None)
+
+
+def _enumerations(model: Model, fmi: int) -> list[str]:
+    if not model.enumerations:
+        return []
+    out = ["<TypeDefinitions>"]
+    for name, items in model.enumerations.items():
+        body = "".join(f'<Item name="{i}" value="{k}"/>' for i, k in items)
+        out.append(f'<SimpleType name="{name}"><Enumeration>{body}</Enumeration></SimpleType>' if fmi == 2
+                   else f'<EnumerationType name="{name}">{body}</EnumerationType>')
+    return out + ["</TypeDefinitions>"]
 
 
 def _value(v):
@@ -115,13 +160,15 @@ def model_description(name: str, model: Model, fmi: int, guid: str) -> str:
         heads.append(f'<ModelExchange modelIdentifier="{name}"/>')
     if "cs" in model.kinds:
         heads.append(f'<CoSimulation modelIdentifier="{name}" canHandleVariableCommunicationStepSize="true"/>')
+    if "se" in model.kinds:
+        heads.append(f'<ScheduledExecution modelIdentifier="{name}"/>')
     lines = []
     if fmi == 2:
         vars2 = [v for v in model.variables if v.type != "Clock"]
         index = {v.name: k + 1 for k, v in enumerate(vars2)}
         lines.append(f'<fmiModelDescription fmiVersion="2.0" modelName="{name}" guid="{guid}" '
                      f'numberOfEventIndicators="{model.indicators}">')
-        lines += heads
+        lines += heads + _enumerations(model, fmi)
         if de:
             lines.append(f"<DefaultExperiment {de}/>")
         lines.append("<ModelVariables>")
@@ -130,7 +177,7 @@ def model_description(name: str, model: Model, fmi: int, guid: str) -> str:
             ini = _initial(v, model.states)
             if ini:
                 attrs += f' initial="{ini}"'
-            inner = ""
+            inner = _type_attributes(v)
             if v.start is not None and ini != "calculated":
                 inner += f' start="{_value(v.start)}"'
             if v.derivative_of:
@@ -157,9 +204,9 @@ def model_description(name: str, model: Model, fmi: int, guid: str) -> str:
                          + "</InitialUnknowns>")
         lines.append("</ModelStructure></fmiModelDescription>")
     else:
-        vr3 = {v.name: (8 if (name == "ball" and v.name == "late") else v.vr) for v in model.variables}
+        vr3 = {v.name: v.vr if v.vr3 is None else v.vr3 for v in model.variables}
         lines.append(f'<fmiModelDescription fmiVersion="3.0" modelName="{name}" instantiationToken="{guid}">')
-        lines += heads
+        lines += heads + _enumerations(model, fmi)
         if de:
             lines.append(f"<DefaultExperiment {de}/>")
         lines.append("<ModelVariables>")
@@ -169,7 +216,7 @@ def model_description(name: str, model: Model, fmi: int, guid: str) -> str:
             if v.type == "Clock":
                 lines.append(f'<Clock {attrs} intervalVariability="triggered"/>')
                 continue
-            attrs += f' variability="{_variability(v)}"'
+            attrs += f' variability="{_variability(v)}"' + _type_attributes(v)
             ini = _initial(v, model.states)
             if ini:
                 attrs += f' initial="{ini}"'
@@ -215,9 +262,11 @@ def _compile(name: str, model: Model, fmi: int, out: Path):
                    capture_output=True, text=True)
 
 
-def build(directory: str | os.PathLike, model: str, fmi: int = 2, name: str | None = None) -> Path:
-    """Compile the model `model` (a key of MODELS) as an FMI `fmi` FMU in `directory`."""
-    m = MODELS[model]
+def build(directory: str | os.PathLike, model: str, fmi: int = 2, name: str | None = None,
+          **changes) -> Path:
+    """Compile the model `model` (a key of MODELS) as an FMI `fmi` FMU in `directory`; `changes`
+    replace fields of its Model (kinds=("se",), default_experiment={"tolerance": "1e-3"}, ...)."""
+    m = dataclasses.replace(MODELS[model], **changes)
     name = name or model
     directory = Path(directory)
     work = directory / f"{name}_fmi{fmi}_build"

@@ -2,8 +2,14 @@
  * tests. The model file (MODEL_FILE) defines N_REAL, N_INT, N_BOOL, N_STR, N_STATES, N_INDICATORS,
  * state_vr[], der_vr[], model_start, model_calc (derivatives and outputs from states and inputs),
  * model_indicators, model_event (Event Mode: returns 1 if states changed), model_discrete_step
- * (Co-Simulation: after each communication step) and model_strings.
- * Value references are per type (FMI 2.0, 2.2.7): Real vr k is r[k], Integer vr k is i[k], ... */
+ * (Co-Simulation: after each communication step) and model_strings; optionally model_terminate
+ * (the model asks to end the simulation) and model_real_discrete (Reals of discrete variability).
+ * Value references are per type (FMI 2.0, 2.2.7): Real vr k is r[k], Integer (and Enumeration) vr k
+ * is i[k], ...
+ * The calling sequence of Model Exchange is enforced where importers get it wrong: in
+ * Continuous-Time Mode only continuous Real inputs may be set (FMI 2.0, 3.2.3: fmi2SetInteger /
+ * fmi2SetBoolean are not allowed there, fmi2SetReal only for continuous variables); such a call
+ * is refused with fmi2Error and a log message. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -22,10 +28,11 @@ typedef struct {
     double time;
     int next_event_defined;
     double next_event_time;
-    int cs;
+    int cs, mode, terminated;
     fmi2CallbackFunctions cb;
     char name[64];
 } Model;
+enum { M_INSTANTIATED, M_INIT, M_EVENT, M_CONTINUOUS, M_STEP };
 
 #include MODEL_FILE
 
@@ -45,6 +52,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     Model *m = calloc(1, sizeof(Model));
     if (!m) return NULL;
     m->cs = type == fmi2CoSimulation;
+    m->mode = M_INSTANTIATED;
     if (cb) m->cb = *cb;
     snprintf(m->name, sizeof m->name, "%s", name ? name : "");
     model_start(m);
@@ -56,25 +64,35 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_def, fmi2Real to
     (void)tol_def; (void)tol; (void)stop_def; (void)stop;
     ((Model *)c)->time = t0; return fmi2OK;
 }
-fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) { model_calc((Model *)c); return fmi2OK; }
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) { ((Model *)c)->mode = M_INIT; return fmi2OK; }
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    Model *m = c; model_calc(m); m->mode = m->cs ? M_STEP : M_EVENT; return fmi2OK;
+}
 fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
-fmi2Status fmi2Reset(fmi2Component c) { model_start((Model *)c); return fmi2OK; }
+fmi2Status fmi2Reset(fmi2Component c) {
+    Model *m = c; model_start(m); m->mode = M_INSTANTIATED; m->terminated = 0; return fmi2OK;
+}
 
-#define GETSET(T, F, arr, N, conv)                                                                 \
+#define GETSET(T, F, arr, N, conv, discrete)                                                       \
     fmi2Status fmi2Get##F(fmi2Component c, const fmi2ValueReference vr[], size_t n, T v[]) {       \
         Model *m = c; model_calc(m);                                                               \
         for (size_t k = 0; k < n; k++) { if (vr[k] >= N) return fmi2Error; v[k] = (T)m->arr[vr[k]]; } \
         return fmi2OK; }                                                                           \
     fmi2Status fmi2Set##F(fmi2Component c, const fmi2ValueReference vr[], size_t n, const T v[]) { \
         Model *m = c;                                                                              \
-        for (size_t k = 0; k < n; k++) { if (vr[k] >= N) return fmi2Error; m->arr[vr[k]] = conv(v[k]); } \
+        for (size_t k = 0; k < n; k++) {                                                           \
+            if (vr[k] >= N) return fmi2Error;                                                      \
+            if (m->mode == M_CONTINUOUS && discrete(vr[k])) {                                      \
+                log_msg(m, fmi2Error, "fmi2Set" #F ": a discrete variable cannot be set in Continuous-Time Mode"); \
+                return fmi2Error; }                                                                \
+            m->arr[vr[k]] = conv(v[k]); }                                                          \
         return fmi2OK; }
 #define ID(x) (x)
 #define BOOL(x) ((x) != 0)
-GETSET(fmi2Real, Real, r, N_REAL, ID)
-GETSET(fmi2Integer, Integer, i, N_INT, ID)
-GETSET(fmi2Boolean, Boolean, b, N_BOOL, BOOL)
+#define ALWAYS(vr) ((void)(vr), 1)
+GETSET(fmi2Real, Real, r, N_REAL, ID, model_real_discrete)
+GETSET(fmi2Integer, Integer, i, N_INT, ID, ALWAYS)
+GETSET(fmi2Boolean, Boolean, b, N_BOOL, BOOL, ALWAYS)
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) {
     for (size_t k = 0; k < n; k++) { if (vr[k] >= N_STR) return fmi2Error; v[k] = model_strings((Model *)c, vr[k]); }
@@ -95,23 +113,25 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
 }
 
 /* ---- Model Exchange ---- */
-fmi2Status fmi2EnterEventMode(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2EnterEventMode(fmi2Component c) { ((Model *)c)->mode = M_EVENT; return fmi2OK; }
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *e) {
     Model *m = c;
     model_calc(m);
     int changed = model_event(m);
     model_calc(m);
     e->newDiscreteStatesNeeded = fmi2False;
-    e->terminateSimulation = fmi2False;
+    e->terminateSimulation = model_terminate(m) ? fmi2True : fmi2False;
     e->nominalsOfContinuousStatesChanged = fmi2False;
     e->valuesOfContinuousStatesChanged = changed ? fmi2True : fmi2False;
     e->nextEventTimeDefined = m->next_event_defined ? fmi2True : fmi2False;
     e->nextEventTime = m->next_event_time;
     return fmi2OK;
 }
-fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { ((Model *)c)->mode = M_CONTINUOUS; return fmi2OK; }
 fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean nsp, fmi2Boolean *ev, fmi2Boolean *term) {
-    (void)nsp; *ev = model_step_event((Model *)c) ? fmi2True : fmi2False; *term = fmi2False; return fmi2OK;
+    Model *m = c;
+    (void)nsp; *ev = model_step_event(m) ? fmi2True : fmi2False; *term = model_terminate(m) ? fmi2True : fmi2False;
+    return fmi2OK;
 }
 fmi2Status fmi2SetTime(fmi2Component c, fmi2Real t) { ((Model *)c)->time = t; return fmi2OK; }
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n) {
@@ -140,22 +160,7 @@ fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size
     (void)c; for (size_t k = 0; k < n; k++) x[k] = 1.0; return fmi2OK;
 }
 
-/* ---- Co-Simulation: classical Runge-Kutta, inputs held over the step ---- */
-static void rk4(Model *m, double h) {
-    double x0[N_STATES > 0 ? N_STATES : 1], k[4][N_STATES > 0 ? N_STATES : 1];
-    static const double a[4] = {0.0, 0.5, 0.5, 1.0}, w[4] = {1.0, 2.0, 2.0, 1.0};
-    for (int j = 0; j < N_STATES; j++) x0[j] = m->r[state_vr[j]];
-    for (int s = 0; s < 4; s++) {
-        for (int j = 0; j < N_STATES; j++) m->r[state_vr[j]] = x0[j] + (s ? a[s] * h * k[s - 1][j] : 0.0);
-        model_calc(m);
-        for (int j = 0; j < N_STATES; j++) k[s][j] = m->r[der_vr[j]];
-    }
-    for (int j = 0; j < N_STATES; j++) {
-        double dx = 0.0;
-        for (int s = 0; s < 4; s++) dx += w[s] * k[s][j];
-        m->r[state_vr[j]] = x0[j] + h / 6.0 * dx;
-    }
-}
+/* ---- Co-Simulation (cs_advance: common.h) ---- */
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior) {
     Model *m = c;
     (void)no_prior;
@@ -163,9 +168,15 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
         log_msg(m, fmi2Error, "doStep: bad communication point or step");
         return fmi2Error;
     }
-    int n = (int)ceil(h / 1e-3);
-    for (int s = 0; s < n; s++) rk4(m, h / n);
-    m->time = t + h;
+    if (m->terminated) {
+        log_msg(m, fmi2Error, "doStep: the FMU has asked to terminate");
+        return fmi2Error;
+    }
+    if (cs_advance(m, t, h)) {        /* FMI 2.0, 4.2.3: Discard, then fmi2Terminated and fmi2LastSuccessfulTime */
+        m->terminated = 1;
+        log_msg(m, fmi2Discard, "doStep: the model asks to terminate the simulation");
+        return fmi2Discard;
+    }
     model_discrete_step(m);
     model_calc(m);
     return fmi2OK;
@@ -174,7 +185,13 @@ fmi2Status fmi2CancelStep(fmi2Component c) { (void)c; return fmi2Error; }
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer o[], const fmi2Real v[]) { (void)c; (void)vr; (void)n; (void)o; (void)v; return fmi2Error; }
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer o[], fmi2Real v[]) { (void)c; (void)vr; (void)n; (void)o; (void)v; return fmi2Error; }
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *v) { (void)c; (void)s; (void)v; return fmi2Error; }
-fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *v) { (void)c; (void)s; (void)v; return fmi2Error; }
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *v) {
+    if (s != fmi2LastSuccessfulTime) return fmi2Error;
+    *v = ((Model *)c)->time; return fmi2OK;
+}
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *v) { (void)c; (void)s; (void)v; return fmi2Error; }
-fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *v) { (void)c; (void)s; (void)v; return fmi2Error; }
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *v) {
+    if (s != fmi2Terminated) return fmi2Error;
+    *v = ((Model *)c)->terminated ? fmi2True : fmi2False; return fmi2OK;
+}
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *v) { (void)c; (void)s; (void)v; return fmi2Error; }
