@@ -52,6 +52,8 @@ def _f(name, causality, vr, start=None, **kw):
     return Var(name, "Float64", causality, vr, start, **kw)
 
 
+MODE = {"Mode": [("off", 1), ("slow", 2), ("fast", 3)]}      # an Enumeration type
+
 MODELS = {
     "mass": Model("mass.h", [
         _f("x", "output", 0, 1.0, depends=[]), _f("v", "output", 1, 0.0, depends=[]),
@@ -93,17 +95,21 @@ MODELS = {
         Var("enum_out", "Enumeration", "output", 3, depends=["enum_in"], vr3=9, declared="Mode"),
         Var("bool_in", "Boolean", "input", 0, False, vr3=10),
         Var("bool_out", "Boolean", "output", 1, depends=["bool_in"], vr3=11)],
-        ("cs", "me"), states=["x"], enumerations={"Mode": [("off", 1), ("slow", 2), ("fast", 3)]}),
+        ("cs", "me"), states=["x"], enumerations=MODE),
     "pattern": Model("pattern.h", [
         _f("y_c", "output", 0, depends=[]), _f("y_d", "output", 1, variability="discrete", depends=[]),
         Var("n", "Int32", "output", 0, depends=[], vr3=2),
         Var("mode", "Enumeration", "output", 1, depends=[], vr3=3, declared="Mode"),
         Var("flag", "Boolean", "output", 0, depends=[], vr3=4)],
-        ("cs",), enumerations={"Mode": [("off", 1), ("slow", 2), ("fast", 3)]}),
+        ("cs",), enumerations=MODE),
     "stopper": Model("stopper.h", [
         _f("x", "output", 0, 0.0, depends=[]), _f("der(x)", "local", 1, derivative_of="x"),
         _f("t_stop", "parameter", 2, 9.0, min=0.0, max=100.0),
-        Var("stopped", "Boolean", "output", 0, False, depends=[], vr3=3)], ("cs", "me"), states=["x"]),
+        Var("stopped", "Boolean", "output", 0, False, depends=[], vr3=3),
+        Var("code", "Int32", "parameter", 0, 0, vr3=4, min=-5, max=5),
+        Var("level", "Enumeration", "parameter", 1, 1, vr3=5, declared="Mode"),
+        Var("verbose", "Boolean", "parameter", 1, False, vr3=6)],
+        ("cs", "me"), states=["x"], enumerations=MODE),
 }
 
 

@@ -2,11 +2,14 @@
  * `stopped` becomes true and the model asks to terminate (Model Exchange: terminateSimulation from
  * the event update; Co-Simulation: FMI 3 doStep's terminateSimulation, FMI 2 fmi2Discard with
  * fmi2Terminated).
- * Real vr: 0 x, 1 der(x), 2 t_stop; Boolean vr: 0 stopped (FMI 3: vr 3) */
+ * Parameters of the other types (for the master's checks; the model does not use them): Integer
+ * code, Enumeration level, Boolean verbose.
+ * Real vr: 0 x, 1 der(x), 2 t_stop; Integer vr: 0 code, 1 level; Boolean vr: 0 stopped, 1 verbose
+ * (FMI 3 vr: 3 stopped, 4 code, 5 level, 6 verbose) */
 #if MODEL_PART == 1
 #define N_REAL 3
-#define N_INT 0
-#define N_BOOL 1
+#define N_INT 2
+#define N_BOOL 2
 #define N_STR 0
 #define N_STATES 1
 #define N_INDICATORS 0
@@ -16,7 +19,9 @@ static void model_calc(Model *m) {
     m->r[1] = 1.0;
     if (!m->b[0]) { m->next_event_defined = 1; m->next_event_time = m->r[2]; }
 }
-static void model_start(Model *m) { m->r[0] = 0.0; m->r[2] = 9.0; m->b[0] = 0; model_calc(m); }
+static void model_start(Model *m) {
+    m->r[0] = 0.0; m->r[2] = 9.0; m->b[0] = 0; m->i[0] = 0; m->i[1] = 1; m->b[1] = 0; model_calc(m);
+}
 #define HAS_EVENT
 static int model_event(Model *m) {
     if (!m->b[0] && m->time >= m->r[2] - 1e-12) { m->b[0] = 1; m->next_event_defined = 0; }
@@ -25,7 +30,8 @@ static int model_event(Model *m) {
 #define HAS_TERMINATE
 static int model_terminate(Model *m) { return m->b[0]; }
 #ifdef FMI3
-static const Var3 vars3[] = {{0, V_FLOAT64, 0, 1}, {1, V_FLOAT64, 1, 1}, {2, V_FLOAT64, 2, 1}, {3, V_BOOL, 0, 1}};
+static const Var3 vars3[] = {{0, V_FLOAT64, 0, 1}, {1, V_FLOAT64, 1, 1}, {2, V_FLOAT64, 2, 1}, {3, V_BOOL, 0, 1},
+                             {4, V_INT, 0, 1}, {5, V_INT, 1, 1}, {6, V_BOOL, 1, 1}};
 #endif
 #include "common.h"
 #endif
