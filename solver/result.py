@@ -18,7 +18,7 @@ class Result:
 
     time: np.ndarray
     columns: dict[str, np.ndarray]
-    status: str = "ok"               # ok | contact_lost | failed
+    status: str = "ok"               # ok | contact_lost | terminated (a co-simulation slave asked) | failed
     message: str = ""
     stats: dict = field(default_factory=dict)
     p: np.ndarray | None = None      # parameter values used, captured values included

@@ -84,20 +84,23 @@ def test_discrete_inputs_of_a_model_exchange_fmu_arrive_exactly(fmus, algorithm,
 
 
 @pytest.mark.parametrize("v", [2, 3])
-@pytest.mark.parametrize("kind", ["cs", "me"])
+@pytest.mark.parametrize("kind", ["cs", "me", "me-step"])
 @pytest.mark.parametrize("algorithm", ALGORITHMS, ids=lambda a: a.algorithm)
 def test_a_slave_that_terminates_at_9_s_ends_the_run_there(fmus, algorithm, kind, v):
     """The stopper asks to terminate at t = 9 s (CS: FMI 3 terminateSimulation, FMI 2 fmi2Discard
-    with fmi2Terminated; ME: terminateSimulation of the time event's update). The run is
-    "terminated" (not failed) at 9 s; the point 9 s is recorded with the other slave stepped to it."""
-    stop = fmu_slave(fmus[("stopper", v)], "stop", kind)
+    with fmi2Terminated; ME: terminateSimulation of the time event's update, or, "me-step", of
+    fmi*CompletedIntegratorStep). The run is "terminated" (not failed) at 9 s; the point 9 s is
+    recorded with the other slave stepped to it."""
+    stop = fmu_slave(fmus[("stopper", v)], "stop", kind[:2], parameters={"by_step": kind == "me-step"})
     ft = FmuSlave(fmus[("feedthrough", v)], "ft")
     r = algorithm([stop, ft], [("stop.x", "ft.real_c_in")], 0.5, order=["stop", "ft"]).run(20.0)
     assert r.status == "terminated" and not r.ok, r.message
     assert r.message.startswith("at t = 9 s: stop asked to terminate the simulation at t = 9 s"), r.message
-    flag = {"cs": {2: "fmi2Terminated", 3: "terminateSimulation"}, "me": {2: "terminateSimulation",
-                                                                        3: "terminateSimulation"}}[kind][v]
-    assert flag in r.message
+    how = {"cs": "fmi2DoStep returned fmi2Discard and fmi2GetBooleanStatus(fmi2Terminated) = fmi2True"
+           if v == 2 else "fmi3DoStep: terminateSimulation = true",
+           "me": "fmi2NewDiscreteStates" if v == 2 else "fmi3UpdateDiscreteStates",
+           "me-step": f"fmi{v}CompletedIntegratorStep"}[kind]
+    assert how in r.message, r.message
     assert r.stats["failure"]["slave"] == "stop" and r.stats["failure"]["time"] == 9.0
     np.testing.assert_allclose(r.time, 0.5 * np.arange(19), rtol=0, atol=0)
     assert r["stopped"][-1] == 1 and not r["stopped"][:-1].any()

@@ -108,7 +108,8 @@ MODELS = {
         Var("stopped", "Boolean", "output", 0, False, depends=[], vr3=3),
         Var("code", "Int32", "parameter", 0, 0, vr3=4, min=-5, max=5),
         Var("level", "Enumeration", "parameter", 1, 1, vr3=5, declared="Mode"),
-        Var("verbose", "Boolean", "parameter", 1, False, vr3=6)],
+        Var("verbose", "Boolean", "parameter", 1, False, vr3=6),
+        Var("by_step", "Boolean", "parameter", 2, False, vr3=7)],
         ("cs", "me"), states=["x"], enumerations=MODE),
 }
 
