@@ -1,5 +1,5 @@
 """Command line: `blindgrasp run SCENARIO.yaml -o OUTDIR`, `blindgrasp cosim ...`, `blindgrasp export-controller ...`,
-`blindgrasp export-plant ...`, `blindgrasp sweep ...`."""
+`blindgrasp export-plant ...`, `blindgrasp export-ssp ...`, `blindgrasp sweep ...`."""
 from __future__ import annotations
 
 import argparse
@@ -95,6 +95,21 @@ def _export_plant(args) -> int:
     return _write_fmu(export_plant, args, kind=args.kind, inner_step=args.inner_step)
 
 
+def _export_ssp(args) -> int:
+    from blindgrasp.cosim.ssp import SspError
+    from blindgrasp.fmu import FmuExportError
+    from blindgrasp.ssp_export import export_ssp
+
+    try:
+        path = export_ssp(args.scenario, args.output, args.fmi, overrides=args.set, step=args.step,
+                          inner_step=args.inner_step)
+    except (FmuExportError, SspError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(f"wrote {path}")
+    return 0
+
+
 def _cosim(args) -> int:
     from blindgrasp.cosim_report import comparison_table, run
     from blindgrasp.report import EXIT_CODES, verdict
@@ -177,6 +192,20 @@ def main(argv=None) -> int:
     ep.add_argument("--inner-step", type=float, default=1e-4,
                     help="CS: longest inner step of the integrator [s] (default 1e-4; an FMU parameter)")
     ep.set_defaults(func=_export_plant)
+    es = sub.add_parser("export-ssp", help="export the grasp as an SSP archive (plant FMU + controller FMU)",
+                        description="Write the grasp as an SSP 1.0 archive: the plant as a Co-Simulation FMU, the "
+                                    "controller FMU, their connections, the scenario's parameter values (.ssv) and "
+                                    "the DefaultExperiment with the communication step (blindgrasp/ssp_export.py).")
+    es.add_argument("scenario")
+    es.add_argument("-o", "--output", required=True, help="path of the .ssp to write")
+    es.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version of both FMUs (default 2)")
+    es.add_argument("--step", type=float, default=None, metavar="H",
+                    help="communication step h [s] written to the SSP (default: cosimulation.step)")
+    es.add_argument("--inner-step", type=float, default=None,
+                    help="longest inner step of the plant FMU's integrator [s] (default 1e-4)")
+    es.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a scenario entry, e.g. --set simulation.stop_time=1")
+    es.set_defaults(func=_export_ssp)
     co = sub.add_parser("cosim", help="co-simulate the scenario's `cosimulation:` section (FMUs, IDAS plant)",
                         description="Co-simulate a scenario as its `cosimulation:` section says (default: the plant "
                                     "with IDAS and the controller as an FMU), judge it like `run` and write the same "
