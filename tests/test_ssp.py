@@ -187,6 +187,28 @@ def test_against_the_idas_plant_the_gap_is_the_plant_fmus_integration_error(gras
     assert 3.5 < coarse_gap / fine_gap < 4.5, (coarse_gap, fine_gap)
 
 
+def test_fmi3_export_validates_and_runs_the_fmi2_trajectory(grasp, tmp_path):
+    """--fmi 3: both FMUs FMI 3.0 (the plant's `time` is no connector). The states are the FMI 2
+    SSP's to 1e-12; the rolling forces tipK.lambda, which depend directly on the torques, are
+    recorded before the torques of t_k+1 arrive (FMI 3 forbids a get after a set without a doStep:
+    cosim/master.py), so only those columns differ."""
+    from blindgrasp.ssp_export import export_ssp
+
+    scenario, _, m2 = grasp
+    path = export_ssp(scenario, tmp_path / "grasp3.ssp", 3)
+    with zipfile.ZipFile(path) as z:
+        ssd = etree.fromstring(z.read("SystemStructure.ssd"))
+    assert schema().validate(ssd)
+    assert {c.name for c in read_ssd(str(path)).system.elements} == {"plant", "controller"}
+    m3 = read_ssp(path, tmp_path / "work")
+    assert m3["connections"] == m2["connections"]
+    r2, r3 = run_mapping(m2), run_mapping(m3)
+    assert r3.ok and set(r3.columns) == set(r2.columns)
+    for c in r2.columns:
+        if not c.endswith(".lambda"):
+            assert np.abs(np.asarray(r3[c]) - np.asarray(r2[c])).max() <= 1e-12, c
+
+
 # ----------------------------------------------------------------------- a hand-written SSP
 
 
