@@ -268,7 +268,9 @@ UNITS = """  <ssd:Units>
 """
 TAIL = """  <ssd:DefaultExperiment startTime="0" stopTime="2">
     <ssd:Annotations>
-      <ssc:Annotation type="org.blindgrasp.cosimulation"><bg:CoSimulation stepSize="0.001" order="m1 m2"/></ssc:Annotation>
+      <ssc:Annotation type="org.blindgrasp.cosimulation">
+        <bg:CoSimulation stepSize="0.001" order="m1 m2"/>
+      </ssc:Annotation>
     </ssd:Annotations>
   </ssd:DefaultExperiment>
 </ssd:SystemStructureDescription>
@@ -367,7 +369,8 @@ def test_names_the_fmu_lacks_are_ignored_with_a_warning(tiny, tmp_path):
                    '<ssd:Connector name="x1_out" kind="input"><ssc:Real/></ssd:Connector>'),
                   ('startConnector="x" endConnector="x1_out"', 'startConnector="F" endConnector="x1_out"')]},
      r"the system's input connector 'x1_out' feeds 'm1\.F', but nothing drives it"),
-    ({"replace": [('<ssv:Parameter name="kc"><ssv:Real value="1.0"/>', '<ssv:Parameter name="F"><ssv:Real value="1.0"/>'),
+    ({"replace": [('<ssv:Parameter name="kc"><ssv:Real value="1.0"/>',
+                   '<ssv:Parameter name="F"><ssv:Real value="1.0"/>'),
                   ('prefix="m2."', 'prefix="m1."')]},
      r"'m1\.F' has causality 'input': this master sets parameters only"),
     ({"replace": [('<ssd:Component name="m2" source', '<ssd:Component source')]},
@@ -403,3 +406,26 @@ def test_not_an_archive_and_bad_writes(tiny, tmp_path):
     with pytest.raises(SspError, match=r"connection end 'm3\.x'"):
         write_ssp(tmp_path / "w.ssp", {"m1": tiny["mass"]}, [("m3.x", "m1.F")])
     assert not (tmp_path / "w.ssp").exists()
+
+
+def test_omsimulator_step_annotation_and_a_parameter_set_inside_the_fmu(tiny, tmp_path):
+    """Without our annotation the step is OMSimulator's FixedStepMaster stepSize; a binding with
+    sourceBase="component" reads its .ssv from inside the FMU."""
+    inside = tmp_path / "mass.fmu"
+    inside.write_bytes(tiny["mass"].read_bytes())
+    with zipfile.ZipFile(inside, "a") as z:
+        z.writestr("resources/set.ssv", SSV.replace("2.0", "3.0").replace("PARAM", "m"))
+    oms = ('<ssd:Annotations><ssc:Annotation type="org.openmodelica"><oms:Annotations xmlns:oms="https://raw.'
+           'githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"><oms:SimulationInformation>'
+           '<oms:FixedStepMaster description="oms-ma" stepSize="0.002"/></oms:SimulationInformation>'
+           '</oms:Annotations></ssc:Annotation></ssd:Annotations>\n  </ssd:System>')
+    ssd = (SSD_HEAD + SYSTEM + TAIL).replace("  </ssd:System>", "    " + oms, 1)
+    ssd = ssd.replace('<ssd:ParameterBinding source="resources/m1.ssv"/>',
+                      '<ssd:ParameterBinding source="resources/set.ssv" sourceBase="component"/>')
+    ours = ssd.index('    <ssd:Annotations>\n      <ssc:Annotation type="org.blindgrasp')
+    ssd = ssd[:ours] + ssd[ssd.index("  </ssd:DefaultExperiment>"):]
+    path = _ssp(tmp_path / "oms.ssp", {**tiny, "mass": inside}, ssd=ssd)
+    m = read_ssp(path, tmp_path / "work")
+    assert m["step"] == 0.002 and "order" not in m
+    assert m["slaves"]["m1"]["parameters"] == {"k": 3.0, "m": 1.0}
+    assert run_mapping(m).ok
