@@ -58,6 +58,11 @@ examples:
 examples:
   blindgrasp export-plant scenarios/paper_2d.yaml -o plant.fmu --fmi 2 --kind cs
   blindgrasp export-plant scenarios/paper_2d.yaml -o plant_me.fmu --fmi 3 --kind me""",
+    "export-ssp": """See docs/ssp.md (the archive's members, the step annotation, reading an SSP).
+
+examples:
+  blindgrasp export-ssp scenarios/paper_2d.yaml -o grasp.ssp
+  blindgrasp export-ssp scenarios/paper_2d.yaml -o grasp3.ssp --fmi 3 --step 1e-3 --set simulation.stop_time=1""",
     "cosim": """examples:
   blindgrasp cosim scenarios/paper_2d.yaml -o out/cosim --step 2.5e-4 --fmi 2
   blindgrasp cosim scenarios/paper_2d.yaml -o out/cosim --algorithm jacobi --set simulation.stop_time=1""",
@@ -110,7 +115,7 @@ def check_output(args):
     out = getattr(args, "output", None)
     if out is None or out == "-":
         return
-    check_writable(out, is_file=args.command in ("export-controller", "export-plant", "schema"))
+    check_writable(out, is_file=args.command in ("export-controller", "export-plant", "export-ssp", "schema"))
 
 
 def check_writable(out, is_file: bool = False):

@@ -429,3 +429,13 @@ def test_omsimulator_step_annotation_and_a_parameter_set_inside_the_fmu(tiny, tm
     assert m["step"] == 0.002 and "order" not in m
     assert m["slaves"]["m1"]["parameters"] == {"k": 3.0, "m": 1.0}
     assert run_mapping(m).ok
+
+
+def test_export_ssp_refuses_a_directory_and_a_bad_step(tmp_path, scenario_dir):
+    for extra, fragment in (([], "is a directory; expected the path of the file to write"),
+                            (["--step", "0"], "--step 0.0: expected a communication step > 0 [s]")):
+        out = tmp_path if not extra else tmp_path / "g.ssp"
+        p = subprocess.run([sys.executable, "-m", "blindgrasp.cli", "export-ssp", str(scenario_dir / "paper_2d.yaml"),
+                            "-o", str(out), *extra], capture_output=True, text=True)
+        assert p.returncode == 2 and fragment in p.stderr and "Traceback" not in p.stderr, p.stderr
+    assert not (tmp_path / "g.ssp").exists()
