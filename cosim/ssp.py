@@ -409,6 +409,8 @@ def _assign(values, comps, comp: str, var: str, raw, where: str, ssd_units):
     if kind in ("String", "Binary"):
         raise SspError(f"{where}: a {kind} value; only Real, Integer, Boolean and Enumeration parameters are "
                        "supported")
+    if _SSP_TYPE.get(v.type) != kind:
+        raise SspError(f"{where}: an ssv:{kind} value for '{comp}.{var}' (FMI type {v.type})")
     if kind == "Real":
         if not _same_unit(unit, _unit_of(v, c["md"]), ssv_units, ssd_units, c["units"]):
             raise SspError(f"{where}: value in '{unit}', '{comp}.{var}' is in '{_unit_of(v, c['md'])}': unit "
@@ -680,8 +682,8 @@ def _parameter_set(path, cname, given, variables, md, fmu_units):
             raise SspError(f"{path}: component '{cname}': '{var}' is not a parameter of its FMU")
         t = _SSP_TYPE.get(v.type)
         if t not in ("Real", "Integer", "Boolean"):
-            raise SspError(f"{path}: component '{cname}': parameter '{var}' is a {v.type}; Real, Integer and "
-                           "Boolean parameters are written")
+            raise SspError(f"{path}: component '{cname}': parameter '{var}' has the FMI type {v.type}; Real, "
+                           "Integer and Boolean parameters are written")
         p = etree.SubElement(box, _q("ssv", "Parameter"), name=var)
         el = etree.SubElement(p, _q("ssv", t), value=_text(_typed(v, value)))
         unit = _unit_of(v, md) if t == "Real" else None

@@ -439,3 +439,66 @@ def test_export_ssp_refuses_a_directory_and_a_bad_step(tmp_path, scenario_dir):
                             "-o", str(out), *extra], capture_output=True, text=True)
         assert p.returncode == 2 and fragment in p.stderr and "Traceback" not in p.stderr, p.stderr
     assert not (tmp_path / "g.ssp").exists()
+
+
+TYPED = """<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="typed" guid="{8c4e810f-3df3-4a00-8276-176fa3c9f000}"
+    numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="typed"/>
+  <UnitDefinitions><Unit name="deg"><BaseUnit rad="1" factor="0.017453292519943295"/></Unit></UnitDefinitions>
+  <TypeDefinitions>
+    <SimpleType name="Mode"><Enumeration><Item name="off" value="1"/><Item name="fast" value="2"/></Enumeration>
+    </SimpleType>
+  </TypeDefinitions>
+  <ModelVariables>
+    <ScalarVariable name="n" valueReference="1" causality="parameter" variability="fixed"><Integer start="3"/>
+    </ScalarVariable>
+    <ScalarVariable name="on" valueReference="2" causality="parameter" variability="fixed"><Boolean start="false"/>
+    </ScalarVariable>
+    <ScalarVariable name="mode" valueReference="3" causality="parameter" variability="fixed">
+      <Enumeration declaredType="Mode" start="1"/></ScalarVariable>
+    <ScalarVariable name="angle" valueReference="4" causality="parameter" variability="fixed">
+      <Real unit="deg" start="10"/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure/>
+</fmiModelDescription>
+"""
+
+
+def test_integer_boolean_enumeration_and_unit_checked_parameters(tmp_path):
+    """Parameter sets keep Integer and Boolean values typed (write and read); an ssv:Enumeration is the
+    item's name; a Real in another unit than the variable's is refused (no conversion)."""
+    fmu = tmp_path / "typed.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.writestr("modelDescription.xml", TYPED)
+    path = write_ssp(tmp_path / "typed.ssp", {"t": fmu}, [], {"t": {"n": 7, "on": True, "angle": 12.5}})
+    with zipfile.ZipFile(path) as z:
+        ssv = z.read("resources/t.ssv").decode()
+    assert '<ssv:Integer value="7"/>' in ssv and '<ssv:Boolean value="true"/>' in ssv
+    assert '<ssv:Real value="12.5" unit="deg"/>' in ssv and 'name="deg"' in ssv
+    assert read_ssp(path, tmp_path / "w")["slaves"]["t"]["parameters"] == {"n": 7, "on": True, "angle": 12.5}
+    with pytest.raises(SspError, match=r"parameter 'mode' has the FMI type Enumeration; Real, Integer and Boolean"):
+        write_ssp(tmp_path / "bad.ssp", {"t": fmu}, [], {"t": {"mode": 2}})
+
+    def edited(old, new):
+        with zipfile.ZipFile(path) as z:
+            files = {n: z.read(n) for n in z.namelist()}
+        files["resources/t.ssv"] = files["resources/t.ssv"].replace(old.encode(), new.encode())
+        out = tmp_path / "edited.ssp"
+        with zipfile.ZipFile(out, "w") as z:
+            for n, data in files.items():
+                z.writestr(n, data)
+        return read_ssp(out, tmp_path / "w2")
+
+    with pytest.raises(SspError, match=r"ssv:Parameter 'n' .*: an ssv:Enumeration value for 't\.n' "
+                                       r"\(FMI type Integer\)"):
+        edited('<ssv:Integer value="7"/>', '<ssv:Enumeration value="fast"/>')
+    with pytest.raises(SspError, match=r"enumeration item 'slow' is not one of off, fast of 't\.mode'"):
+        edited('<ssv:Parameter name="n">\n      <ssv:Integer value="7"/>',
+               '<ssv:Parameter name="mode">\n      <ssv:Enumeration value="slow"/>')
+    m = edited('<ssv:Parameter name="n">\n      <ssv:Integer value="7"/>',
+               '<ssv:Parameter name="mode">\n      <ssv:Enumeration value="fast"/>')
+    assert m["slaves"]["t"]["parameters"]["mode"] == 2
+    with pytest.raises(SspError, match=r"ssv:Parameter 'angle' .*: value in 'rad', 't\.angle' is in 'deg': unit "
+                                       r"conversions are not done"):
+        edited('unit="deg"/>', 'unit="rad"/>')
