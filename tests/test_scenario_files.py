@@ -547,7 +547,7 @@ def test_readme_usage_lines_parse_and_name_the_venv(monkeypatch):
     commands = [l for l in lines if l.startswith("blindgrasp ")]
     assert {c.split()[1] for c in commands} >= {"run", "validate", "show", "components", "schema"}
     calls = []                                   # each line parses and reaches its command
-    for name in ("_run", "_export", "_export_plant", "_cosim"):
+    for name in ("_run", "_export", "_export_plant", "_export_ssp", "_cosim"):
         monkeypatch.setattr(cli, name, lambda args: calls.append(args.command) or 0)
     for name in ("_validate", "_show", "_components", "_schema", "check_output"):
         monkeypatch.setattr(discover, name, lambda args: calls.append(args.command) or 0)
