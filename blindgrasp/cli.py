@@ -95,7 +95,27 @@ def _export_plant(args) -> int:
     return _write_fmu(export_plant, args, kind=args.kind, inner_step=args.inner_step)
 
 
+def _cosim_system(args) -> int:
+    """`cosim` of a system file (only `cosimulation:`, FMUs): blindgrasp/system_report.py."""
+    from blindgrasp.discover import UsageError
+    from blindgrasp.system_report import EXIT_CODES, run, verdict
+
+    grasp_only = [flag for flag, given in (("--fmi", args.fmi is not None), ("--coupling jacobian", args.coupling
+                  == "jacobian"), ("--strict", args.strict), ("--compare", args.compare), ("--plant mujoco",
+                  args.plant != "idas"), ("--columns", args.columns), ("--format", args.format)) if given]
+    if grasp_only:
+        raise UsageError(f"{args.scenario}: {grasp_only[0]} applies to a grasp scenario (components:) only; this "
+                         "is a system file of FMUs (only cosimulation:)")
+    summary, written = run(args.scenario, args.set, args.output, step=args.step, algorithm=args.algorithm,
+                           plots=args.plots, progress=not args.quiet)
+    _say(verdict(summary, written))
+    return EXIT_CODES[summary["status"]]
+
+
 def _cosim(args) -> int:
+    from blindgrasp.system_file import is_system_file
+    if is_system_file(args.scenario):
+        return _cosim_system(args)
     from blindgrasp.cosim_report import comparison_table, run
     from blindgrasp.report import EXIT_CODES, verdict
 
@@ -180,7 +200,11 @@ def main(argv=None) -> int:
     co = sub.add_parser("cosim", help="co-simulate the scenario's `cosimulation:` section (FMUs, IDAS plant)",
                         description="Co-simulate a scenario as its `cosimulation:` section says (default: the plant "
                                     "with IDAS and the controller as an FMU), judge it like `run` and write the same "
-                                    "DIR/results.csv, results.units.json, summary.json and scenario.yaml.",
+                                    "DIR/results.csv, results.units.json, summary.json and scenario.yaml. A system "
+                                    "file (only a `cosimulation:` section: any FMUs) runs unjudged: DIR/results.csv "
+                                    "of the recorded outputs, results.units.json, summary.json (status, time "
+                                    "reached, steps, per-slave doStep calls and time), system.yaml, with --plots "
+                                    "recorded.png; exit status 0 completed or terminated, 4 failed.",
                         epilog=RUN_EPILOG)
     co.add_argument("scenario")
     co.add_argument("-o", "--output", required=True, metavar="DIR", help="output directory")

@@ -139,7 +139,7 @@ def setup(scenario: Scenario, step=None, algorithm=None, coupling=None, fmi=None
                     path = Path(scenario.source).parent / path
                 if not path.is_file():
                     raise ScenarioError(f"{scenario.where('cosimulation', 'slaves', name, 'fmu')}: no FMU at {path}")
-                slaves.append(fmu_slave(path, name, spec.interface, parameters=spec.parameters))
+                slaves.append(fmu_slave(path, name, spec.interface, parameters=spec.parameters, start=spec.start))
         except CosimError as err:
             raise ScenarioError(f"{scenario.where('cosimulation', 'slaves', name)}: {err}") from None
     if sec.connections is not None:

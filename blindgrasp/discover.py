@@ -60,6 +60,7 @@ examples:
   blindgrasp export-plant scenarios/paper_2d.yaml -o plant_me.fmu --fmi 3 --kind me""",
     "cosim": """examples:
   blindgrasp cosim scenarios/paper_2d.yaml -o out/cosim --step 2.5e-4 --fmi 2
+  blindgrasp cosim my_system.yaml -o out/system --plots    # a system file: only cosimulation:, any FMUs
   blindgrasp cosim scenarios/paper_2d.yaml -o out/cosim --algorithm jacobi --set simulation.stop_time=1""",
 }
 

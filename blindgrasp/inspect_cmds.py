@@ -67,6 +67,10 @@ def check(path, overrides=(), initial: bool = True) -> Checked:
 
 
 def validate(args) -> int:
+    from .system_file import is_system_file
+    if is_system_file(args.scenario):
+        from .system_report import validate as validate_system
+        return validate_system(args.scenario, args.set)
     from .sweep import is_sweep_file
     if is_sweep_file(args.scenario):
         if args.set:
@@ -80,6 +84,10 @@ def validate(args) -> int:
 
 # -- show --------------------------------------------------------------------------------------
 def show(args) -> int:
+    from .system_file import is_system_file
+    if is_system_file(args.scenario):
+        from .system_report import show as show_system
+        return show_system(args.scenario, args.set)
     checked = check(args.scenario, args.set, initial=False)
     print("\n".join(describe(checked)))
     if checked.init_error:

@@ -313,3 +313,28 @@ def plot(result: Result, path, title: str = "", kind: str = "fig4", summary: dic
     panels) or "joints" (joint angles, torques, contact forces f_i and lambda_i). summary: the
     judged outcome for the title (default: result.summary())."""
     return FIGURES[kind](result, path, title or result.info.get("title", ""), summary)
+
+
+def recorded_figure(result: Result, units: dict, title: str = ""):
+    """The recorded outputs of a system of FMUs (no grasp, no judged outcome): one panel per unit
+    (the outputs sharing a unit on one y scale, the unit on the axis), outputs without a unit one
+    panel per slave; one line per output, labelled by its name. The title says how the run ended."""
+    groups: dict[str, list[str]] = {}
+    for col in (c for c in result.columns if c != "time"):
+        unit = units.get(col)
+        groups.setdefault(f"[{unit_text(unit)}]" if unit else f"{col.partition('.')[0]} (no unit)", []).append(col)
+    fig = figure((9, 2.2 * max(len(groups), 1) + 1.2))
+    axes = fig.subplots(max(len(groups), 1), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, (label, cols) in zip(axes, groups.items()):
+        for col in cols:
+            ax.plot(result.time, result.columns[col], lw=1.2, label=col,
+                    drawstyle="steps-post" if np.all(np.mod(result.columns[col], 1) == 0) else "default")
+        ax.set_ylabel(label, fontsize=9)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, loc="best", ncol=min(len(cols), 3))
+    axes[-1].set_xlabel("time $t$ [s]", fontsize=9)
+    fig.suptitle(title, fontsize=10)
+    if result.status != "ok":
+        fig.text(0.01, 0.005, result.message[:160], ha="left", va="bottom", color="red", fontsize=8)
+    fig.tight_layout(rect=(0, 0.03, 1, 0.97))
+    return fig

@@ -192,8 +192,13 @@ def verdict(summary: dict, written) -> str:
     tm = s["timing"]
     lines.append(f"  time      setup {tm['setup']:.2f} s, compile {tm['compile']:.2f} s, "
                  f"integrate {tm['integrate']:.2f} s, write {tm['write'] or 0:.2f} s; {_steps(s)}")
+    return "\n".join(lines + written_lines(s, written))
+
+
+def written_lines(summary: dict, written) -> list[str]:
+    """The console's last lines: the files written and, if the figures failed, why."""
     out = Path(written[0]).parent if written else Path(".")
-    lines.append(f"  wrote     {out}/: {', '.join(Path(p).name for p in written)}")
-    if s.get("figures_error"):
-        lines.append(f"  figures   not written: {s['figures_error']}")
-    return "\n".join(lines)
+    lines = [f"  wrote     {out}/: {', '.join(Path(p).name for p in written)}"]
+    if summary.get("figures_error"):
+        lines.append(f"  figures   not written: {summary['figures_error']}")
+    return lines

@@ -143,6 +143,9 @@ class CosimSlaveModel(_Strict):
     interface: Literal["cs", "me"] | None = Field(None, description="an FMU's interface (default: CS if it has one)")
     parameters: dict[str, float | list[float]] = Field(default_factory=dict, description="an FMU's parameter "
                                                        "start values")
+    start: dict[str, float | list[float]] = Field(default_factory=dict, description="an FMU's start values of "
+                                                  "inputs, states or parameters (any variable settable before "
+                                                  "initialisation)")
 
     @field_validator("fmu")
     @classmethod
@@ -152,7 +155,7 @@ class CosimSlaveModel(_Strict):
         return v
 
 
-_SLAVE_KEYS = ["from", "fmu", "fmi", "interface", "parameters"]
+_SLAVE_KEYS = ["from", "fmu", "fmi", "interface", "parameters", "start"]
 
 
 def _slave_specs(slaves):
@@ -182,7 +185,8 @@ def _slave_specs(slaves):
             raise ValueError(f"slave '{name}': got {both} 'fmu'; give exactly "
                              "one ({from: components}, {from: controller} or {fmu: path})")
         misplaced = [k for k, ok in (("fmi", m.source == "controller"), ("interface", m.fmu is not None),
-                                     ("parameters", m.fmu is not None)) if k in spec and not ok]
+                                     ("parameters", m.fmu is not None), ("start", m.fmu is not None))
+                     if k in spec and not ok]
         if misplaced:
             raise ValueError(f"slave '{name}': got '{misplaced[0]}', which applies to "
                              + ("{from: controller}" if misplaced[0] == "fmi" else "an {fmu: path} slave") + " only")

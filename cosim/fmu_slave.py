@@ -1,7 +1,10 @@
 """An FMI 2.0 / 3.0 Co-Simulation FMU as a slave, through fmpy (FMU2Slave / FMU3Slave).
 
-The FMI version is read from the FMU's modelDescription. Parameter start values may be overridden;
-they are set after instantiation, before initialisation. Inputs set between `setup` and
+The FMI version is read from the FMU's modelDescription. Parameter start values may be overridden,
+and so may the start value of any variable that can be set before initialisation (`start`: inputs,
+parameters, states and other variables with initial = "exact" or "approx" that are not constants,
+FMI 2.0 2.2.7 / FMI 3.0 2.4.7.5 "initial"); both are set after instantiation, before
+initialisation. Inputs set between `setup` and
 `exit_initialization` are set in Initialization Mode, so values the FMU captures at
 exitInitializationMode (the controller's q_i(0)) are the initial inputs the master passed.
 Messages the FMU logs are kept and quoted when a call fails.
@@ -99,12 +102,15 @@ class FmuSlave(Slave):
     workdir     where to extract the FMU (default: a temporary directory removed by terminate)
     logging     switch the FMU's debug logging on (its messages go to `messages`)
     early_return_allowed  FMI 3: instantiate with earlyReturnAllowed (an early return is reported)
+    start       name -> start value of any variable settable before initialisation (inputs,
+                parameters, states: initial exact or approx, not constant), set after the parameters
     """
 
     interface = "CoSimulation"
 
     def __init__(self, path: str | Path, name: str | None = None, parameters: Mapping[str, object] | None = None,
-                 workdir: str | Path | None = None, logging: bool = False, early_return_allowed: bool = False):
+                 workdir: str | Path | None = None, logging: bool = False, early_return_allowed: bool = False,
+                 start: Mapping[str, object] | None = None):
         self.path = Path(path)
         if not self.path.is_file():
             raise CosimError(f"FMU {self.path}: no such file")
@@ -127,6 +133,7 @@ class FmuSlave(Slave):
         self.messages: list[str] = []
         self._scan_variables(md)
         self.parameters = self._parameter_values(parameters or {})
+        self.start = self._start_values(start or {})
         self._workdir = Path(workdir) if workdir is not None else None
         self._unzipdir: Path | None = None
         self._owns_unzipdir = False
@@ -192,21 +199,66 @@ class FmuSlave(Slave):
         """The elements of the array variable `name` (name[1], ...), or [name] for a scalar."""
         return list(self.arrays.get(name, [name]))
 
-    def _parameter_values(self, given: Mapping[str, object]) -> dict[str, float]:
-        out = {}
+    def _elementwise(self, given: Mapping[str, object], what: str, plural: str):
+        """(element name, value) of name -> value (a whole array as a list of its elements); String,
+        Binary and Clock variables and a wrong number of values refused, naming `what` and the name."""
         for n, v in given.items():
             if n in self.unsupported:
-                raise CosimError(f"FMU {self.path}: parameter '{n}' is a {self.unsupported[n]} variable; "
-                                 "only numeric and Boolean parameters can be set")
+                raise CosimError(f"FMU {self.path}: {what} '{n}' is a {self.unsupported[n]} variable; "
+                                 f"only numeric and Boolean {plural} can be set")
             names = self.arrays.get(n, [n])
             vals = list(v) if isinstance(v, (list, tuple, np.ndarray)) else [v]
             if len(names) != len(vals):
-                raise CosimError(f"FMU {self.path}: parameter '{n}' has {len(names)} elements, given {len(vals)}")
-            for e, x in zip(names, vals):
-                if e not in self.parameter_names:
-                    raise CosimError(f"FMU {self.path}: unknown parameter '{e}'; parameters are: "
-                                     f"{', '.join(self.parameter_names) or 'none'}")
-                out[e] = float(x)
+                raise CosimError(f"FMU {self.path}: {what} '{n}' has {len(names)} elements, given {len(vals)}")
+            yield from zip(names, vals)
+
+    def _parameter_values(self, given: Mapping[str, object]) -> dict[str, float]:
+        out = {}
+        for e, x in self._elementwise(given, "parameter", "parameters"):
+            if e not in self.parameter_names:
+                raise CosimError(f"FMU {self.path}: unknown parameter '{e}'; parameters are: "
+                                 f"{', '.join(self.parameter_names) or 'none'}")
+            out[e] = float(x)
+        return out
+
+    def model_variable(self, name: str):
+        """The modelDescription's variable (fmpy ModelVariable) an element name (x, y[2]) belongs to."""
+        e = self._elements.get(name)
+        if e is None:
+            raise CosimError(f"FMU {self.path}: no variable '{name}'")
+        return next(v for v in self.model_description.modelVariables if v.name == e.variable)
+
+    def unit(self, name: str) -> str | None:
+        """The unit of a variable (its own, else its declared type's), None if it has none."""
+        v = self.model_variable(name)
+        return v.unit or (getattr(v.declaredType, "unit", None) if v.declaredType is not None else None)
+
+    def settable(self) -> list[str]:
+        """The scalar variables whose value may be set before initialisation (the `start` names):
+        not constant, initial "exact" or "approx" (fmpy fills in the standards' defaults: inputs and
+        parameters are exact, calculated parameters and outputs calculated unless declared)."""
+        ok = {v.name for v in self.model_description.modelVariables
+              if v.variability != "constant" and v.initial in ("exact", "approx")}
+        return [n for n, e in self._elements.items() if e.variable in ok]
+
+    def _start_values(self, given: Mapping[str, object]) -> dict[str, float]:
+        """name (an element, or a whole array as a list) -> start value, each checked settable."""
+        out = {}
+        if not given:
+            return out
+        settable = self.settable()
+        variables = {v.name: v for v in self.model_description.modelVariables}
+        for e, x in self._elementwise(given, "start value of", "start values"):
+            if e not in self._elements:
+                raise CosimError(f"FMU {self.path}: start value of '{e}': the FMU has no such variable; settable "
+                                 f"before initialisation are: {', '.join(settable) or 'none'}")
+            if e not in settable:
+                mv = variables[self._elements[e].variable]
+                raise CosimError(f"FMU {self.path}: start value of '{e}': it cannot be set before initialisation "
+                                 f"(causality {mv.causality}, variability {mv.variability}, initial {mv.initial}); "
+                                 "settable are the variables that are not constant and have initial exact or "
+                                 f"approx: {', '.join(settable) or 'none'}")
+            out[e] = float(x)
         return out
 
     def _check_known(self, names, what):
@@ -245,6 +297,8 @@ class FmuSlave(Slave):
         self._call("instantiate", self._instantiate, kw)
         if self.parameters:
             self._set_values(self.parameters, "set parameters")
+        if self.start:
+            self._set_values(self.start, "set start values")
         ex = md.defaultExperiment
         self.tolerance = tol = _number(ex.tolerance) if ex is not None else None
         self._set_since_step = False

@@ -45,6 +45,9 @@ Algebraic loops: a cycle of connections through outputs that depend directly on 
 stepping order that gives every slave consistent inputs; it is refused before the run, named as
 the chain of slave variables (`Master.algebraic_loop()`).
 
+Per slave, Result.stats says the wall time spent in its do_step calls ("slave_time" [s]) and how
+many it made ("slave_steps", a failed call included).
+
 Results: the recorded outputs at every communication point, in a blindgrasp.solver.result.Result with
 `time` first. A column is named like the output (finger1.q[1], object.theta, ...: the monolithic
 names) unless two recorded slaves have an output of that name; then both are "slave.output".
@@ -306,6 +309,7 @@ class Master:
         self._cache: dict[str, dict[str, float]] = {}
         self._fresh: dict[str, tuple] = {}     # slave -> (names, values) read since its last set or step
         self.slave_time = {s: 0.0 for s in self.slaves}
+        self.slave_steps = {s: 0 for s in self.slaves}
         wall0 = _time.perf_counter()
         status, message, done, failure = "ok", "", 0, {}
         reporter = self._reporter(t_end, n)
@@ -372,6 +376,7 @@ class Master:
             raise self._located(err, s, t) from None
         finally:
             self.slave_time[s] += _time.perf_counter() - w
+            self.slave_steps[s] += 1
         self._read_after_step(s)
 
     def _read_after_step(self, s: str):
@@ -428,7 +433,8 @@ class Master:
         for j, c in enumerate(self.columns):
             cols[c] = self._data[:n, j].copy()
         stats = {"wall_time": _time.perf_counter() - wall0, "algorithm": self.algorithm, "h": self.h,
-                 "steps": max(n - 1, 0), "slave_time": dict(self.slave_time)}
+                 "steps": max(n - 1, 0), "slave_time": dict(self.slave_time),
+                 "slave_steps": dict(self.slave_steps)}
         if failure:
             stats["failure"] = dict(failure)
         result = Result(cols["time"], cols, status, message, stats)

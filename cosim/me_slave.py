@@ -42,7 +42,7 @@ class _HeldInputs:
 class MeSlave(FmuSlave):
     """A Model Exchange FMU stepped by CVode between communication points, with its events.
 
-    path, name, parameters, workdir, logging  as for FmuSlave
+    path, name, parameters, workdir, logging, start  as for FmuSlave
     rtol       relative tolerance when the FMU's DefaultExperiment gives none
     max_step   CVode's largest internal step [s] (default: unlimited)
     """
@@ -51,8 +51,9 @@ class MeSlave(FmuSlave):
 
     def __init__(self, path: str | Path, name: str | None = None, parameters: Mapping[str, object] | None = None,
                  workdir: str | Path | None = None, logging: bool = False, rtol: float = 1e-6,
-                 max_step: float | None = None, max_events_per_step: int = 1000):
-        super().__init__(path, name, parameters, workdir, logging)
+                 max_step: float | None = None, max_events_per_step: int = 1000,
+                 start: Mapping[str, object] | None = None):
+        super().__init__(path, name, parameters, workdir, logging, start=start)
         md = self.model_description
         self.nx = int(md.numberOfContinuousStates)
         self.nz = int(md.numberOfEventIndicators)

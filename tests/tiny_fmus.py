@@ -30,6 +30,7 @@ class Var:
     derivative_of: str | None = None
     depends: list[str] | None = None     # outputs: the inputs/states they depend on (None: not given)
     size: int | None = None    # FMI 3 arrays: a Dimension of this size
+    unit: str | None = None    # Float64 variables: the unit attribute
 
 
 @dataclass
@@ -48,13 +49,13 @@ def _f(name, causality, vr, start=None, **kw):
 
 MODELS = {
     "mass": Model("mass.h", [
-        _f("x", "output", 0, 1.0, depends=[]), _f("v", "output", 1, 0.0, depends=[]),
-        _f("F", "input", 2, 0.0), _f("der(x)", "local", 3, derivative_of="x"),
-        _f("der(v)", "local", 4, derivative_of="v"), _f("m", "parameter", 5, 1.0),
-        _f("k", "parameter", 6, 1.0)], ("cs", "me"), states=["x", "v"]),
+        _f("x", "output", 0, 1.0, depends=[], unit="m"), _f("v", "output", 1, 0.0, depends=[], unit="m/s"),
+        _f("F", "input", 2, 0.0, unit="N"), _f("der(x)", "local", 3, derivative_of="x"),
+        _f("der(v)", "local", 4, derivative_of="v"), _f("m", "parameter", 5, 1.0, unit="kg"),
+        _f("k", "parameter", 6, 1.0, unit="N/m")], ("cs", "me"), states=["x", "v"]),
     "coupler": Model("coupler.h", [
-        _f("x2", "output", 0, 0.0, depends=[]), _f("v2", "local", 1, 0.0), _f("x1", "input", 2, 0.0),
-        _f("F", "output", 3, depends=["x1", "x2"]), _f("der(x2)", "local", 4, derivative_of="x2"),
+        _f("x2", "output", 0, 0.0, depends=[], unit="m"), _f("v2", "local", 1, 0.0), _f("x1", "input", 2, 0.0, unit="m"),
+        _f("F", "output", 3, depends=["x1", "x2"], unit="N"), _f("der(x2)", "local", 4, derivative_of="x2"),
         _f("der(v2)", "local", 5, derivative_of="v2"), _f("m", "parameter", 6, 1.0),
         _f("k", "parameter", 7, 1.0), _f("kc", "parameter", 8, 0.5)], ("cs", "me"), states=["x2", "v2"]),
     "counter": Model("counter.h", [
@@ -115,6 +116,9 @@ def model_description(name: str, model: Model, fmi: int, guid: str) -> str:
         heads.append(f'<ModelExchange modelIdentifier="{name}"/>')
     if "cs" in model.kinds:
         heads.append(f'<CoSimulation modelIdentifier="{name}" canHandleVariableCommunicationStepSize="true"/>')
+    units = sorted({v.unit for v in model.variables if v.unit})
+    if units:               # after the interface elements, before DefaultExperiment (FMI 2.0 2.2.1, 3.0 2.4.1)
+        heads = heads + ["<UnitDefinitions>" + "".join(f'<Unit name="{u}"/>' for u in units) + "</UnitDefinitions>"]
     lines = []
     if fmi == 2:
         vars2 = [v for v in model.variables if v.type != "Clock"]
@@ -135,6 +139,8 @@ def model_description(name: str, model: Model, fmi: int, guid: str) -> str:
                 inner += f' start="{_value(v.start)}"'
             if v.derivative_of:
                 inner += f' derivative="{index[v.derivative_of]}"'
+            if v.unit:
+                inner += f' unit="{v.unit}"'
             lines.append(f"<ScalarVariable {attrs}><{_fmi2_type(v.type)}{inner}/></ScalarVariable>")
         lines.append("</ModelVariables><ModelStructure>")
 
@@ -177,6 +183,8 @@ def model_description(name: str, model: Model, fmi: int, guid: str) -> str:
                 attrs += f' start="{_value(v.start)}"'
             if v.derivative_of:
                 attrs += f' derivative="{vr3[v.derivative_of]}"'
+            if v.unit:
+                attrs += f' unit="{v.unit}"'
             dim = f'<Dimension start="{v.size}"/>' if v.size else ""
             lines.append(f"<{v.type} {attrs}>{dim}</{v.type}>")
         lines.append("</ModelVariables><ModelStructure>")
