@@ -17,6 +17,7 @@ samples up to the failure.
 from __future__ import annotations
 
 import json
+import sys
 import time as _time
 from pathlib import Path
 
@@ -183,14 +184,12 @@ def loop_text(loop: list[str]) -> str:
 
 
 def validate(path, overrides=()) -> int:
-    sf, slaves, loop = check(path, overrides)
-    if loop:
-        print(f"error: {sf.where('connections')}: algebraic loop {loop_text(loop)}: the outputs on it depend "
-              "directly on the inputs (the FMUs' model structure); the master solves no algebraic loops")
-        return 2
-    s = sf.system
-    print(f"OK {sf.source} ({sf.name}): {len(slaves)} FMU slaves, {len(s.connections)} connections, "
-          f"{sum(len(sl.outputs) for sl in slaves.values())} outputs; no algebraic loop")
+    """Every check `cosim` makes before running (the master built: connections, records, order,
+    step, loops); one line OK, else the ScenarioError."""
+    sf = load(path, overrides)
+    system, slaves, master = prepare(sf)
+    print(f"OK {sf.source} ({sf.name}): {len(slaves)} FMU slaves, {len(master.connections)} connections, "
+          f"{len(master.columns)} recorded outputs; h = {master.h:g} s from t = {master.t0:g} s; no algebraic loop")
     return 0
 
 
@@ -198,7 +197,8 @@ def show(path, overrides=()) -> int:
     sf, slaves, loop = check(path, overrides)
     print("\n".join(describe(sf, slaves, loop)))
     if loop:
-        print(f"error: {sf.where('connections')}: algebraic loop {loop_text(loop)}; the master refuses to run it")
+        print(f"error: {sf.where('connections')}: algebraic loop {loop_text(loop)}; the master refuses to run it",
+              file=sys.stderr)
         return 2
     return 0
 
