@@ -177,7 +177,7 @@ def _slave_specs(slaves):
             m = CosimSlaveModel.model_validate(spec)
         except ValidationError as err:
             e = err.errors()[0]
-            key = ".".join(str(p) for p in e["loc"]) or "?"
+            key = ".".join(str(p) for p in e["loc"] if not str(p).startswith(("float", "list["))) or "?"
             msg = e["msg"].removeprefix("Value error, ").replace("Input should be", "expected")
             raise ValueError(f"slave '{name}': {key}: {msg}, got {e['input']!r}") from None
         if (m.source is None) == (m.fmu is None):

@@ -135,20 +135,19 @@ class SystemFile:
 
 
 def is_system_file(path) -> bool:
-    """A YAML mapping with `cosimulation:` and no `components:` at the top: a system file."""
+    """A YAML mapping with `cosimulation:` and neither `components:` nor `extends:` at the top (a
+    scenario that extends another takes its components from there): a system file."""
     try:
         data, _ = yamlfile.read(Path(path))
     except ScenarioError:
         return False
-    return isinstance(data, dict) and "cosimulation" in data and "components" not in data
+    return isinstance(data, dict) and "cosimulation" in data and not {"components", "extends"} & set(data)
 
 
 def load(path, overrides=()) -> SystemFile:
     """Read a system file (FMU paths relative to it), apply `--set key.path=value` overrides."""
     path = Path(path)
-    data, origins, files = resolve(path)
-    if len(files) > 1:
-        raise ScenarioError(f"{path}: extends: a system file extends nothing (write the whole system)")
+    data, origins, _ = resolve(path)
     for item in overrides:
         apply_override(data, origins, item, SystemFileModel)
     sf = from_document(data, path.parent, str(path), origins)
@@ -174,7 +173,9 @@ def from_document(data: dict, base_dir, source: str, origins: Origins | None = N
             try:
                 _fmu_slaves({name: spec})
             except ValueError as err:
-                raise ScenarioError(f"{origins.where(('cosimulation', 'slaves', name))}: {err}") from None
+                m = re.match(rf"slave '{re.escape(str(name))}': ([^:' ]+):", str(err))     # the key it is about
+                key = tuple(m.group(1).split(".")) if m else ()
+                raise ScenarioError(f"{origins.where(('cosimulation', 'slaves', name, *key))}: {err}") from None
     try:
         model = SystemFileModel.model_validate(data)
     except ValidationError as err:

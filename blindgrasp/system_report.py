@@ -3,7 +3,7 @@
 
 An output directory holds
   results.csv         "time" first, then one column per recorded output named "slave.variable", the
-                      header quoted, the values in %.17g (they read back bit for bit): the FMI
+                      header quoted, each value the shortest text that reads back bit for bit: the FMI
                       cross-check CSV layout
   results.units.json  the unit of every column, from the FMUs' modelDescription (null: none given)
   summary.json        status (completed | failed | terminated), message, the time reached, the
@@ -105,7 +105,7 @@ def run(path, overrides, out, step=None, algorithm=None, plots=False, progress=F
     written = []
     names = ["time", *master.columns]
     with atomic_path(out / "results.csv") as tmp:
-        write_csv(result, tmp, [], names, number="%.17g")
+        write_csv(result, tmp, [], names, number="%r")
     written.append(out / "results.csv")
     sidecar = {"file": "results.csv", "units": {"time": "s", **unit},
                "note": "units as the FMUs' modelDescription gives them (null: none given)"}

@@ -92,7 +92,7 @@ def table_data(result, names) -> np.ndarray:
 def write_csv(result, path: str | Path, state_names: list[str], names: list[str] | None = None,
               number: str = "%.15g"):
     """Write the columns `names` (default: every column, column_order): a quoted header line, then
-    one line of values per sample (`number`: %.15g, or %.17g to read back every bit), and, for a
+    one line of values per sample (`number`: %.15g; %r, the shortest text that reads back every bit), and, for a
     run with modes, two per switch (just before and after it, solver/events.py) in time order."""
     names = column_order(result, state_names) if names is None else names
     data = table_data(result, names)

@@ -85,7 +85,7 @@ def run_cli(*argv):
 # -- running -----------------------------------------------------------------------------------
 def test_system_file_runs_from_the_cli_as_the_python_api(tmp_path, fmus, capsys):
     """results.csv of `blindgrasp cosim SYSTEM.yaml` is the Python API's run of the same system to
-    the last bit (%.17g), in the FMI cross-check layout: "time" first, quoted names."""
+    the last bit (each value as the shortest text that reads back), in the FMI cross-check layout: "time" first, quoted names."""
     path = system_dir(tmp_path, fmus)
     assert run_cli("cosim", path, "-o", tmp_path / "out", "-q") == 0
     assert "COMPLETED" in capsys.readouterr().out
@@ -362,3 +362,34 @@ def test_the_readme_example(tmp_path, fmus, capsys, monkeypatch):
     assert capsys.readouterr().out.splitlines()[-1] == printed
     cols = read_csv(tmp_path / "out" / "osc" / "results.csv")
     assert list(cols) == ["time", "m1.x", "m2.x2", "m2.F"] and repr(float(cols["m1.x"][-1])) in printed
+    row = re.search(r"the row of t = 1 ms:\s+`([^`]*)\.\.\.`", section).group(1)
+    assert (tmp_path / "out" / "osc" / "results.csv").read_text().splitlines()[2].startswith(row)
+    units = json.loads((tmp_path / "out" / "osc" / "results.units.json").read_text())["units"]
+    assert [units[c] for c in ("m1.x", "m2.x2", "m2.F")] == ["m", "m", "N"] and "(m, m, N here)" in section
+
+
+def test_what_counts_as_a_system_file(tmp_path):
+    """Only cosimulation: (no components:, no extends:, which brings a grasp's components)."""
+    from blindgrasp.system_file import is_system_file
+
+    cases = {"system": ("cosimulation: {slaves: {a: {fmu: a.fmu}}}\n", True),
+             "child": ("extends: paper_2d.yaml\ncosimulation: {step: 1e-3}\n", False),
+             "grasp": ("name: g\ncomponents: {}\nconnections: []\ncosimulation: {step: 1e-3}\n", False),
+             "plain": ("name: nothing\n", False)}
+    for name, (text, expected) in cases.items():
+        (tmp_path / f"{name}.yaml").write_text(text)
+        assert is_system_file(tmp_path / f"{name}.yaml") is expected, name
+
+
+def test_a_slave_that_asks_to_terminate_ends_the_run_as_terminated():
+    """FMI 3 terminateSimulation (today a failure naming that status, cosim/fmu_slave.py; or the
+    master's own `terminated`) is the status `terminated`, exit status 0; any other failure `failed`."""
+    from blindgrasp.solver.result import Result
+    from blindgrasp.system_report import EXIT_CODES, status_of
+
+    t = np.array([0.0, 1.0])
+    asked = Result(t, {"time": t}, "failed", "", {"failure": {"fmi_status": "fmi3OK (terminateSimulation)"}})
+    rejected = Result(t, {"time": t}, "failed", "", {"failure": {"fmi_status": "fmi2Discard"}})
+    assert [status_of(r) for r in (Result(t, {"time": t}), asked, Result(t, {"time": t}, "terminated"), rejected)] \
+        == ["completed", "terminated", "terminated", "failed"]
+    assert (EXIT_CODES["terminated"], EXIT_CODES["failed"]) == (0, 4)
