@@ -4,9 +4,9 @@ The FMI version is read from the FMU's modelDescription. Parameter start values 
 and so may the start value of any variable that can be set before initialisation (`start`: inputs,
 parameters, states and other variables with initial = "exact" or "approx" that are not constants,
 FMI 2.0 2.2.7 / FMI 3.0 2.4.7.5 "initial"); both are set after instantiation, before
-initialisation. Inputs set between `setup` and
-`exit_initialization` are set in Initialization Mode, so values the FMU captures at
-exitInitializationMode (the controller's q_i(0)) are the initial inputs the master passed.
+initialisation. Inputs set between `setup` and `exit_initialization` are set in Initialization
+Mode, so values the FMU captures at exitInitializationMode (the controller's q_i(0)) are the
+initial inputs the master passed.
 Messages the FMU logs are kept and quoted when a call fails.
 
 Variables. The master exchanges numbers: FMI 2 Real, Integer, Enumeration and Boolean; FMI 3

@@ -358,10 +358,12 @@ def test_the_readme_example(tmp_path, fmus, capsys, monkeypatch):
     assert run_cli("validate", "oscillator.yaml") == 0
     assert capsys.readouterr().out.strip() in section
     assert run_cli("cosim", path, "-o", tmp_path / "out" / "osc", "-q") == 0
-    exec(compile(python_block, "README.md", "exec"), {})
+    ns = {}
+    exec(compile(python_block, "README.md", "exec"), ns)
     assert capsys.readouterr().out.splitlines()[-1] == printed
     cols = read_csv(tmp_path / "out" / "osc" / "results.csv")
-    assert list(cols) == ["time", "m1.x", "m2.x2", "m2.F"] and repr(float(cols["m1.x"][-1])) in printed
+    assert list(cols) == ["time", "m1.x", "m2.x2", "m2.F"] == list(ns["r"].columns)
+    assert all(np.array_equal(cols[n], ns["r"][n]) for n in cols)
     row = re.search(r"the row of t = 1 ms:\s+`([^`]*)\.\.\.`", section).group(1)
     assert (tmp_path / "out" / "osc" / "results.csv").read_text().splitlines()[2].startswith(row)
     units = json.loads((tmp_path / "out" / "osc" / "results.units.json").read_text())["units"]
