@@ -65,6 +65,7 @@ examples:
   blindgrasp export-ssp scenarios/paper_2d.yaml -o grasp3.ssp --fmi 3 --step 1e-3 --set simulation.stop_time=1""",
     "cosim": """examples:
   blindgrasp cosim scenarios/paper_2d.yaml -o out/cosim --step 2.5e-4 --fmi 2
+  blindgrasp cosim my_system.yaml -o out/system --plots    # a system file: only cosimulation:, any FMUs
   blindgrasp cosim scenarios/paper_2d.yaml -o out/cosim --algorithm jacobi --set simulation.stop_time=1""",
 }
 
