@@ -27,6 +27,7 @@ from lxml import etree
 from blindgrasp.cosim import ALGORITHMS, controller_connections, fmu_slave
 from blindgrasp.cosim.ssp import SspError, SspWarning, parameter_values, read_ssp, schema, write_ssp
 from blindgrasp.scenario import Scenario
+from blindgrasp.system_file import system_from_mapping
 from tiny_fmus import build
 
 HORIZON = 0.1
@@ -34,7 +35,8 @@ OVERRIDES = [f"simulation.stop_time={HORIZON}", "components.tip1.k=2.5e5", "comp
 
 
 def run_mapping(m: dict, **kw):
-    """The mapping read_ssp returns, run in our master as a `cosimulation:` section would be."""
+    """The mapping read_ssp returns, run in our master with the monolithic column names (tip1.f, not
+    plant.tip1.f as a system file records them), to set against the scenario's co-simulation."""
     slaves = [fmu_slave(s["fmu"], n, s.get("interface"), parameters=s["parameters"]) for n, s in m["slaves"].items()]
     master = ALGORITHMS[m.get("algorithm", "gauss-seidel")](slaves, [tuple(c) for c in m["connections"]],
                                                             m.get("step"), t0=m.get("start_time"),
@@ -159,6 +161,32 @@ def test_exported_grasp_runs_as_the_scenario_with_the_same_plant_fmu(grasp):
     assert other["slaves"]["controller"]["parameters"]["f_d"] == 1.2
     other["slaves"]["controller"]["parameters"]["f_d"] = 1.0
     assert np.abs(run_mapping(other)["finger1.u[1]"] - mine["finger1.u[1]"]).max() > 1e-4
+
+
+def test_cosim_of_the_ssp_file_is_the_ssp_run_and_show_lists_it(grasp, tmp_path, capsys):
+    """`blindgrasp cosim grasp.ssp -o DIR` (an SSP runs as a system file does) writes the same
+    numbers as the SSP's mapping run through the API (and as run_mapping: the same master), with no
+    grasp verdict; show lists its slaves."""
+    import json
+
+    from blindgrasp.cli import main
+    from blindgrasp.results import read_table
+
+    _, path, m = grasp
+    assert main(["cosim", str(path), "-o", str(tmp_path / "out"), "-q"]) == 0
+    table = read_table(tmp_path / "out" / "results.csv")
+    api = system_from_mapping(m, tmp_path, "<ssp>").run()
+    assert len(api.columns) > 20 and api.stats["steps"] == round(HORIZON / m["step"])
+    np.testing.assert_array_equal(table["time"], api.time)
+    for c in api.columns:
+        np.testing.assert_array_equal(table[c], api[c])
+    np.testing.assert_array_equal(api["plant.tip1.f"], run_mapping(m)["tip1.f"])
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["status"] == "completed" and "outcome" not in summary
+    capsys.readouterr()
+    assert main(["show", str(path)]) == 0
+    shown = capsys.readouterr().out
+    assert "plant:" in shown and "controller:" in shown and "tip1.f" in shown
 
 
 def test_against_the_idas_plant_the_gap_is_the_plant_fmus_integration_error(grasp):
@@ -378,8 +406,9 @@ def test_names_the_fmu_lacks_are_ignored_with_a_warning(tiny, tmp_path):
     ({"replace": [('</ssd:Connections>', '</ssd:Connection>')]}, r"SystemStructure\.ssd: not well-formed XML"),
 ])
 def test_ssps_this_master_cannot_run_are_refused_naming_the_element(tiny, tmp_path, change, message):
-    if message is None:                        # connectors in m and in mm: a conversion the master does not do
-        message = r"ssd:Connection \(line \d+\): 'm1\.x' is in 'm', 'm2\.x1' in 'mm': unit conversions are not done"
+    if message is None:     # a connector in mm on the FMU's x1 in m: a conversion the master does not do
+        message = (r"ssd:Connector 'x1' \(line \d+\) of component 'm2': unit 'mm', the FMU's 'x1' is in 'm': unit "
+                   r"conversions are not done")
     path = _ssp(tmp_path / "osc.ssp", tiny, **change)
     with pytest.raises(SspError, match=message):
         read_ssp(path, tmp_path / "work")
