@@ -18,7 +18,9 @@ What the FMUs are generated from (blindgrasp.fmu.plant_export):
   rhs_jac(x, u, p, d) -> dx'/dx (dense)   the Newton matrix of the Co-Simulation FMU's implicit integrator
   out(x, u, p, d) -> y              the computed outputs (tip forces, event indicators)
   ind(x, u, p, d) -> indicators     event indicators: a tip's penetration dx reaching 0 = contact lost
-                                    (rolling); every zero crossing of the contact modes (coulomb)
+                                    (rolling); every zero crossing of the contact modes (coulomb); each
+                                    with its margin (indicator_margin: > 0 where a mode begins)
+  fwd(x, u, p, d, vx, vu)           d(x', y) along the seed (vx, vu): the directional derivatives
   modes, initial (x, u, p, d)       coulomb: the discrete states after a crossing / at the start
 """
 from __future__ import annotations
@@ -29,6 +31,7 @@ import casadi as ca
 import numpy as np
 
 from blindgrasp.components import ModelError
+from blindgrasp.components.contact import LAWS
 from blindgrasp.components.system import FlatSystem
 from blindgrasp.solver import Problem
 from blindgrasp.solver.initialize import consistent_state
@@ -71,6 +74,7 @@ class PlantOde:
     jac: ca.Function
     out: ca.Function
     ind: ca.Function
+    fwd: ca.Function                      # (x, u, p, d, vx, vu) -> d(x', y) along the seed (vx, vu)
     default_experiment: tuple[float, float, float]
     discretes: list[FmuVariable]          # the discrete states d (start: the consistent state's)
     owners: list[int]                     # per indicator: the index of its component (switching plants)
@@ -170,15 +174,18 @@ def plant_ode(problem: Problem, model_name: str = "BlindGraspPlant") -> PlantOde
     # event indicators: rolling tips, each tip's contact zero crossing (dx reaches 0: contact lost),
     # exposed as the output tip<i>.dx (the monitors tip<i>.f where a component has no zero
     # crossing); a switching plant, every zero crossing, as the output <tip>.<event>_indicator
+    # The exported indicator is the crossing's with a margin (indicator_margin): > 0 at the start and
+    # after every switch, where the tips' own indicators are 0 (tips just touching: dx = 0)
     if switching:
         crossings = [(n, e) for n, e, _ in flat.zero_crossings]
-        ind_names = [f"{n}_indicator" for n, _ in crossings]
     else:
         crossings = [(n, e) for n, e, _ in flat.zero_crossings if n.endswith(".contact")]
-        ind_names = [f"{n.rsplit('.', 1)[0]}.dx" for n, _ in crossings] or [n for n, _, _ in flat.monitors]
-    ind_expr = [e for _, e in crossings] or [e for _, e, _ in flat.monitors]
+    ind_names = [f"{n}_indicator" for n, _ in crossings] or [n for n, _, _ in flat.monitors]
+    ind_expr = [e + indicator_margin(flat, n) for n, e in crossings] or [e for _, e, _ in flat.monitors]
     forces = [n for n, _, _ in flat.monitors] + [f"{c}.lambda" for c in flat.components
                                                  if f"{c}.lambda" in flat.z_names]
+    forces += [f"{n.rsplit('.', 1)[0]}.dx" for n, _ in crossings
+               if n.endswith(".contact") and f"{n.rsplit('.', 1)[0]}.dx" in flat.observed]   # penetrations
     out_names = list(dict.fromkeys(forces + ind_names))
     out_expr = ca.vertcat(*[flat.expr(n) if n in flat.observed or n in flat.z_names else ind_expr[ind_names.index(n)]
                             for n in out_names])
@@ -192,8 +199,15 @@ def plant_ode(problem: Problem, model_name: str = "BlindGraspPlant") -> PlantOde
     rhs_e = in_xup(xdot)[cont]
     rhs = ca.Function("rhs", args, [rhs_e], names, ["xdot"])
     jac = ca.Function("rhs_jac", args, [ca.densify(ca.jacobian(rhs_e, xc))], names, ["J"])
-    out = ca.Function("out", args, [ca.densify(in_xup(out_expr))], names, ["y"])
+    out_e = in_xup(out_expr)
+    out = ca.Function("out", args, [ca.densify(out_e)], names, ["y"])
     ind = ca.Function("ind", args, [ca.densify(in_xup(ca.vertcat(*ind_expr)))], names, ["ind"])
+    # directional derivatives (fmiXGetDirectionalDerivative): the forward derivative of (x', y) along a
+    # seed (vx, vu) of the states and inputs, J [vx; vu] without forming J (CasADi's jtimes)
+    vx, vu = ca.SX.sym("vx", xc.numel()), ca.SX.sym("vu", u.numel())
+    both = ca.vertcat(rhs_e, out_e)
+    fwd = ca.Function("fwd", args + [vx, vu], [ca.densify(ca.jtimes(both, ca.vertcat(xc, u), ca.vertcat(vx, vu)))],
+                      names + ["vx", "vu"], ["dxdot_dy"])
     modes = initial = None
     owners = [n.split(".", 1)[0] for n, _ in crossings] if switching else []
     if switching:
@@ -220,7 +234,12 @@ def plant_ode(problem: Problem, model_name: str = "BlindGraspPlant") -> PlantOde
                           "N.m", 0.0) for n in input_param]
     what = {"f": ("normal force of the soft tip (eqs. 9-10)", "N"),
             "lambda": ("rolling-constraint force on the finger along the surface", "N"),
-            "dx": ("penetration r - rho of the tip; reaching 0: contact lost (event indicator)", "m")}
+            "dx": ("penetration r - rho of the tip; reaching 0: contact lost", "m"),
+            "contact_indicator": ("event indicator of the contact: dx + margin in contact (reaching 0: contact "
+                                  "lost), -dx + margin separated (re-contact); margin = 1e-9 r", "m"),
+            "friction_indicator": ("event indicator of the friction: stick, mu_s f - |lambda| + 1e-9 k r^n [N]; "
+                                   "slip, the slip velocity along the slip + 1e-9 alpha r [m/s]", None),
+            "edge_indicator": ("event indicator of the face's edge (the contact point's margin to it)", "m")}
     outputs = [FmuVariable(n, *what.get(n.rsplit(".", 1)[1], ("", None))) for n in out_names]
     params = [FmuVariable(flat.p_names[k], p_info.get(flat.p_names[k], ("", ""))[1],
                           p_info.get(flat.p_names[k], (None,))[0] or None, float(p[k])) for k in p_rest]
@@ -232,11 +251,39 @@ def plant_ode(problem: Problem, model_name: str = "BlindGraspPlant") -> PlantOde
         is_output=[any(s in n for s in _STATE_OUTPUT) for n in x_names],
         inputs=inputs, outputs=outputs, parameters=params,
         indicators=[out_names.index(n) for n in ind_names],
-        rhs=rhs, jac=jac, out=out, ind=ind,
+        rhs=rhs, jac=jac, out=out, ind=ind, fwd=fwd,
         default_experiment=(0.0, float(problem.stop_time), float(problem.output_interval)),
         discretes=discretes, owners=[list(dict.fromkeys(owners)).index(c) for c in owners],
         modes=modes, initial=initial,
     )
+
+
+INDICATOR_MARGIN = 1e-9     # the indicators' margin, relative to the tip's scales (docs/plant-fmu.md)
+
+
+def indicator_margin(flat: FlatSystem, crossing: str) -> ca.SX:
+    """What the exported event indicator adds to a tip's zero crossing `crossing` (<tip>.<event>): so
+    that it starts > 0 where the mode begins at its boundary (tips just touching at t = 0: dx = 0,
+    a slip entered at slip velocity 0), clear of roundoff and of an importer's "root at t0".
+      contact    eps r [m], in contact (crossing at dx = -eps r) and separated (at dx = +eps r)
+      friction   stick: eps k r^n [N] (the elastic force at a penetration of one radius, eq. 9);
+                 slip: eps alpha r [m/s] (the Baumgarte rate times the radius); separated: none
+                 (its indicator is 1)
+      edge       none (the contact point starts inside its face)
+    with eps = INDICATOR_MARGIN. The crossing then lies a margin beyond the tip's own boundary, which
+    moves a switch by margin / |rate of the indicator|: ~1e-10 s on paper_2d_friction."""
+    tip, event = crossing.rsplit(".", 1)
+    comp = flat.components[tip]
+    par = lambda n: flat.p[flat.p_index(f"{tip}.{n}")]            # noqa: E731
+    if event == "contact":
+        return INDICATOR_MARGIN * par("r")
+    if event == "friction":
+        disc = lambda n: flat.x[flat.x_names.index(f"{tip}.{n}")]   # noqa: E731
+        sep, sdir = disc("separated"), disc("slip_dir")
+        expo = LAWS[comp.law][0]
+        stick, slip = par("k") * par("r") ** expo, par("alpha") * par("r")
+        return INDICATOR_MARGIN * (1 - sep) * ((1 - sdir ** 2) * stick + sdir ** 2 * slip)
+    return ca.SX(0)
 
 
 class _SymbolicModes:

@@ -2,8 +2,8 @@
 
 Variables (ModelVariables order; value references in brackets, i = 0-based position in the group):
   inputs       <finger>.u[k]          [1 + i]     joint torques, N.m, start 0
-  outputs      tip<i>.f, tip<i>.lambda [1001 + i] tip normal and rolling forces, N (calculated), and
-                                                  the event indicators
+  outputs      tip<i>.f, tip<i>.lambda [1001 + i] tip normal and rolling forces, N (calculated), the
+               tip<i>.dx, ..._indicator           penetrations and the event indicators
   parameters   the plant's parameters [2001 + i]  tunable (ME: in Event Mode; CS: between steps)
   settings     inner_step, newton_tol [6001 + i]  CS only, fixed: the integrator's inner step [s]
                                                   and its Newton tolerance (relative)
@@ -15,9 +15,11 @@ Variables (ModelVariables order; value references in brackets, i = 0-based posit
   discrete     tip<i>.separated, ...  [7001 + i]  the discrete states d (local, discrete, calculated):
                                                   rolling tips hold them; coulomb tips switch them
   time         [0] (FMI 3 only)
-Event indicators (ME): rolling tips, the penetrations (outputs tip<i>.dx); coulomb tips, every
-zero crossing (outputs <tip>.<event>_indicator) (FMI 2: numberOfEventIndicators; FMI 3: those
-outputs as EventIndicator). ModelStructure dependencies are read off the CasADi Jacobian
+Event indicators (ME): rolling tips, the contact's (dx + margin: outputs tip<i>.contact_indicator);
+coulomb tips, every zero crossing (outputs <tip>.<event>_indicator), each with its margin (> 0 where
+its mode begins: fmu/plant.py indicator_margin) (FMI 2: numberOfEventIndicators; FMI 3: those
+outputs as EventIndicator). Directional derivatives (both kinds, CasADi's forward derivative in
+the generated C): ME d(x', y)/d(x, u), CS dy/du. ModelStructure dependencies are read off the CasADi Jacobian
 sparsity: in ME the knowns are the states and inputs; in CS the inputs only (no output of the
 plant but the rolling forces depends on the torques directly).
 
@@ -114,10 +116,11 @@ def export_plant(problem: Problem, output: str | os.PathLike, fmi_version: int =
 
 def _generate_ode(model: PlantOde, sources: Path, kind: str) -> None:
     """The (x, u, p) functions as <model>_ode.inc, a fragment #included by plant_core.inc; the
-    Jacobian (90 % of the code) only for Co-Simulation, whose integrator needs it."""
+    directional derivatives (fwd) for both kinds, the dense Jacobian (90 % of the code) only for
+    Co-Simulation, whose integrator needs it."""
     functions = []
     modes = (model.modes, model.initial) if model.modes is not None else ()
-    for f in (model.rhs, model.out, model.ind) + ((model.jac,) if kind == "cs" else ()) + modes:
+    for f in (model.rhs, model.out, model.ind, model.fwd) + ((model.jac,) if kind == "cs" else ()) + modes:
         args = f.sx_in()
         functions.append(ca.Function(f"{model.name}_{f.name()}", args, f.call(args), f.name_in(), f.name_out()))
     codegen.generate_inc(f"{model.name}_ode", functions, sources)
@@ -220,7 +223,7 @@ def description_xml(model: PlantOde, settings, kind: str, fmi_version: int, toke
     common = {"modelIdentifier": model.name, "canBeInstantiatedOnlyOncePerProcess": "false"}
     if fmi_version == 2:
         common.update({"canNotUseMemoryManagementFunctions": "false", "canGetAndSetFMUstate": "false",
-                       "canSerializeFMUstate": "false", "providesDirectionalDerivative": "false"})
+                       "canSerializeFMUstate": "false", "providesDirectionalDerivative": "true"})
         if kind == "me":
             el = ET.SubElement(root, "ModelExchange", {**common, "completedIntegratorStepNotNeeded": "true"})
         else:
@@ -230,7 +233,7 @@ def description_xml(model: PlantOde, settings, kind: str, fmi_version: int, toke
             ET.SubElement(files, "File", name=f)
     else:
         common.update({"canGetAndSetFMUState": "false", "canSerializeFMUState": "false",
-                       "providesDirectionalDerivatives": "false", "providesAdjointDerivatives": "false"})
+                       "providesDirectionalDerivatives": "true", "providesAdjointDerivatives": "false"})
         if kind == "me":
             ET.SubElement(root, "ModelExchange", {**common, "needsCompletedIntegratorStep": "false"})
         else:

@@ -168,7 +168,8 @@ def test_passes_fmpy_validation(fmus, version, kind):
         n_ind = len(md.eventIndicators) if version == 3 else md.numberOfEventIndicators
         assert n_ind == 2
         if version == 3:
-            assert [e.variable.name for e in md.eventIndicators] == ["tip1.dx", "tip2.dx"]
+            assert [e.variable.name for e in md.eventIndicators] == ["tip1.contact_indicator",
+                                                                     "tip2.contact_indicator"]
     else:
         assert v["inner_step"].variability == "fixed" and float(v["inner_step"].start) == 1e-4
     with zipfile.ZipFile(path) as z:

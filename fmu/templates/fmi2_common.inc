@@ -178,6 +178,15 @@ FMI2_Export fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s
     return fmi2OK;
 }
 
+/* the core's bg_directional (the controller: du/dy; the plant: its states', derivatives' and outputs') */
+FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown[],
+                                                    size_t nUnknown, const fmi2ValueReference vKnown[],
+                                                    size_t nKnown, const fmi2Real dvKnown[], fmi2Real dvUnknown[]) {
+    if (!bg_valid(c)) return fmi2Error;
+    return (fmi2Status)bg_directional(INST, "fmi2GetDirectionalDerivative", vUnknown, nUnknown, vKnown, nKnown,
+                                      dvKnown, dvUnknown);
+}
+
 FMI2_Export fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
     (void)s, (void)value;
     return (fmi2Status)bg_unsupported(c, "fmi2GetIntegerStatus", "no integer status is defined");

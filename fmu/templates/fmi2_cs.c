@@ -26,11 +26,3 @@ FMI2_Export fmi2Status fmi2Terminate(fmi2Component c) {
     return fmi2OK;
 }
 
-FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown[], size_t nUnknown,
-                                        const fmi2ValueReference vKnown[], size_t nKnown,
-                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[]) {
-    if (!bg_valid(c)) return fmi2Error;
-    return (fmi2Status)bg_directional(INST, "fmi2GetDirectionalDerivative", vUnknown, nUnknown, vKnown, nKnown,
-                                      dvKnown, dvUnknown);
-}
-

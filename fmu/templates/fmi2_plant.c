@@ -26,13 +26,6 @@ FMI2_Export fmi2Status fmi2Terminate(fmi2Component c) {
     return (fmi2Status)bg_terminate(INST, "fmi2Terminate");
 }
 
-FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown[],
-                                                    size_t nUnknown, const fmi2ValueReference vKnown[],
-                                                    size_t nKnown, const fmi2Real dvKnown[], fmi2Real dvUnknown[]) {
-    (void)vUnknown, (void)nUnknown, (void)vKnown, (void)nKnown, (void)dvKnown, (void)dvUnknown;
-    return (fmi2Status)bg_unsupported(c, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative=false");
-}
-
 /* ---- Model Exchange (FMI 2.0, 3.2) ---- */
 
 FMI2_Export fmi2Status fmi2EnterEventMode(fmi2Component c) {

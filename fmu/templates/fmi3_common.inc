@@ -258,6 +258,22 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte seriali
 
 NO_DERIVATIVE(fmi3GetAdjointDerivative, "providesAdjointDerivatives=false")
 
+/* the core's bg_directional (the controller: du/dy; the plant: its states', derivatives' and outputs');
+ * FMI 3 passes the array lengths, one value per scalar variable */
+fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, VR unknowns[], size_t nUnknowns, VR knowns[],
+                                        size_t nKnowns, const fmi3Float64 seed[], size_t nSeed,
+                                        fmi3Float64 sensitivity[], size_t nSensitivity) {
+    if (!bg_valid(instance)) return fmi3Error;
+    if (nSeed != nKnowns || nSensitivity != nUnknowns) {
+        bg_log(INST, BG_ERROR, 0, "fmi3GetDirectionalDerivative: nSeed %lu / nSensitivity %lu must equal nKnowns %lu"
+               " / nUnknowns %lu (scalar variables)", (unsigned long)nSeed, (unsigned long)nSensitivity,
+               (unsigned long)nKnowns, (unsigned long)nUnknowns);
+        return fmi3Error;
+    }
+    return (fmi3Status)bg_directional(INST, "fmi3GetDirectionalDerivative", unknowns, nUnknowns, knowns, nKnowns,
+                                      seed, sensitivity);
+}
+
 #define NO_MODE(F, WHY) \
     fmi3Status F(fmi3Instance instance) { return (fmi3Status)bg_unsupported(instance, #F, WHY); }
 

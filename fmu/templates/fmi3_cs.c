@@ -33,20 +33,6 @@ fmi3Status fmi3Terminate(fmi3Instance instance) {
     return fmi3OK;
 }
 
-fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, VR unknowns[], size_t nUnknowns, VR knowns[],
-                                        size_t nKnowns, const fmi3Float64 seed[], size_t nSeed,
-                                        fmi3Float64 sensitivity[], size_t nSensitivity) {
-    if (!bg_valid(instance)) return fmi3Error;
-    if (nSeed != nKnowns || nSensitivity != nUnknowns) {
-        bg_log(INST, BG_ERROR, 0, "fmi3GetDirectionalDerivative: nSeed %lu / nSensitivity %lu must equal nKnowns %lu"
-               " / nUnknowns %lu (scalar variables)", (unsigned long)nSeed, (unsigned long)nSensitivity,
-               (unsigned long)nKnowns, (unsigned long)nUnknowns);
-        return fmi3Error;
-    }
-    return (fmi3Status)bg_directional(INST, "fmi3GetDirectionalDerivative", unknowns, nUnknowns, knowns, nKnowns,
-                                      seed, sensitivity);
-}
-
 NO_MODE(fmi3EnterContinuousTimeMode, "Co-Simulation only")
 
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,

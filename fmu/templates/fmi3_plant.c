@@ -41,8 +41,6 @@ fmi3Status fmi3Terminate(fmi3Instance instance) {
     return (fmi3Status)bg_terminate(INST, "fmi3Terminate");
 }
 
-NO_DERIVATIVE(fmi3GetDirectionalDerivative, "providesDirectionalDerivatives=false")
-
 /* ---- Model Exchange (FMI 3.0, 3.2) ---- */
 
 /* No discrete states: an event (contact lost, a tip force crossing 0) changes nothing. */

@@ -68,3 +68,36 @@ static bg_status bg_set(bg_instance *inst, const char *fn, const unsigned vr[], 
     BG_ACCESSED(inst);
     return BG_OK;
 }
+
+/* The arguments of fmiXGetDirectionalDerivative (FMI 2.0 3.2.1, FMI 3.0 3.2.1): sensitivity[i] =
+ * sum_j d unknown[i] / d known[j] seed[j], unknowns and knowns by value reference. Checks the
+ * instance's state, the arrays, that every unknown's group is in the mask `unknowns_in` and every
+ * known's in `knowns_in` (bit 1u << group; `*_are` says which in the error), and that the seeds
+ * are finite. 1 if the call may go on. */
+static int bg_derivative_args(const bg_instance *inst, const char *fn, const unsigned unknown[], size_t n_unknown,
+                              const unsigned known[], size_t n_known, const double seed[], const double sens[],
+                              unsigned unknowns_in, const char *unknowns_are, unsigned knowns_in,
+                              const char *knowns_are) {
+    size_t k, i;
+    bg_group g;
+    if (!bg_allowed(inst, BG_GETTABLE, fn) || !bg_arrays_ok(inst, fn, n_unknown, unknown, sens) ||
+        !bg_arrays_ok(inst, fn, n_known, known, seed))
+        return 0;
+    for (k = 0; k < n_unknown; k++) {
+        if (!bg_decode(unknown[k], &g, &i) || !(unknowns_in & (1u << g))) {
+            bg_log(inst, BG_ERROR, 0, "%s: unknown %u is not %s", fn, unknown[k], unknowns_are);
+            return 0;
+        }
+    }
+    for (k = 0; k < n_known; k++) {
+        if (!bg_decode(known[k], &g, &i) || !(knowns_in & (1u << g))) {
+            bg_log(inst, BG_ERROR, 0, "%s: known %u is not %s", fn, known[k], knowns_are);
+            return 0;
+        }
+        if (!isfinite(seed[k])) {
+            bg_log(inst, BG_ERROR, 0, "%s: seed %g for '%s' is not finite", fn, seed[k], bg_name(g, i));
+            return 0;
+        }
+    }
+    return 1;
+}

@@ -290,27 +290,10 @@ static bg_status bg_directional(bg_instance *inst, const char *fn, const unsigne
     size_t k, l, iu, iy;
     bg_group g;
     int rc;
-    if (!bg_allowed(inst, BG_GETTABLE, fn) || !bg_arrays_ok(inst, fn, n_unknown, unknown, sens) ||
-        !bg_arrays_ok(inst, fn, n_known, known, seed))
+    if (!bg_derivative_args(inst, fn, unknown, n_unknown, known, n_known, seed, sens, 1u << BG_G_U,
+                            "an output (derivatives are of outputs only)", 1u << BG_G_Y,
+                            "an input (derivatives are with respect to inputs only)"))
         return BG_ERROR;
-    for (k = 0; k < n_unknown; k++) {
-        if (!bg_decode(unknown[k], &g, &iu) || g != BG_G_U) {
-            bg_log(inst, BG_ERROR, 0, "%s: unknown %u is not an output (derivatives are of outputs only)", fn,
-                   unknown[k]);
-            return BG_ERROR;
-        }
-    }
-    for (l = 0; l < n_known; l++) {
-        if (!bg_decode(known[l], &g, &iy) || g != BG_G_Y) {
-            bg_log(inst, BG_ERROR, 0, "%s: known %u is not an input (derivatives are with respect to inputs only)",
-                   fn, known[l]);
-            return BG_ERROR;
-        }
-        if (!isfinite(seed[l])) {
-            bg_log(inst, BG_ERROR, 0, "%s: seed %g for '%s' is not finite", fn, seed[l], bg_y_name[iy]);
-            return BG_ERROR;
-        }
-    }
     bg_follow_inputs(inst);
     inst->arg[0] = inst->y;
     inst->arg[1] = inst->p;

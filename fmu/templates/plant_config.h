@@ -40,6 +40,8 @@
 #define BG_JAC_WORK ${model}_rhs_jac_work
 #define BG_OUT_WORK ${model}_out_work
 #define BG_IND_WORK ${model}_ind_work
+#define BG_FWD ${model}_fwd
+#define BG_FWD_WORK ${model}_fwd_work
 #define BG_MODES ${model}_modes
 #define BG_MODES_WORK ${model}_modes_work
 #define BG_INITIAL ${model}_initial
