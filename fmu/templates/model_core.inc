@@ -287,7 +287,7 @@ static bg_status bg_evaluate(bg_instance *inst, const char *fn) {
  * the knowns inputs: the outputs depend on nothing else that varies in Step Mode. */
 static bg_status bg_directional(bg_instance *inst, const char *fn, const unsigned unknown[], size_t n_unknown,
                                 const unsigned known[], size_t n_known, const double seed[], double sens[]) {
-    size_t k, l, iu, iy;
+    size_t k, l, iu = 0, iy = 0;
     bg_group g;
     int rc;
     if (!bg_derivative_args(inst, fn, unknown, n_unknown, known, n_known, seed, sens, 1u << BG_G_U,

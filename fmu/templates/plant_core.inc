@@ -372,8 +372,8 @@ static bg_status bg_directional(bg_instance *inst, const char *fn, const unsigne
     int me = inst->model_exchange;
     unsigned unknowns_in = (1u << BG_G_Y) | (1u << BG_G_X) | (me ? 1u << BG_G_DX : 0u);
     unsigned knowns_in = (1u << BG_G_U) | (me ? 1u << BG_G_X : 0u);
-    size_t k, i;
-    bg_group g;
+    size_t k, i = 0;
+    bg_group g = BG_G_U;
     if (!bg_derivative_args(inst, fn, unknown, n_unknown, known, n_known, seed, sens, unknowns_in,
                             me ? "a derivative, an output or a state" : "an output", knowns_in,
                             me ? "a state or an input" : "an input (Co-Simulation: dy/du)"))
