@@ -286,7 +286,7 @@ def test_cs_fmu_refuses_bad_steps_and_settings(fmus):
 @pytest.mark.parametrize("version", [2, 3])
 def test_me_alone_follows_the_monolithic_run(fmus, recorded, version):
     """Through fmpy's CVode (rtol 1e-8). fmpy holds inputs over each of its steps, so the table is
-    sampled at mid-step (shift FINE/2) and fmpy steps at FINE. Measured 1.3e-4 rad at 0.05 s: the
+    sampled at mid-step (shift FINE/2) and fmpy steps at FINE. Measured 1.0e-4 rad at 0.05 s: the
     torque sampling, amplified by the open-loop instability, not the FMU (see the test above)."""
     res = fmpy.simulate_fmu(str(fmus[(version, "me")]), fmi_type="ModelExchange", stop_time=T_ALONE,
                             output_interval=FINE, relative_tolerance=1e-8, input=torque_table(recorded, FINE / 2),
