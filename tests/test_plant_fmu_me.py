@@ -272,7 +272,14 @@ def test_directional_derivatives_are_central_differences(fmus, along_run, versio
                                         key=lambda v: v.valueReference)]
         lam = (nx if me else 0) + names.index("tip1.lambda")
         assert np.max(np.abs(J[lam, -nu:])) > 1.0          # [N / N.m] the rolling force feeds through
-        if me:       # the joint accelerations respond to the torques and the angles
+        if me:       # kinematic rows: d(q')/d(qd) = 1, nothing else; the accelerations respond to the angles
+            states = [v.name for v in sorted((v for v in md.modelVariables if v.valueReference in vx),
+                                             key=lambda v: v.valueReference)]
+            for i, n in enumerate(states):
+                if ".q[" in n:
+                    row = np.zeros(nx + nu)
+                    row[states.index(n.replace(".q[", ".qd["))] = 1.0
+                    assert np.array_equal(J[i], row), n
             assert np.linalg.matrix_rank(J[:nx, :nx]) > nx // 2
         else:        # a state (here the joint angles, outputs) does not depend on the input at the same instant
             q = [VR["state"] + i for i in range(nx)]
