@@ -383,15 +383,20 @@ def test_what_counts_as_a_system_file(tmp_path):
         assert is_system_file(tmp_path / f"{name}.yaml") is expected, name
 
 
-def test_a_slave_that_asks_to_terminate_ends_the_run_as_terminated():
-    """FMI 3 terminateSimulation (today a failure naming that status, cosim/fmu_slave.py; or the
-    master's own `terminated`) is the status `terminated`, exit status 0; any other failure `failed`."""
-    from blindgrasp.solver.result import Result
-    from blindgrasp.system_report import EXIT_CODES, status_of
-
-    t = np.array([0.0, 1.0])
-    asked = Result(t, {"time": t}, "failed", "", {"failure": {"fmi_status": "fmi3OK (terminateSimulation)"}})
-    rejected = Result(t, {"time": t}, "failed", "", {"failure": {"fmi_status": "fmi2Discard"}})
-    assert [status_of(r) for r in (Result(t, {"time": t}), asked, Result(t, {"time": t}, "terminated"), rejected)] \
-        == ["completed", "terminated", "terminated", "failed"]
-    assert (EXIT_CODES["terminated"], EXIT_CODES["failed"]) == (0, 4)
+@pytest.mark.parametrize("fmi, interface", [(2, "cs"), (3, "cs"), (2, "me"), (3, "me")])
+def test_a_slave_that_asks_to_terminate_ends_the_run_as_terminated(tmp_path, fmi, interface, capsys):
+    """The stopper FMU (tests/fmus/stopper.h) asks to terminate at t_stop = 9 s (FMI 3
+    terminateSimulation; FMI 2 fmi2Discard then fmi2Terminated; ME: the event update's
+    terminateSimulation): `blindgrasp cosim` of a system of it ends `terminated` at 9 s, exit status 0,
+    with the sample of t = 9 s kept; x = t there (der(x) = 1)."""
+    fmu = build(tmp_path, "stopper", fmi)
+    (tmp_path / "stop.yaml").write_text(
+        f"cosimulation:\n  slaves:\n    stop: {{fmu: {fmu.name}, interface: {interface}}}\n"
+        "  step: 0.5\n  stop_time: 20\n")
+    assert run_cli("cosim", tmp_path / "stop.yaml", "-o", tmp_path / "out", "-q") == 0
+    assert "TERMINATED" in capsys.readouterr().out.upper()
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["status"] == "terminated" and "outcome" not in summary
+    cols = read_csv(tmp_path / "out" / "results.csv")
+    assert cols["time"][-1] == 9.0 and len(cols["time"]) == 19
+    assert abs(cols["stop.x"][-1] - 9.0) < 1e-9
