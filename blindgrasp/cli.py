@@ -144,7 +144,7 @@ def _cosim(args) -> int:
         lines.insert(1, f"  warning   {summary['stability']['message']}")
     sv = summary["solver"]
     lines.insert(-1, f"  cosim     h = {cs.step:g} s, {cs.algorithm}, {cs.coupling}"
-                     + (", plant MuJoCo" if cs.engine == "mujoco" else "")
+                     + {"mujoco": ", plant MuJoCo", "fmu": ", plant FMU (CS)"}.get(cs.engine, "")
                      + (f", controller FMI {cs.fmi}" if cs.fmi else "") + f": {sv.get('steps')} steps in "
                      f"{summary['timing']['integrate']:.2f} s")
     if rows is not None:
@@ -252,8 +252,9 @@ def main(argv=None) -> int:
     co.add_argument("--compare", action="store_true",
                     help="also run the monolithic simulation; write compare.csv and compare.png (the difference)")
     co.add_argument("--plots", action="store_true", help="also write fig4.png and joints.png")
-    co.add_argument("--plant", choices=("idas", "mujoco"), default="idas",
-                    help="what simulates the {from: components} plant: idas (ours, default) or mujoco (an MJCF "
+    co.add_argument("--plant", choices=("idas", "fmu", "mujoco"), default="idas",
+                    help="what simulates the {from: components} plant: idas (ours, default), fmu (its Co-Simulation "
+                         "FMU as export-plant and export-ssp write it) or mujoco (an MJCF "
                          "model of the same components, soft contacts tuned to the tips; needs the mujoco "
                          "package; docs/mujoco.md); --compare then also writes plants.png")
     co.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",

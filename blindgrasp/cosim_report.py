@@ -32,9 +32,12 @@ not extra rows of results.csv.
 """
 from __future__ import annotations
 
+import atexit
 import hashlib
 import json
 import os
+import shutil
+import tempfile
 import time as _time
 from dataclasses import dataclass
 from pathlib import Path
@@ -79,6 +82,17 @@ def controller_fmu(problem, fmi_version: int) -> Path:
     return path
 
 
+def plant_fmu(problem, fmi_version: int) -> Path:
+    """The problem's plant as the Co-Simulation FMU `export-plant` and `export-ssp` write (default
+    inner step), in a directory that lives as long as the process (its C comes from the compile
+    cache: fmu/codegen.py)."""
+    from blindgrasp.fmu.plant_export import export_plant
+
+    folder = tempfile.mkdtemp(prefix="blindgrasp_plant_")
+    atexit.register(shutil.rmtree, folder, True)
+    return export_plant(problem, Path(folder) / "plant.fmu", fmi_version, "cs")
+
+
 @dataclass
 class CosimSetup:
     """What a co-simulation of a scenario consists of (built by `setup`)."""
@@ -91,13 +105,14 @@ class CosimSetup:
     coupling: str
     fmi: int
     jacobian: object = None        # the cosim.coupling.JacobianCoupling attached to the plant slave, if any
-    engine: str = "idas"           # the {from: components} plant: "idas" (cosim.PlantSlave) or "mujoco"
+    engine: str = "idas"           # the {from: components} plant: "idas" (cosim.PlantSlave), "fmu" or "mujoco"
 
 
 def setup(scenario: Scenario, step=None, algorithm=None, coupling=None, fmi=None, progress=None,
           engine: str = "idas") -> CosimSetup:
     """The master and slaves of the scenario's `cosimulation:` section; CLI values override it.
-    engine: what simulates the {from: components} plant, "idas" (ours) or "mujoco" (cosim/mujoco_plant.py)."""
+    engine: what simulates the {from: components} plant, "idas" (ours), "fmu" (its Co-Simulation FMU, the
+    one export-plant and export-ssp write: plant_fmu) or "mujoco" (cosim/mujoco_plant.py)."""
     from blindgrasp.cosim import ALGORITHMS, CosimError, FmuSlave, PlantSlave, controller_connections, fmu_slave
     from blindgrasp.fmu.controller import controller_of
 
@@ -109,10 +124,11 @@ def setup(scenario: Scenario, step=None, algorithm=None, coupling=None, fmi=None
     if not (step > 0 and step <= problem.stop_time):
         raise ScenarioError(f"{scenario.where('cosimulation', 'step')}: communication step h = {step:g} s: "
                             f"expected 0 < h <= the horizon (simulation.stop_time = {problem.stop_time:g} s)")
-    if engine not in ("idas", "mujoco"):
-        raise ScenarioError(f"plant engine {engine!r}: expected 'idas' or 'mujoco'")
-    if engine == "mujoco" and coupling == "jacobian":
-        raise ScenarioError(f"{scenario.where('cosimulation', 'coupling')}: the MuJoCo plant takes held torques "
+    if engine not in ("idas", "fmu", "mujoco"):
+        raise ScenarioError(f"plant engine {engine!r}: expected 'idas', 'fmu' or 'mujoco'")
+    if engine != "idas" and coupling == "jacobian":
+        which = "MuJoCo plant" if engine == "mujoco" else "plant FMU"
+        raise ScenarioError(f"{scenario.where('cosimulation', 'coupling')}: the {which} takes held torques "
                             "(coupling: zoh); the Jacobian coupling needs our plant's DAE (--plant idas)")
     slaves, plant, ctrl = [], None, None
     # the LIMEX step locates no events: a plant whose contact modes switch (coulomb tips) steps on IDA
@@ -122,6 +138,9 @@ def setup(scenario: Scenario, step=None, algorithm=None, coupling=None, fmi=None
             if spec.source == "components" and engine == "mujoco":
                 from blindgrasp.cosim.mujoco_plant import MujocoSlave
                 slaves.append(MujocoSlave(problem, step, name))
+                plant = name
+            elif spec.source == "components" and engine == "fmu":
+                slaves.append(FmuSlave(plant_fmu(problem, fmi or 2), name))
                 plant = name
             elif spec.source == "components":
                 # with the Jacobian coupling the plant steps in generated C (cosim/limex_c.py, issue 7.5)

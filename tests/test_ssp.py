@@ -189,6 +189,28 @@ def test_cosim_of_the_ssp_file_is_the_ssp_run_and_show_lists_it(grasp, tmp_path,
     assert "plant:" in shown and "controller:" in shown and "tip1.f" in shown
 
 
+def test_exported_ssp_equals_cosim_of_the_scenario_with_its_plant_fmu(grasp, tmp_path):
+    """`blindgrasp cosim scenarios/paper_2d.yaml --plant fmu` (the plant as the CS FMU export-ssp packs)
+    at the SSP's step: results.csv on its output grid equals the SSP run at those times (bound 1e-12:
+    the CSV's 15 significant digits; the same FMUs, parameters and step compute the same numbers)."""
+    from blindgrasp.cli import main
+    from blindgrasp.results import read_table
+
+    scenario, _, m = grasp
+    argv = ["cosim", scenario.source, "--plant", "fmu", "-o", str(tmp_path / "out"), "-q"]
+    for o in OVERRIDES:
+        argv += ["--set", o]
+    assert main(argv) in (0, 1)            # completed: settled or not over the short horizon
+    table = read_table(tmp_path / "out" / "results.csv")
+    mine = run_mapping(m)
+    rows = np.searchsorted(mine.time, table["time"])
+    np.testing.assert_allclose(mine.time[rows], table["time"], rtol=0, atol=1e-12)
+    shared = [c for c in mine.columns if c in table and c != "time"]
+    assert len(shared) > 20 and "object.theta" in shared and "finger1.u[1]" in shared
+    for c in shared:
+        np.testing.assert_allclose(table[c], np.asarray(mine[c])[rows], rtol=1e-12, atol=1e-12, err_msg=c)
+
+
 def test_against_the_idas_plant_the_gap_is_the_plant_fmus_integration_error(grasp):
     """`blindgrasp cosim`'s default plant is the IDAS slave (reltol 1e-10); the SSP's is the CS plant FMU
     (SDIRK2 in equal inner steps: h / ceil(h / inner_step), h/3 at the default 1e-4 s). At the same step
