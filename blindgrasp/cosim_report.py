@@ -50,7 +50,10 @@ from .report import figure_title, output_dir, write_outputs
 from .scenario import Scenario, ScenarioError
 
 COMPARED = ("theta", "f1", "f2", "lambda1", "lambda2", "delta_f1", "delta_f2", "delta_lambda1", "delta_lambda2",
-            "delta_M", "S", "dY")
+            "delta_M", "S", "dY",
+            # 3-D (solver/diagnostics3d.py): the object's other angles, both tangential forces, S_Y, S_Z
+            "psi", "phi", "lambdaY1", "lambdaY2", "lambdaZ1", "lambdaZ2", "delta_lambdaY1", "delta_lambdaY2",
+            "delta_lambdaZ1", "delta_lambdaZ2", "delta_N0", "S_Y", "S_Z", "dZ")
 
 
 def controller_fmu(problem, fmi_version: int) -> Path:
@@ -219,8 +222,7 @@ def recorded_columns(prepared, cosim, p, missing) -> "object":
 def monolithic_columns(prepared, cosim, p) -> "object":
     """The co-simulated states with every column `blindgrasp run` writes (see the module docstring)."""
     from blindgrasp.solver import Result
-    from blindgrasp.solver.diagnostics import grasp_diagnostics
-    from blindgrasp.solver.prepared import add_balances
+    from blindgrasp.solver.prepared import add_balances, run_outputs
 
     flat, roles = prepared.flat, prepared.roles
     missing = [n for n in flat.x_names if n not in cosim.columns]
@@ -236,9 +238,7 @@ def monolithic_columns(prepared, cosim, p) -> "object":
     z2 = z1 - ca.solve(ca.substitute(J, flat.z, z1), ca.substitute(g, flat.z, z1))
     zfun = ca.Function("z_of_x", [flat.x, flat.p], [z2])
     Z = np.array(zfun.map(N)(X, p)).reshape(flat.z.numel(), N) if N else np.zeros((flat.z.numel(), 0))
-    outputs = grasp_diagnostics(flat, roles) if roles else {"E": flat.energy}
-    observed = {k: v for k, v in flat.observed.items() if k not in flat.x_names and k not in flat.z_names}
-    outputs = {**outputs, **observed}
+    outputs = run_outputs(prepared.system, flat)[1]        # the columns `blindgrasp run` writes (2-D or 3-D)
     quad = {"work_in": flat.power_in, "dissipated": flat.dissipation}
     if roles:
         quad["damping_work"] = flat.expr(f"{roles.controller}.damping_power")

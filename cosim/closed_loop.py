@@ -11,7 +11,7 @@ import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from blindgrasp.components import BlindGraspController, System
+from blindgrasp.components import GraspController, System
 from blindgrasp.solver import Problem, Result
 
 from .fmu_slave import FmuSlave
@@ -23,9 +23,10 @@ from .slave import CosimError
 def controller_connections(system: System, plant: str = "plant",
                            controller: str | None = None) -> list[tuple[str, str]]:
     """(from, to) pairs between the plant slave and the controller slave (FMU variable names)."""
-    found = [c for c in system.components.values() if isinstance(c, BlindGraspController)]
+    found = [c for c in system.components.values() if isinstance(c, GraspController)]
     if len(found) != 1:
-        raise CosimError(f"system '{system.name}': expected exactly one BlindGraspController, found {len(found)}")
+        raise CosimError(f"system '{system.name}': expected exactly one blind-grasp controller "
+                         f"(BlindGraspController or BlindGraspController3D), found {len(found)}")
     ctrl = found[0]
     cname = controller or ctrl.name
     pairs = []

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from blindgrasp.components import BlindGraspController
+from blindgrasp.components import GraspController
 from blindgrasp.fmu import FmuExportError
 from blindgrasp.fmu.plant import eliminate_algebraic
 from blindgrasp.solver import Problem
@@ -66,13 +66,27 @@ class Mode:
     finger: str                # e.g. "finger1"
     joint: int                 # 1-based
     state: str                 # the state its eigenvector moves most, e.g. "finger1.qd[3]"
-    c: float                   # the law's damping gain of that finger [N.m.s/rad]
+    c: float                   # the law's damping gain of that joint (c_i, or c_q20 on a base joint) [N.m.s/rad]
     I_eff: float               # effective inertia of that joint in the grasp [kg.m2]
-    pole: float                # continuous closed-loop eigenvalue nearest -c / I_eff [1/s]
+    pole: float                # real part of the continuous closed-loop eigenvalue [1/s]
+    omega: float = 0.0         # its imaginary part [rad/s]: 0 for the damping term, > |pole| for an oscillation
+    term: str = ""             # an oscillation: the law's gain its frequency follows most, e.g. "controller.gamma_M"
+    sensitivity: float = 0.0   # d ln(omega) / d ln(that gain)
+
+    @property
+    def oscillatory(self) -> bool:
+        """A lightly damped oscillation of the law's position feedback (the estimators' stiffness on the
+        joints, eqs. 19-20 / 53-56), not the held damping term of one joint."""
+        return self.omega > abs(self.pole)
 
     def chi(self, h: float) -> float:
         """c h / I_eff at step h."""
         return self.c * h / self.I_eff
+
+    def held_ratio(self, h: float) -> float:
+        """omega^2 h / (4 |pole|): a held stiffness acts about h/2 late, i.e. adds the damping -omega^2 h/2
+        to the mode's own 2 |pole| (a zero-order hold: unstable above 1; a one-step delay, 3h/2 late: above 1/3)."""
+        return self.omega ** 2 * h / (4 * abs(self.pole))
 
 
 @dataclass
@@ -100,11 +114,20 @@ class StabilityReport:
         m = self.mode
         verdict = "stable" if self.stable else "UNSTABLE"
         held = "zero-order hold" if self.algorithm == "gauss-seidel" else "one-step delay"
-        return (f"{self.algorithm} at h = {self.h:.4g} s: {verdict}, spectral radius {self.spectral_radius:.4f}; "
-                f"critical step {self.critical_step:.4g} s. Limiting mode: {m.finger} joint {m.joint} "
-                f"({m.state}), the law's damping -c q' (c = {m.c:.3g} N.m.s/rad) on I_eff = {m.I_eff:.3g} kg.m2 "
-                f"(continuous pole {m.pole:.4g} 1/s), c h/I_eff = {m.chi(self.h):.3g} (a held damping term "
-                f"alone is unstable above {self.limit:g} with a {held}). Linearised at {self.state}.")
+        head = (f"{self.algorithm} at h = {self.h:.4g} s: {verdict}, spectral radius {self.spectral_radius:.4f}; "
+                f"critical step {self.critical_step:.4g} s. ")
+        if m.oscillatory:
+            return head + (f"Limiting mode: an oscillation of the law's position feedback at {m.omega:.4g} rad/s "
+                           f"(continuous pole {m.pole:.4g} +- {m.omega:.4g}j 1/s), its frequency set by {m.term} "
+                           f"(d ln omega / d ln {m.term.rsplit('.', 1)[-1]} = {m.sensitivity:.2f}), moving "
+                           f"{m.finger} joint {m.joint} ({m.state}) most; omega^2 h/(4 |Re|) = "
+                           f"{m.held_ratio(self.h):.3g} (a held stiffness is unstable above "
+                           f"{1.0 if self.algorithm == 'gauss-seidel' else 1 / 3:.3g} with a {held}). "
+                           f"Linearised at {self.state}.")
+        return head + (f"Limiting mode: {m.finger} joint {m.joint} "
+                       f"({m.state}), the law's damping -c q' (c = {m.c:.3g} N.m.s/rad) on I_eff = {m.I_eff:.3g} kg.m2 "
+                       f"(continuous pole {m.pole:.4g} 1/s), c h/I_eff = {m.chi(self.h):.3g} (a held damping term "
+                       f"alone is unstable above {self.limit:g} with a {held}). Linearised at {self.state}.")
 
     def __str__(self):
         return self.message
@@ -115,10 +138,10 @@ class LoopModel:
 
     def __init__(self, problem: Problem, at: str = "rest"):
         full = problem.build()
-        ctrls = [c for c in full.components.values() if isinstance(c, BlindGraspController)]
+        ctrls = [c for c in full.components.values() if isinstance(c, GraspController)]
         if len(ctrls) != 1:
-            raise CosimError(f"{problem.source}: the stability check needs exactly one BlindGraspController, "
-                             f"found {len(ctrls)}")
+            raise CosimError(f"{problem.source}: the stability check needs exactly one blind-grasp controller "
+                             f"(BlindGraspController or BlindGraspController3D), found {len(ctrls)}")
         ctrl = self.controller = ctrls[0]
         system, input_param = plant_system(problem)
         flat = self.flat = system.flatten()
@@ -150,11 +173,16 @@ class LoopModel:
                 S[in_names.index(vb), law.outputs.index(va)] = 1.0
         yk = ca.SX.sym("y", len(law.inputs))
         c0 = (C @ x0)[law._captured_from]                  # q_i(0), eqs. 19-20
-        self._K = ca.Function("K", [yk], [S @ ca.jacobian(law.fn(yk, law.p, c0), yk)])
+        pk = ca.SX.sym("p", len(law.p))
+        self._K_of_p = ca.Function("K", [yk, pk], [S @ ca.jacobian(law.fn(yk, pk, c0), yk)])
+        self._K = lambda y: self._K_of_p(y, law.p)
+        self._law_p = np.asarray(law.p, dtype=float)
+        self._gain_names = [q.name for q in ctrl.parameter_list()]
         self.law = ca.Function("u", [yk], [S @ law.fn(yk, law.p, c0)])   # plant inputs u(y), the law itself
         self.C, self.x0 = C, x0
         self.x_names, self.in_names = flat.x_names, in_names
-        self.damping = {f"{name}": float(cv) for name, cv in zip(ctrl.finger_names, _gains(ctrl))}
+        self.gains = _gains(ctrl)                          # finger<i>.qd[k] -> its damping gain
+        self.damping = {s.split(".")[0]: c for s, c in self.gains.items()}     # per finger (a planar joint's)
         if at == "initial":
             self.relinearise(x0, "the consistent initial state (t = 0)")
         elif at == "rest":
@@ -215,15 +243,35 @@ class LoopModel:
         lam, V = np.linalg.eig(self.A + self.B @ self.KC)
         k = int(np.argmax(np.abs(lam)))
         pole = lam[k]
-        fingers = [n for n in self.x_names if ".qd[" in n and n.split(".")[0] in self.damping]
+        fingers = [n for n in self.x_names if n in self.gains]
         v = np.abs(V[[self.x_names.index(n) for n in fingers], k])
         state = fingers[int(np.argmax(v))]
         finger, var = state.split(".", 1)
         joint = int(var[var.index("[") + 1: -1])
-        c = self.damping[finger]
+        c = self.gains[state]
         mu, _ = self.sampling_eigs(h, algorithm)
-        return Mode(complex(mu[int(np.argmax(np.abs(mu)))]), finger, joint, state, c, c / abs(pole.real),
-                    float(pole.real))
+        mode = Mode(complex(mu[int(np.argmax(np.abs(mu)))]), finger, joint, state, c, c / abs(pole.real),
+                    float(pole.real), float(abs(pole.imag)))
+        if mode.oscillatory:
+            mode.term, mode.sensitivity = self._frequency_gain(pole)
+        return mode
+
+    def _frequency_gain(self, pole: complex) -> tuple[str, float]:
+        """The law's gain (f_d, c, gamma) whose change moves the oscillation's frequency most, and
+        d ln omega / d ln gain (about -1/2 for an estimator's gain: stiffness r^2/gamma or g^2/(4 gamma))."""
+        best, y = ("", 0.0), self.C @ self.x_lin
+        for k, name in enumerate(self._gain_names):
+            base = name.rsplit(".", 1)[-1].split("[")[0]
+            if not (base in ("f_d", "c", "c_q20") or base.startswith("gamma")) or self._law_p[k] == 0:
+                continue
+            p = self._law_p.copy()
+            p[k] *= 1.01
+            lam = np.linalg.eigvals(self.A + self.B @ np.array(self._K_of_p(y, p)) @ self.C)
+            moved = lam[int(np.argmin(np.abs(lam - pole)))]
+            s = (np.log(abs(moved.imag)) - np.log(abs(pole.imag))) / np.log(1.01)
+            if abs(s) > abs(best[1]):
+                best = (name, float(s))
+        return best
 
 
 def _rest_state(problem: Problem, names: list[str]):
@@ -237,10 +285,17 @@ def _rest_state(problem: Problem, names: list[str]):
     return np.array([r[n][-1] for n in names]), float(r.time[-1]), ""
 
 
-def _gains(ctrl: BlindGraspController) -> list[float]:
-    """The damping gains c_i of eq. (18), per finger (values from the controller's parameters)."""
+def _gains(ctrl: GraspController) -> dict[str, float]:
+    """The law's damping gain of each joint velocity <finger>.qd[k]: c_i of eq. (18) (2-D) and of the
+    planar joints in eq. (52); c_q20 on a 3-D finger's base joint (its first joint)."""
     values = dict(zip([q.name for q in ctrl.parameter_list()], ctrl.parameter_vector()))
-    return [float(values[f"{ctrl.name}.c[{i + 1}]"]) for i in range(len(ctrl.finger_names))]
+    gains = {}
+    for i, (finger, geom) in enumerate(zip(ctrl.finger_names, ctrl.geometries)):
+        base = getattr(geom, "base_joint", False)
+        for k in range(ctrl.ports[f"sensor{i + 1}"].size):
+            key = f"{ctrl.name}.c_q20" if base and k == 0 else f"{ctrl.name}.c[{i + 1}]"
+            gains[f"{finger}.qd[{k + 1}]"] = float(values[key])
+    return gains
 
 
 def check(problem: Problem, h: float, algorithm: str = "gauss-seidel", model: LoopModel | None = None

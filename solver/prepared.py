@@ -105,6 +105,16 @@ def prepare(problem: Problem) -> Prepared:
     t0 = _time.perf_counter()
     system = problem.build()
     flat = system.flatten()
+    roles, outputs = run_outputs(system, flat)
+    quad = {"damping_work": flat.expr(f"{roles.controller}.damping_power")} if roles else {}
+    simulator = Simulator(flat, problem.solver, outputs, quad)
+    return Prepared(problem, system, flat, simulator, roles, _time.perf_counter() - t0, column_units(flat))
+
+
+def run_outputs(system: System, flat: FlatSystem) -> tuple[GraspRoles | None, dict]:
+    """(roles, outputs): the columns a run writes besides x and z, as expressions of the flattened
+    DAE: the grasp's diagnostics (2-D or 3-D, by the controller's type; E alone without one) and
+    every observed variable that is not a state or an algebraic variable."""
     types = {c.type_name for c in system.components.values()}
     if CONTROLLER_3D in types:
         roles = GraspRoles3D.infer(system)
@@ -115,10 +125,7 @@ def prepare(problem: Problem) -> Prepared:
     else:
         roles, outputs = None, {"E": flat.energy}
     observed = {k: v for k, v in flat.observed.items() if k not in flat.x_names and k not in flat.z_names}
-    outputs = {**outputs, **observed}
-    quad = {"damping_work": flat.expr(f"{roles.controller}.damping_power")} if roles else {}
-    simulator = Simulator(flat, problem.solver, outputs, quad)
-    return Prepared(problem, system, flat, simulator, roles, _time.perf_counter() - t0, column_units(flat))
+    return roles, {**outputs, **observed}
 
 
 def add_balances(result: Result):
