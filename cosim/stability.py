@@ -37,6 +37,7 @@ from .plant_slave import plant_system
 from .slave import CosimError
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
+NEUTRAL = 1e-6      # a continuous mode with Re lambda >= -NEUTRAL max|lambda| is the loop's own (sampling_eigs)
 
 
 def expm(M: np.ndarray) -> np.ndarray:
@@ -121,7 +122,7 @@ class StabilityReport:
                            f"(continuous pole {m.pole:.4g} +- {m.omega:.4g}j 1/s), its frequency set by {m.term} "
                            f"(d ln omega / d ln {m.term.rsplit('.', 1)[-1]} = {m.sensitivity:.2f}), moving "
                            f"{m.finger} joint {m.joint} ({m.state}) most; omega^2 h/(4 |Re|) = "
-                           f"{m.held_ratio(self.h):.3g} (a held stiffness is unstable above "
+                           f"{m.held_ratio(self.h):.3g} (a lone held stiffness is unstable above about "
                            f"{1.0 if self.algorithm == 'gauss-seidel' else 1 / 3:.3g} with a {held}). "
                            f"Linearised at {self.state}.")
         return head + (f"Limiting mode: {m.finger} joint {m.joint} "
@@ -200,6 +201,7 @@ class LoopModel:
         A, B = (np.array(M) for M in self._lin(x, self._p))
         self.A, self.B, self.KC = A, B, np.array(self._K(self.C @ x)) @ self.C
         self.continuous = np.linalg.eigvals(A + B @ self.KC)
+        self._critical = {}
         self.state = where or "a given state"
 
     def one_step(self, h: float, algorithm: str) -> np.ndarray:
@@ -212,10 +214,14 @@ class LoopModel:
 
     def sampling_eigs(self, h: float, algorithm: str):
         """(eigenvalues, eigenvectors) of the one-step map, less those of modes the continuous loop
-        itself does not damp (Re lambda >= 0 at this state: e^{lambda h}, not the sampling's doing)."""
+        itself does not damp (Re lambda >= 0 at this state: e^{lambda h}, not the sampling's doing).
+        "Does not damp" is up to NEUTRAL x the fastest |lambda|: the neutral directions are 0 only up to
+        roundoff (the discrete states; in 3-D the object's quaternion norm, which nothing depends on:
+        R is built from q/|q|), and e^{lambda h} of a -1e-15 would otherwise count as a mode at rho = 1."""
         mu, V = np.linalg.eig(self.one_step(h, algorithm))
-        own = self.continuous[self.continuous.real >= 0]
-        keep = np.array([not np.any(np.abs(m - np.exp(own * h)) < 0.1 * np.abs(own) * h + 1e-12) for m in mu])
+        cont = self.continuous
+        own = cont[cont.real >= -NEUTRAL * np.max(np.abs(cont), initial=0.0)]
+        keep = np.array([not np.any(np.abs(m - np.exp(own * h)) < 0.1 * np.abs(own) * h + 1e-9) for m in mu])
         return mu[keep], V[:, keep]
 
     def radius(self, h: float, algorithm: str) -> float:
@@ -223,7 +229,14 @@ class LoopModel:
         return float(np.max(np.abs(mu)))
 
     def critical_step(self, algorithm: str, h_lo: float = 1e-6, h_hi: float = 0.1, rtol: float = 1e-4) -> float:
-        """Largest h with rho <= 1: grow a bracket from h_lo, then bisect (geometrically)."""
+        """Largest h with rho <= 1: grow a bracket from h_lo, then bisect (geometrically); kept per
+        linearisation state."""
+        key = (algorithm, h_lo, h_hi, rtol)
+        if key not in self._critical:
+            self._critical[key] = self._critical_step(algorithm, h_lo, h_hi, rtol)
+        return self._critical[key]
+
+    def _critical_step(self, algorithm, h_lo, h_hi, rtol) -> float:
         if self.radius(h_lo, algorithm) > 1.0:
             return 0.0
         h = h_lo
@@ -238,10 +251,20 @@ class LoopModel:
         return float(lo)
 
     def limiting_mode(self, h: float, algorithm: str) -> Mode:
-        """The fastest continuous closed-loop mode (the held damping term of one joint), named by the
-        joint velocity its eigenvector moves most; its eigenvalue in the one-step map at h."""
+        """The continuous closed-loop mode that leaves the unit circle at the critical step h_c: the one
+        whose eigenvector is most nearly parallel to the one-step map's dominant one just beyond h_c (at
+        h if no step is stable), named by the joint velocity it moves most; its eigenvalue in the one-step map
+        at h. In 2-D it is the fastest mode, the held damping term of one joint; in 3-D an oscillation of
+        the estimators, while the fastest, the tips' rolling contact ringing at ~3560 rad/s in paper_3d,
+        is the plant's own and barely moved by the law (the sampling leaves it alone)."""
         lam, V = np.linalg.eig(self.A + self.B @ self.KC)
-        k = int(np.argmax(np.abs(lam)))
+        h_c = self.critical_step(algorithm)
+        # just beyond h_c the mode that crossed is the only one outside the unit circle (at h_c itself a
+        # slow mode's e^{lambda h} ~ 1 - 1e-7 may still be the largest)
+        mu_c, W = self.sampling_eigs(1.01 * h_c if h_c > 0 else h, algorithm)
+        w = W[:len(lam), int(np.argmax(np.abs(mu_c)))]         # the plant states (Jacobi's map holds u too)
+        overlap = np.abs(V.conj().T @ w) / (np.linalg.norm(V, axis=0) * max(np.linalg.norm(w), 1e-300))
+        k = int(np.argmax(overlap))
         pole = lam[k]
         fingers = [n for n in self.x_names if n in self.gains]
         v = np.abs(V[[self.x_names.index(n) for n in fingers], k])

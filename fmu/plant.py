@@ -36,7 +36,7 @@ from blindgrasp.solver.plant import plant_system
 
 from .spec import FmuExportError, FmuVariable
 
-_STATE_OUTPUT = (".q[", ".qd[", "object.x[", "object.theta")   # what a controller reads, the pose
+_STATE_OUTPUT = (".q[", ".qd[", "object.x[", "object.theta", "object.quat[")   # what a controller reads, the pose (2-D, 3-D)
 
 
 @dataclass
