@@ -11,13 +11,22 @@ y = C x the joint angles and velocities it reads. Over one step, exactly (matrix
     Jacobi (the controller answers one step late): [x; u]_{k+1} = [[Phi, Gamma], [K C, 0]] [x; u]_k
 
 The loop is stable while the spectral radius rho <= 1. Modes the continuous loop itself has near
-rho = 1 (the object's free directions, the slow adaptation of eqs. 19-20) are not sampling modes:
-rho is taken over the eigenvalues other than e^{lambda h} of the continuous closed-loop eigenvalues
-with Re lambda >= 0 at the linearisation state. The mode that limits h is the one whose eigenvalue
-leaves the unit circle: the fastest continuous closed-loop mode, the damping term -c q' of eq. (18)
-on one joint (pole lambda = -c / I_eff, I_eff the effective inertia the damping sees in the grasp),
-named by the joint velocity its eigenvector moves most; held over the step it gives c h / I_eff.
-A single such joint is stable while c h / I_eff < 2 (ZOH) or < 1 (one-step delay).
+rho = 1 (the object's free directions, the slow adaptation of eqs. 19-20, the 3-D object's quaternion
+norm) are not sampling modes: rho is taken over the eigenvalues other than e^{lambda h} of the
+continuous closed-loop eigenvalues with Re lambda >= -NEUTRAL max|lambda| at the linearisation state.
+The mode that limits h is the one whose eigenvalue leaves the unit circle at the critical step
+(found by its eigenvector), named by the joint velocity it moves most. Two kinds, for either
+controller (eqs. 18-20, 52-56):
+  - the damping term -c q' on one joint (a real pole lambda = -c / I_eff, I_eff the effective inertia
+    the damping sees in the grasp): held over the step it gives c h / I_eff, stable while < 2 (ZOH) or
+    < 1 (one-step delay). paper_2d: finger 1's distal joint, 1.315 / 0.657 ms.
+  - an oscillation of the law's position feedback (a pole -s +- i omega, s << omega): the estimators'
+    stiffness on the joints, in paper_3d / paper_3d_card the mass estimate of eq. (53), g^2/(4 gamma_M)
+    on the tips' summed height (omega ~ 1490 rad/s, omega ~ gamma_M^-1/2). A held stiffness acts about
+    h/2 late (ZOH; one-step delay 3h/2), i.e. adds the damping -omega^2 h/2 to the mode's own 2 s:
+    unstable near omega^2 h/(4 s) = 1 (ZOH) or 1/3 (delay). paper_3d_card: 0.260 / 0.0856 ms, that
+    estimate within 2 % (docs/cosim-3d.md). The report names the gain the frequency follows most
+    (d ln omega / d ln gain, by a 1 % change of each of f_d, c, gamma).
 """
 from __future__ import annotations
 
