@@ -125,6 +125,11 @@ simulation:
   output_interval: 0.02
   on_contact_loss: stop
 
+cosimulation:                               # blindgrasp cosim (docs/cosim-3d.md)
+  step: 1.0e-4                              # the held torques' critical step is 0.238 ms here, 0.260 ms for the
+                                            # card (Gauss-Seidel; Jacobi 0.079 / 0.086 ms): an oscillation of the
+                                            # mass estimate (eq. 53) at ~1490 rad/s, not the 2-D damping limit
+
 solver:
   reltol: 1.0e-10
   abstol: 1.0e-12
