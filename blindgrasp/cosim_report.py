@@ -10,8 +10,9 @@ Connections: as given ([slave.output, slave.input], whole FMI 3 arrays allowed),
 slaves: the plant and a controller, exported or an FMU with the exported controller's variable names)
 the scenario's own plant <-> controller connections (cosim.controller_connections).
 
-results.csv has the monolithic columns: the paper's diagnostics (solver/diagnostics.py) are
-evaluated on the co-simulated states x(t_k) and the controller's captured q_i(0); the algebraic
+results.csv has the monolithic columns: the paper's diagnostics (solver/diagnostics.py, or
+solver/diagnostics3d.py for the 3-D grasp: solver.prepared.run_outputs picks them) are evaluated on
+the co-simulated states x(t_k) and the controller's captured q_i(0); the algebraic
 variables z (accelerations, rolling multipliers) are solved from 0 = g(x, z, p) at each sample
 with the law evaluated at x(t_k) (what a Gauss-Seidel controller outputs at t_k); the integrals
 work_in, dissipated and damping_work are trapezoidal sums over every communication point (IDAS
