@@ -148,11 +148,16 @@ def test_quaternion_norm_is_no_sampling_mode(model):
 # ---------------------------------------------------------------- the plant as an FMU
 
 
-def test_model_exchange_plant_fmu_closes_the_same_loop(problem, controller, loop, monolithic, tmp_path):
+@pytest.fixture(scope="module")
+def plant_me(problem, tmp_path_factory):
+    return export_plant(problem, tmp_path_factory.mktemp("plant3d") / "plant_me.fmu", 2, "me")
+
+
+def test_model_exchange_plant_fmu_closes_the_same_loop(problem, plant_me, controller, loop, monolithic):
     """The 3-D plant's ODE form (z eliminated from the affine g, fmu/plant.py) as an ME FMU, integrated
     by CVode in the master: the IDAS plant slave's co-simulated trajectory at the same step, to a
     small part of the hold's own error (both against the monolithic run)."""
-    fmu = export_plant(problem, tmp_path / "plant_me.fmu", 2, "me")
+    fmu = plant_me
     h = 1e-4
     connections = controller_connections(problem.build())
     r = GaussSeidel([MeSlave(fmu, "plant", rtol=1e-9), FmuSlave(controller, "controller")], connections, h).run(T_CONV)
@@ -201,3 +206,32 @@ def test_cli_cosim_beyond_the_critical_step_warns_and_strict_refuses(card, tmp_p
     err = capsys.readouterr().err
     assert "--strict: gauss-seidel at h = 0.0004 s: UNSTABLE" in err and "gamma_M" in err
     assert not (tmp_path / "b" / "results.csv").exists()
+
+
+def test_cli_cosim_with_the_plant_fmu_by_path(card, problem, plant_me, controller, tmp_path, capsys):
+    """A scenario whose cosimulation: section names the 3-D plant FMU (ME) and the exported controller
+    runs from the CLI as the same slaves do through the Python API (to roundoff: the same FMUs, CVode at
+    the ME slave's default tolerance). The FMU outputs the pose (joint angles, object.x, object.quat)
+    and the normal forces, not every state, so results.csv holds those (summary.json says why)."""
+    import shutil
+    import yaml
+
+    h, t_end = 1e-4, 0.02
+    shutil.copy(plant_me, tmp_path / "plant.fmu")
+    pairs = [list(c) for c in controller_connections(problem.build(), "plant", "controller")]
+    doc = {"extends": str(card), "simulation": {"stop_time": t_end, "output_interval": h},
+           "cosimulation": {"slaves": {"plant": {"fmu": "plant.fmu", "interface": "me"},
+                                       "controller": {"from": "controller"}},
+                            "connections": pairs, "step": h}}
+    path = tmp_path / "card_fmu.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    assert main(["cosim", str(path), "-o", str(tmp_path / "out")]) in (0, 1), capsys.readouterr()
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["diagnostics"].startswith("not evaluated: the co-simulation records no") and summary["contact_kept"]
+    cols = read_csv(tmp_path / "out" / "results.csv")
+    api = GaussSeidel([MeSlave(plant_me, "plant"), FmuSlave(controller, "controller")],
+                      [tuple(c) for c in pairs], h).run(t_end)
+    np.testing.assert_allclose(cols["time"], api.time, rtol=0, atol=1e-12)
+    for n in QUAT + ["finger1.q[2]", "finger2.q[1]", "object.x[2]", "tip1.f", "tip2.f"]:
+        np.testing.assert_allclose(cols[n], api[n], rtol=1e-12, atol=1e-15, err_msg=n)
+    assert np.all(cols["tip1.f"][1:] > 0) and np.all(cols["tip2.f"][1:] > 0)
