@@ -10,8 +10,9 @@ Connections: as given ([slave.output, slave.input], whole FMI 3 arrays allowed),
 slaves: the plant and a controller, exported or an FMU with the exported controller's variable names)
 the scenario's own plant <-> controller connections (cosim.controller_connections).
 
-results.csv has the monolithic columns: the paper's diagnostics (solver/diagnostics.py) are
-evaluated on the co-simulated states x(t_k) and the controller's captured q_i(0); the algebraic
+results.csv has the monolithic columns: the paper's diagnostics (solver/diagnostics.py, or
+solver/diagnostics3d.py for the 3-D grasp: solver.prepared.run_outputs picks them) are evaluated on
+the co-simulated states x(t_k) and the controller's captured q_i(0); the algebraic
 variables z (accelerations, rolling multipliers) are solved from 0 = g(x, z, p) at each sample
 with the law evaluated at x(t_k) (what a Gauss-Seidel controller outputs at t_k); the integrals
 work_in, dissipated and damping_work are trapezoidal sums over every communication point (IDAS
@@ -53,7 +54,10 @@ from .report import figure_title, output_dir, write_outputs
 from .scenario import Scenario, ScenarioError
 
 COMPARED = ("theta", "f1", "f2", "lambda1", "lambda2", "delta_f1", "delta_f2", "delta_lambda1", "delta_lambda2",
-            "delta_M", "S", "dY")
+            "delta_M", "S", "dY",
+            # 3-D (solver/diagnostics3d.py): the object's other angles, both tangential forces, S_Y, S_Z
+            "psi", "phi", "lambdaY1", "lambdaY2", "lambdaZ1", "lambdaZ2", "delta_lambdaY1", "delta_lambdaY2",
+            "delta_lambdaZ1", "delta_lambdaZ2", "delta_N0", "S_Y", "S_Z", "dZ")
 
 
 def controller_fmu(problem, fmi_version: int) -> Path:
@@ -238,8 +242,7 @@ def recorded_columns(prepared, cosim, p, missing) -> "object":
 def monolithic_columns(prepared, cosim, p) -> "object":
     """The co-simulated states with every column `blindgrasp run` writes (see the module docstring)."""
     from blindgrasp.solver import Result
-    from blindgrasp.solver.diagnostics import grasp_diagnostics
-    from blindgrasp.solver.prepared import add_balances
+    from blindgrasp.solver.prepared import add_balances, run_outputs
 
     flat, roles = prepared.flat, prepared.roles
     missing = [n for n in flat.x_names if n not in cosim.columns]
@@ -255,9 +258,7 @@ def monolithic_columns(prepared, cosim, p) -> "object":
     z2 = z1 - ca.solve(ca.substitute(J, flat.z, z1), ca.substitute(g, flat.z, z1))
     zfun = ca.Function("z_of_x", [flat.x, flat.p], [z2])
     Z = np.array(zfun.map(N)(X, p)).reshape(flat.z.numel(), N) if N else np.zeros((flat.z.numel(), 0))
-    outputs = grasp_diagnostics(flat, roles) if roles else {"E": flat.energy}
-    observed = {k: v for k, v in flat.observed.items() if k not in flat.x_names and k not in flat.z_names}
-    outputs = {**outputs, **observed}
+    outputs = run_outputs(prepared.system, flat)[1]        # the columns `blindgrasp run` writes (2-D or 3-D)
     quad = {"work_in": flat.power_in, "dissipated": flat.dissipation}
     if roles:
         quad["damping_work"] = flat.expr(f"{roles.controller}.damping_power")
