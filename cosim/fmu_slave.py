@@ -58,7 +58,6 @@ import math
 import shutil
 import tempfile
 from collections.abc import Mapping, Sequence
-from ctypes import byref
 from pathlib import Path
 
 import numpy as np
@@ -366,18 +365,13 @@ class FmuSlave(Slave):
 
     def _instantiate(self, kw):
         if self.fmi_version == 2:
-            from fmpy import calloc, free
-            from fmpy.fmi2 import (FMU2Model, FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                                   fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-            from fmpy.logging import addLoggerProxy
+            from fmpy.fmi2 import FMU2Model, FMU2Slave
+
+            from .fmi2_logger import callbacks
 
             self._fmu = (FMU2Slave if self.interface == "CoSimulation" else FMU2Model)(**kw)
-            cb = fmi2CallbackFunctions()
-            cb.logger = fmi2CallbackLoggerTYPE(self._log2)
-            cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-            cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-            addLoggerProxy(byref(cb))           # formats the variadic message in C
-            self._callbacks = cb                # keep alive while the instance exists
+            cb, keep = callbacks(self._log2)    # this instance's own logger (cosim/fmi2_logger.py)
+            self._callbacks = (cb, keep)        # alive while the instance exists
             self._fmu.instantiate(callbacks=cb, loggingOn=self.logging)
         elif self.interface == "CoSimulation":
             from fmpy.fmi3 import FMU3Slave

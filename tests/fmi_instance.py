@@ -1,12 +1,13 @@
 """Test helper: an fmpy instance of either FMI version behind one small interface."""
 from __future__ import annotations
 
-from ctypes import byref
 from pathlib import Path
 
 from fmpy import read_model_description
-from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
+
+from blindgrasp.cosim.fmi2_logger import callbacks
 
 
 class FmiInstance:
@@ -19,16 +20,8 @@ class FmiInstance:
         cls = FMU2Slave if version == 2 else FMU3Slave
         self.fmu = cls(guid=md.guid, unzipDirectory=str(unzipdir), modelIdentifier=md.coSimulation.modelIdentifier,
                        instanceName=name)
-        if version == 2:
-            from fmpy import calloc, free
-            from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
-            from fmpy.logging import addLoggerProxy
-
-            cb = fmi2CallbackFunctions()
-            cb.logger = fmi2CallbackLoggerTYPE(lambda env, inst, status, cat, msg: self.messages.append(msg.decode()))
-            cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-            cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-            addLoggerProxy(byref(cb))  # formats the variadic message in C
+        if version == 2:          # this instance's own logger (fmpy's proxy is one per process)
+            cb, self._keep = callbacks(lambda env, inst, status, cat, msg: self.messages.append(msg.decode()))
             self.fmu.instantiate(callbacks=cb)
         else:
             self.fmu.instantiate(logMessage=lambda env, status, cat, msg: self.messages.append(msg.decode()))

@@ -279,3 +279,30 @@ def test_interfaces_are_checked(fmus):
     with pytest.raises(CosimError, match=r"has no ModelExchange interface"):
         MeSlave(fmus[("arraygain", 3)], "g")
     assert isinstance(fmu_slave(fmus[("ball", 3)]), MeSlave) and type(fmu_slave(fmus[("mass", 2)])) is FmuSlave
+
+
+def test_each_fmi2_slave_keeps_its_own_log_messages(fmus):
+    """Two FMI 2 slaves: a message of one lands in its own `messages` (cosim/fmi2_logger.py), not in
+    the slave set up last, and once that one is gone the other still logs (fmpy's process-wide
+    proxy sent every message to the last slave set up, and then called its freed callback)."""
+    import gc
+
+    from blindgrasp.cosim import SlaveError
+
+    a, b = FmuSlave(fmus[("mass", 2)], "a"), FmuSlave(fmus[("mass", 2)], "b")
+    a.setup(0.0)
+    b.setup(0.0)
+    a.exit_initialization()
+    b.exit_initialization()
+    with pytest.raises(SlaveError):
+        a.do_step(0.0, -1.0)                      # the engine logs "doStep: bad communication point or step"
+    assert any("bad communication point" in m for m in a.messages), a.messages
+    assert not any("bad communication point" in m for m in b.messages), b.messages
+    b.terminate()
+    del b
+    gc.collect()
+    n = len(a.messages)
+    with pytest.raises(SlaveError):
+        a.do_step(0.0, -1.0)
+    assert len(a.messages) > n
+    a.terminate()

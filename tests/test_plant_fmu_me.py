@@ -22,6 +22,7 @@ from fmpy.fmi2 import FMU2Model, FMU2Slave
 from fmpy.fmi3 import FMU3Model, FMU3Slave
 
 from blindgrasp.cosim import PlantSlave
+from blindgrasp.cosim.fmi2_logger import callbacks
 from blindgrasp.fmu.plant import INDICATOR_MARGIN, plant_ode
 from blindgrasp.fmu.plant_export import VR, export_plant
 from blindgrasp.runner import prepare
@@ -89,7 +90,12 @@ class Instance:
         cls = {(2, "me"): FMU2Model, (2, "cs"): FMU2Slave, (3, "me"): FMU3Model, (3, "cs"): FMU3Slave}[version, kind]
         ident = (md.modelExchange if kind == "me" else md.coSimulation).modelIdentifier
         self.fmu = cls(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier=ident, instanceName="p")
-        self.fmu.instantiate()
+        if version == 2:          # its own logger: fmpy's default one is shared by the process (cosim/fmi2_logger.py)
+            self.messages: list[str] = []
+            cb, self._keep = callbacks(lambda env, inst, status, cat, msg: self.messages.append(msg.decode()))
+            self.fmu.instantiate(callbacks=cb)
+        else:
+            self.fmu.instantiate()
         if version == 2:
             self.fmu.setupExperiment(startTime=0.0)
             self.fmu.enterInitializationMode()
