@@ -64,7 +64,7 @@ def test_an_existing_scheduler(tmp_path, capsys):
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         assert main(["sweep", str(path), "-o", str(tmp_path / "o"), "--scheduler", cluster.scheduler_address,
                      "-q", "--no-plots"]) == 0
-    assert f"3 cases (0 failed)" in capsys.readouterr().out
+    assert "3 cases (0 failed)" in capsys.readouterr().out
     local = Sweep.load(path).run(PoolExecutor(1), tmp_path / "pool")
     assert rows(pq.read_table(tmp_path / "o" / "results.parquet")) == rows(local)
 

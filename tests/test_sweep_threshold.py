@@ -6,7 +6,7 @@ import pytest
 
 from blindgrasp.sweep import Sweep
 from blindgrasp.sweep.executors import PoolExecutor
-from blindgrasp.sweep.threshold import Bisection, Point
+from blindgrasp.sweep.threshold import Bisection
 
 SWEEPS = Path(__file__).resolve().parent.parent / "scenarios" / "sweeps"
 
