@@ -6,7 +6,7 @@ import math
 import casadi as ca
 
 from .component import Component
-from .contact import _GRIP, _SLIDING, LAWS, ContactModes, check_contact, check_law, normal_force, stored_energy
+from .contact import _GRIP, LAWS, ContactModes, check_contact, check_law, normal_force, stored_energy
 from .errors import ModelError
 from .frames3d import flat, skew, unflat
 from .parameters import non_negative, positive

@@ -2,8 +2,6 @@
 the grasp's own friction demand at rest; as a curve over the object's mass, one bisection per mass."""
 from pathlib import Path
 
-import pytest
-
 from blindgrasp.sweep import Sweep
 from blindgrasp.sweep.executors import PoolExecutor
 from blindgrasp.sweep.threshold import Bisection
