@@ -296,3 +296,25 @@ def test_directional_derivatives_are_central_differences(fmus, along_run, versio
             inst.directional(vy, [VR["parameter"]], [1.0])
     finally:
         inst.close()
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("name", list(SCENARIOS))
+def test_our_me_slave_sees_no_event_at_the_start(fmus, scenarios, name, version):
+    """The plant ME FMU closed with the exported controller in our master (MeSlave, CVode at rtol
+    1e-8): besides the initial event, no event in the first millisecond (the indicators started at
+    -1.7e-18 and -1.65e-15 and gave two in the first nanosecond); the coulomb tips' first real
+    switch comes later (3.5 ms at mu = 0.8)."""
+    from blindgrasp.cosim import FmuSlave, GaussSeidel, MeSlave, controller_connections
+    from blindgrasp.cosim_report import controller_fmu
+    from blindgrasp.fmu.controller import controller_of
+
+    problem = scenarios[name].problem()
+    system = problem.build()
+    cname = controller_of(system).name
+    plant = MeSlave(fmus[(name, version, "me")], "plant", rtol=1e-8)
+    ctrl = FmuSlave(controller_fmu(problem, version), cname)
+    r = GaussSeidel([plant, ctrl], controller_connections(system, "plant", cname), 2.5e-4).run(2e-3)
+    assert r.ok, r.message
+    assert plant.events[0] == (0.0, "initial")
+    assert not [e for e in plant.events[1:] if e[0] < 1e-3], plant.events
