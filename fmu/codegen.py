@@ -33,6 +33,9 @@ FMI_HEADERS = {
 # Everything but the FMI API has internal linkage in the sources themselves (see model_core.inc);
 # -fvisibility=hidden is a second fence for our own build.
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-fvisibility=hidden")
+# $BLINDGRASP_FMU_OPT (read at each build) replaces -O2: the test suite builds its FMUs at -O0
+# (tests/conftest.py), where the compile, not the few steps they take, is the cost.
+OPT_ENV = "BLINDGRASP_FMU_OPT"
 # what the sources must compile cleanly with (tests/test_fmu_conformance.py)
 STRICT_WARNINGS = ("-Wall", "-Wextra", "-Werror")
 LDFLAGS = ("-shared", "-Wl,-z,defs")  # -z,defs: unresolved symbols fail at build time
@@ -178,9 +181,10 @@ def compile_shared(sources: Path, files: list[str], output: Path, extra_flags: t
     again (another directory, another cosim run) copies it instead of compiling (1-3 s of gcc)."""
     output.parent.mkdir(parents=True, exist_ok=True)
     cc = compiler()
-    cmd = [cc, *CFLAGS, *extra_flags, f"-I{sources}", *LDFLAGS, "-o", str(output),
+    flags = [os.environ.get(OPT_ENV) or f if f == "-O2" else f for f in CFLAGS]
+    cmd = [cc, *flags, *extra_flags, f"-I{sources}", *LDFLAGS, "-o", str(output),
            *(str(sources / f) for f in files), *LIBS]
-    cached = _cached_library(sources, files, [cc, *CFLAGS, *extra_flags, *LDFLAGS, *LIBS])
+    cached = _cached_library(sources, files, [cc, *flags, *extra_flags, *LDFLAGS, *LIBS])
     if cached is not None and cached.is_file():
         shutil.copyfile(cached, output)
         return output
