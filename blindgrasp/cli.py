@@ -122,7 +122,7 @@ def _cosim_system(args) -> int:
         raise UsageError(f"{args.scenario}: {grasp_only[0]} applies to a grasp scenario (components:) only; this "
                          "is a system file of FMUs (only cosimulation:)")
     summary, written = run(args.scenario, args.set, args.output, step=args.step, algorithm=args.algorithm,
-                           plots=args.plots, progress=not args.quiet)
+                           plots=args.plots, progress=not args.quiet and sys.stderr.isatty())
     _say(verdict(summary, written))
     return EXIT_CODES[summary["status"]]
 

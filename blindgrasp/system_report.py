@@ -60,6 +60,16 @@ def prepare(sf: SystemFile, step=None, algorithm=None, progress=None):
         raise sf.located(err) from None
 
 
+def formats(slaves: dict, columns) -> list[str]:
+    """The CSV format of each column "slave.variable": %r for a real (the shortest text that reads
+    back every bit), %d for an Integer, Enumeration or Boolean (false 0, true 1)."""
+    out = []
+    for c in columns:
+        s, _, v = c.partition(".")
+        out.append("%r" if slaves[s].model_variable(v).type in ("Real", "Float64", "Float32") else "%d")
+    return out
+
+
 def units(slaves: dict, columns) -> dict[str, str | None]:
     """column "slave.variable" -> the variable's unit in its FMU's modelDescription."""
     out = {}
@@ -105,7 +115,7 @@ def run(path, overrides, out, step=None, algorithm=None, plots=False, progress=F
     written = []
     names = ["time", *master.columns]
     with atomic_path(out / "results.csv") as tmp:
-        write_csv(result, tmp, [], names, number="%r")
+        write_csv(result, tmp, [], names, number=["%r", *formats(slaves, master.columns)])
     written.append(out / "results.csv")
     sidecar = {"file": "results.csv", "units": {"time": "s", **unit},
                "note": "units as the FMUs' modelDescription gives them (null: none given)"}

@@ -463,7 +463,7 @@ class Master:
             return lambda p: cb(p) if p is not None else None
         from tqdm.auto import tqdm
 
-        bar = tqdm(total=n, unit="step", desc=self.algorithm, leave=False)
+        bar = tqdm(total=n, unit="step", desc=self.algorithm, leave=False, delay=1.0)   # shown after 1 s
 
         def report(p):
             if p is None:

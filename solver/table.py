@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import json
 import time as _time
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -90,10 +91,11 @@ def table_data(result, names) -> np.ndarray:
 
 
 def write_csv(result, path: str | Path, state_names: list[str], names: list[str] | None = None,
-              number: str = "%.15g"):
+              number: str | Sequence[str] = "%.15g"):
     """Write the columns `names` (default: every column, column_order): a quoted header line, then
-    one line of values per sample (`number`: %.15g; %r, the shortest text that reads back every bit), and, for a
-    run with modes, two per switch (just before and after it, solver/events.py) in time order."""
+    one line of values per sample (`number`: %.15g; %r, the shortest text that reads back every bit;
+    or one format per column, e.g. %d for an FMU's integers), and, for a run with modes, two per
+    switch (just before and after it, solver/events.py) in time order."""
     names = column_order(result, state_names) if names is None else names
     data = table_data(result, names)
     path = Path(path)
@@ -101,7 +103,7 @@ def write_csv(result, path: str | Path, state_names: list[str], names: list[str]
     header = ",".join('"' + n.replace('"', '""') + '"' for n in names)
     # One %-format over a block of rows: C-level formatting, 3-4x faster than csv.writer row by
     # row; same text as before up to the float spelling ("6" for "6.0"), the same numbers read back.
-    line = ",".join([number] * len(names)) + "\r\n"
+    line = ",".join([number] * len(names) if isinstance(number, str) else list(number)) + "\r\n"
     with path.open("w", newline="") as fh:
         fh.write(header + "\r\n")
         for k in range(0, data.shape[0], CSV_BLOCK):

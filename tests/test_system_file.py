@@ -400,3 +400,29 @@ def test_a_slave_that_asks_to_terminate_ends_the_run_as_terminated(tmp_path, fmi
     cols = read_csv(tmp_path / "out" / "results.csv")
     assert cols["time"][-1] == 9.0 and len(cols["time"]) == 19
     assert abs(cols["stop.x"][-1] - 9.0) < 1e-9
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_discrete_inputs_of_a_model_exchange_fmu_arrive_and_integers_are_written_as_integers(tmp_path, fmi):
+    """A CS source of changing Integer, Enumeration and Boolean outputs (tests/fmus/pattern.h) into a
+    Model Exchange feedthrough (tests/fmus/feedthrough.h) from a system file: every input arrives
+    exactly (Gauss-Seidel: the feedthrough's outputs equal the source's at each point), and
+    results.csv writes those columns as integers (Booleans 0 / 1), the reals bit for bit."""
+    src, ft = build(tmp_path, "pattern", 2), build(tmp_path, "feedthrough", fmi)
+    (tmp_path / "mixed.yaml").write_text(
+        f"cosimulation:\n  slaves:\n    src: {{fmu: {src.name}}}\n    ft: {{fmu: {ft.name}, interface: me}}\n"
+        "  connections: [[src.y_c, ft.real_c_in], [src.n, ft.int_in], [src.mode, ft.enum_in], "
+        "[src.flag, ft.bool_in]]\n  step: 0.1\n  stop_time: 3\n"
+        "  record: [ft.real_c_out, ft.int_out, ft.enum_out, ft.bool_out, src.y_c, src.n, src.mode, src.flag]\n")
+    assert run_cli("cosim", tmp_path / "mixed.yaml", "-o", tmp_path / "out", "-q") == 0
+    cols = read_csv(tmp_path / "out" / "results.csv")
+    for a, b in (("ft.real_c_out", "src.y_c"), ("ft.int_out", "src.n"), ("ft.enum_out", "src.mode"),
+                 ("ft.bool_out", "src.flag")):
+        assert np.array_equal(cols[a], cols[b]), a
+        assert len(set(cols[b])) > 1, b                   # the source's value does change
+    rows = (tmp_path / "out" / "results.csv").read_text().splitlines()
+    header = [h.strip('"') for h in rows[0].split(",")]
+    for row in rows[1:]:
+        fields = dict(zip(header, row.split(",")))
+        assert all("." not in fields[n] and "e" not in fields[n] for n in ("ft.int_out", "ft.enum_out", "ft.bool_out"))
+        assert fields["ft.bool_out"] in ("0", "1")
