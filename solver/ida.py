@@ -16,6 +16,7 @@ from __future__ import annotations
 import ctypes
 import functools
 import importlib.util
+import inspect
 import time
 from importlib import resources
 from pathlib import Path
@@ -40,7 +41,8 @@ SUNDIALS_FUNCTIONS = (   # the order of struct bg_sundials in the template, and 
     ("ida", "IDAGetNumResEvals"), ("ida", "IDAGetNumJacEvals"), ("ida", "IDAGetNumErrTestFails"),
     ("ida", "IDAGetNumNonlinSolvIters"), ("ida", "IDAGetNumNonlinSolvConvFails"), ("ida", "IDAFree"),
     ("ida", "IDASetNonlinConvCoef"), ("ida", "IDASetMaxNonlinIters"), ("ida", "IDASetMaxOrd"),
-    ("ida", "IDASetDeltaCjLSetup"), ("ida", "IDASVtolerances"))
+    ("ida", "IDASetDeltaCjLSetup"), ("ida", "IDASVtolerances"), ("sunlinsoldense", "SUNLinSolSetup_Dense"),
+    ("sunlinsoldense", "SUNLinSolSolve_Dense"), ("sunlinsoldense", "SUNLinSolFree_Dense"))
 COUNTERS = ("steps", "function_evaluations", "jacobian_evaluations", "error_test_failures",
             "nonlinear_failures", "nonlinear_iterations")      # bg_counters' order
 DONE, ROOT, ROOT_AT_START = 0, 1, 2
@@ -75,6 +77,78 @@ def sundials() -> tuple[dict[str, ctypes.CDLL], str, str]:
     config = (pkg / "c_config.pxi").read_text() if (pkg / "c_config.pxi").is_file() else ""
     index = "long long" if "ctypedef long sunindextype" in config or "int64" in config else "int"
     return libs, version, index
+
+
+def elimination(jcol, jrow, keep, red, nx: int, nz: int) -> tuple[dict, dict]:
+    """The fixed elimination order of the Newton matrix dF/dy + c_j dF/dy' (IDA's unknowns; CCS
+    pattern jcol/jrow of dF/d(x, z) over the full y, red: the unknown of each full index) for the
+    driver's sparse LU (templates/ida_driver.c, bg_ls_setup): the differential unknowns first, each
+    on its diagonal (c_j + O(1): c_j ~ order/h dominates a kinematic row), greedily by Markowitz's
+    count (fewest fill-ins next), then the algebraic unknowns as one dense block factorised with
+    partial pivoting (the Schur complement: for a mechanical DAE the effective mass
+    M + C/c_j + K/c_j^2 over accelerations and multipliers). The pattern after fill, per pivot: the
+    rows below it in its column (L) and the columns right of it in its row (U) -> (#defines, arrays)."""
+    m = len(keep)
+    alg = [nx <= f < nx + nz for f in keep]
+    S = [set() for _ in range(m)]                  # S[i]: the columns of row i
+    for j in range(nx + nz):
+        if red[j] < 0:
+            continue
+        for k in range(jcol[j], jcol[j + 1]):
+            if red[jrow[k]] >= 0:
+                S[red[jrow[k]]].add(red[j])
+    for i in range(m):
+        if not alg[i]:
+            S[i].add(i)
+    cols = [set() for _ in range(m)]
+    for i in range(m):
+        for j in S[i]:
+            cols[j].add(i)
+    left = {i for i in range(m) if not alg[i]}
+    order, lptr, lrow, uptr, ucol = [], [0], [], [0], []
+    while left:
+        k = min(left, key=lambda k: ((len(cols[k]) - 1) * (len(S[k]) - 1), k))
+        left.discard(k)
+        rows, right = sorted(cols[k] - {k}), sorted(S[k] - {k})
+        for i in rows:                             # fill: row i takes row k's pattern
+            S[i].discard(k)
+            for j in right:
+                if j not in S[i]:
+                    S[i].add(j), cols[j].add(i)
+        for j in right:
+            cols[j].discard(k)
+        order.append(k), lrow.extend(rows), ucol.extend(right)
+        lptr.append(len(lrow)), uptr.append(len(ucol))
+    trailing = [i for i in range(m) if alg[i]]
+    defines = {"BG_LU_ND": len(order), "BG_LU_NA": len(trailing), "BG_LU_NL": len(lrow), "BG_LU_NU": len(ucol)}
+    arrays = {"bg_lu_piv": order or [0], "bg_lu_lptr": lptr, "bg_lu_lrow": lrow or [0], "bg_lu_uptr": uptr,
+              "bg_lu_ucol": ucol or [0], "bg_lu_alg": trailing or [0]}
+    return defines, arrays, substitutions(order, lptr, lrow, uptr, ucol, len(trailing))
+
+
+def substitutions(order, lptr, lrow, uptr, ucol, na: int) -> str:
+    """The triangular solves of `elimination`'s LU as straight-line C (the pattern is fixed: no index
+    loads, ~3 instructions per multiply-add against the dense solve's ~6): bg_lu_lower(l, x) applies
+    the differential pivots' L (values l in the order of lrow), bg_lu_upper(u, dinv, x) their U
+    (values in the order of ucol, dinv the pivots' reciprocals), bg_lu_schur(S, w) the Schur
+    complement's unit-lower and upper factors (na x na, column-major, w already row-swapped)."""
+    out = ["static void bg_lu_lower(const double *l, double *x) {\n    double t;\n"]
+    for s, k in enumerate(order):
+        if lptr[s + 1] > lptr[s]:
+            out.append(f"    t = x[{k}];\n")
+            out.extend(f"    x[{lrow[e]}] -= l[{e}] * t;\n" for e in range(lptr[s], lptr[s + 1]))
+    out.append("    (void)t, (void)l, (void)x;\n}\n\nstatic void bg_lu_upper(const double *u, const double *dinv, double *x) {\n")
+    for s in reversed(range(len(order))):
+        terms = "".join(f" - u[{f}] * x[{ucol[f]}]" for f in range(uptr[s], uptr[s + 1]))
+        out.append(f"    x[{order[s]}] = (x[{order[s]}]{terms}) * dinv[{s}];\n")
+    out.append("    (void)u, (void)dinv, (void)x;\n}\n\nstatic void bg_lu_schur(const double *S, double *w) {\n")
+    for c in range(na):
+        out.extend(f"    w[{a}] -= S[{a + c * na}] * w[{c}];\n" for a in range(c + 1, na))
+    for c in reversed(range(na)):
+        terms = "".join(f" - S[{c + b * na}] * w[{b}]" for b in range(c + 1, na))
+        out.append(f"    w[{c}] = (w[{c}]{terms}) / S[{c + c * na}];\n")
+    out.append("    (void)S, (void)w;\n}\n")
+    return "".join(out)
 
 
 class IdaDriver:
@@ -115,17 +189,21 @@ class IdaDriver:
             for k, i in enumerate(keep):
                 red[i] = k
             arrays = {"bg_jcol": sp.colind(), "bg_jrow": sp.row() or [0], "bg_keep": keep or [0], "bg_red": red}
+            lu_defines, lu_arrays, lu_code = elimination(sp.colind(), sp.row(), keep, red, self.nx, self.nz)
+            defines.update(lu_defines)
+            arrays.update(lu_arrays)
             gen = ca.CodeGenerator("bg_ida.c", {"with_header": False})
             for fn in fns:
                 gen.add(fn)
             return (f"/* SUNDIALS {version} */\n" + gen.dump() + "\n"
                     + "".join(f"#define {k} {v}\n" for k, v in defines.items())
                     + "".join(f"static const int {k}[] = {{{', '.join(map(str, v))}}};\n" for k, v in arrays.items())
-                    + template)
+                    + lu_code + template)
 
         # what determines the source: the expressions, the template, SUNDIALS (a warm build: this)
         raw = ca.Function("bg_raw", [x, z, p], [ode, alg, quad, g, outputs])
-        what = "\0".join([version, index, template, raw.serialize()])
+        what = "\0".join([version, index, template, raw.serialize(), inspect.getsource(elimination),
+                          inspect.getsource(substitutions)])
         t0 = time.perf_counter()
         before = cache.stats["compiles"]
         try:
@@ -203,6 +281,18 @@ class IdaDriver:
         if rc:
             raise RuntimeError("the outputs cannot be evaluated")
         return out.T
+
+    def dense_lu(self, on: bool = True):
+        """Factorise the Newton matrix by SUNDIALS' dense LU with partial pivoting (on) instead of
+        the sparse LU on its fixed pattern (`elimination`), from the next Jacobian on."""
+        self._lib.bg_ida_dense_lu(ctypes.c_void_p(self._mem), ctypes.c_int(int(on)))
+
+    def lu_counts(self) -> dict[str, int]:
+        """Newton matrix factorisations since the driver was made: on the sparse pattern, by the
+        dense LU (a fallback or `dense_lu`), and whether the sparse LU is installed at all."""
+        out = (ctypes.c_long * 3)()
+        self._lib.bg_ida_lu_counts(ctypes.c_void_p(self._mem), out)
+        return {"sparse": int(out[0]), "dense": int(out[1]), "installed": bool(out[2])}
 
     @property
     def t_root(self) -> float:

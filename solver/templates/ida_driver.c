@@ -38,6 +38,7 @@
  * index, -1 for a discrete state). */
 
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -53,6 +54,8 @@ typedef void *SUNContext;
 typedef int (*bg_res_fn)(double, N_Vector, N_Vector, N_Vector, void *);
 typedef int (*bg_jac_fn)(double, double, N_Vector, N_Vector, N_Vector, SUNMatrix, void *, N_Vector, N_Vector,
                          N_Vector);
+typedef int (*bg_ls_setup_fn)(SUNLinearSolver, SUNMatrix);
+typedef int (*bg_ls_solve_fn)(SUNLinearSolver, SUNMatrix, N_Vector, N_Vector, double);
 typedef void (*bg_err_fn)(int, const char *, const char *, const char *, int, void *, SUNContext);
 
 /* The SUNDIALS 7 functions used, in the order solver/ida.py fills them. */
@@ -98,6 +101,9 @@ struct bg_sundials {
     int (*IDASetMaxOrd)(void *, int);
     int (*IDASetDeltaCjLSetup)(void *, double);
     int (*IDASVtolerances)(void *, double, N_Vector);
+    bg_ls_setup_fn SUNLinSolSetup_Dense;
+    bg_ls_solve_fn SUNLinSolSolve_Dense;
+    void *SUNLinSolFree_Dense;   /* only compared: the last slot of the solver's operations */
 };
 
 enum { BG_DONE = 0, BG_ROOT = 1, BG_ROOT_AT_START = 2 };
@@ -118,6 +124,8 @@ enum { IDA_ONE_STEP_ = 2 };
 #define BG_DIP_ITER 40        /* trials of the search for a dip below 0 at most */
 #define BG_EARLIER 8          /* points before a crossing found at which an earlier one is looked for */
 #define BG_EARLIER_DEPTH 4    /* ... and how often, each time before the earlier one found */
+#define BG_OPS_MAX 32         /* slots of a SUNLinearSolver's operations looked at (SUNDIALS 7: 15-16) */
+#define BG_PIVOT_REL 1e-12    /* a diagonal pivot this small against its column: the dense LU instead */
 
 typedef struct {
     struct bg_sundials S;
@@ -146,6 +154,17 @@ typedef struct {
     int failed_eval;
     long nonfinite, ngevals;
     char msg[1024];
+    /* The sparse LU of the Newton matrix (bg_ls_setup): the dense solver's operations with setup and
+     * solve replaced (ops, found from LS by its address), the original table to restore on free. */
+    void *ops[BG_OPS_MAX];
+    void **ops_orig;
+    int dense;                /* the last setup fell back to the dense LU */
+    int force_dense;          /* always the dense LU (bg_ida_dense_lu) */
+    double lval[BG_LU_NL > 0 ? BG_LU_NL : 1], uval[BG_LU_NU > 0 ? BG_LU_NU : 1], dinv[BG_LU_ND > 0 ? BG_LU_ND : 1];
+    double schur[BG_LU_NA * BG_LU_NA > 0 ? BG_LU_NA * BG_LU_NA : 1], work[BG_M > 0 ? BG_M : 1];
+    double save[BG_M * BG_M > 0 ? BG_M * BG_M : 1];
+    int spiv[BG_LU_NA > 0 ? BG_LU_NA : 1];
+    long sparse_setups, dense_setups;
 } bg_ida;
 
 static int bg_eval(bg_ida *m, int which, const double *y, double *out) {
@@ -218,6 +237,118 @@ static int bg_jacobian(double t, double cj, N_Vector yy, N_Vector yp, N_Vector r
     return 0;
 }
 
+/* The Newton matrix A (dense, column-major, as bg_jacobian filled it) factorised on its fixed
+ * pattern (solver/ida.py `elimination`): the differential unknowns on their diagonals in the order
+ * bg_lu_piv (L below, U right of each, the fill included), then the algebraic block, the Schur
+ * complement, by a dense LU with partial pivoting. Where a diagonal pivot is not finite or below
+ * BG_PIVOT_REL of its column, SUNDIALS' dense LU factorises the unchanged matrix instead (m->dense). */
+static int bg_ops_slot = 1;   /* where a SUNLinearSolver holds its operations: {content, ops, ctx} up to
+                                SUNDIALS 7.4, {content, python, ops, ctx} in 7.9 (found by bg_ls_install) */
+
+static bg_ida *bg_owner(SUNLinearSolver LS) {
+    return (bg_ida *)((char *)((void **)LS)[bg_ops_slot] - offsetof(bg_ida, ops));
+}
+
+#define BG_A(i, j) A[(i) + (long)(j) * BG_M]
+
+static int bg_ls_setup(SUNLinearSolver LS, SUNMatrix J) {
+    bg_ida *m = bg_owner(LS);
+    double *A = m->S.SUNDenseMatrix_Data(J), *save = m->save;
+    int ok = !m->force_dense;
+    memcpy(save, A, sizeof(double) * BG_M * BG_M);   /* the factorisation is in place: A for a fallback */
+    for (int s = 0; s < BG_LU_ND && ok; s++) {
+        int k = bg_lu_piv[s];
+        double d = BG_A(k, k), big = fabs(d);
+        for (int e = bg_lu_lptr[s]; e < bg_lu_lptr[s + 1]; e++)
+            if (fabs(BG_A(bg_lu_lrow[e], k)) > big) big = fabs(BG_A(bg_lu_lrow[e], k));
+        if (!(fabs(d) > BG_PIVOT_REL * big) || !isfinite(big)) { ok = 0; break; }
+        m->dinv[s] = 1.0 / d;
+        for (int e = bg_lu_lptr[s]; e < bg_lu_lptr[s + 1]; e++) m->lval[e] = BG_A(bg_lu_lrow[e], k) /= d;
+        for (int f = bg_lu_uptr[s]; f < bg_lu_uptr[s + 1]; f++) {
+            int j = bg_lu_ucol[f];
+            double u = m->uval[f] = BG_A(k, j);
+            if (u == 0.0) continue;
+            for (int e = bg_lu_lptr[s]; e < bg_lu_lptr[s + 1]; e++) BG_A(bg_lu_lrow[e], j) -= m->lval[e] * u;
+        }
+    }
+    /* the Schur complement: compact, column-major, LU with partial pivoting */
+    double *S = m->schur;
+    for (int b = 0; b < BG_LU_NA && ok; b++)
+        for (int a = 0; a < BG_LU_NA; a++) S[a + b * BG_LU_NA] = BG_A(bg_lu_alg[a], bg_lu_alg[b]);
+    for (int c = 0; c < BG_LU_NA && ok; c++) {
+        int p = c;
+        for (int a = c + 1; a < BG_LU_NA; a++)
+            if (fabs(S[a + c * BG_LU_NA]) > fabs(S[p + c * BG_LU_NA])) p = a;
+        m->spiv[c] = p;
+        if (!(S[p + c * BG_LU_NA] != 0.0) || !isfinite(S[p + c * BG_LU_NA])) { ok = 0; break; }
+        if (p != c)
+            for (int b = 0; b < BG_LU_NA; b++) {
+                double t = S[c + b * BG_LU_NA];
+                S[c + b * BG_LU_NA] = S[p + b * BG_LU_NA], S[p + b * BG_LU_NA] = t;
+            }
+        double inv = 1.0 / S[c + c * BG_LU_NA];
+        for (int a = c + 1; a < BG_LU_NA; a++) S[a + c * BG_LU_NA] *= inv;
+        for (int b = c + 1; b < BG_LU_NA; b++) {
+            double u = S[c + b * BG_LU_NA];
+            if (u == 0.0) continue;
+            for (int a = c + 1; a < BG_LU_NA; a++) S[a + b * BG_LU_NA] -= S[a + c * BG_LU_NA] * u;
+        }
+    }
+    m->dense = !ok;
+    if (ok) {
+        m->sparse_setups++;
+    } else {                                        /* SUNDIALS' dense LU with partial pivoting */
+        memcpy(A, save, sizeof(double) * BG_M * BG_M);
+        m->dense_setups++;
+    }
+    return ok ? 0 : m->S.SUNLinSolSetup_Dense(LS, J);
+}
+
+static int bg_ls_solve(SUNLinearSolver LS, SUNMatrix J, N_Vector xv, N_Vector bv, double tol) {
+    bg_ida *m = bg_owner(LS);
+    if (m->dense) return m->S.SUNLinSolSolve_Dense(LS, J, xv, bv, tol);
+    double *x = m->S.N_VGetArrayPointer(xv), *w = m->work;
+    const double *b = m->S.N_VGetArrayPointer(bv);
+    if (x != b) memcpy(x, b, sizeof(double) * BG_M);
+    bg_lu_lower(m->lval, x);                       /* L of the differential pivots */
+    for (int a = 0; a < BG_LU_NA; a++) w[a] = x[bg_lu_alg[a]];
+    for (int c = 0; c < BG_LU_NA; c++) {           /* the Schur complement's row swaps, L and U */
+        double t = w[m->spiv[c]];
+        w[m->spiv[c]] = w[c], w[c] = t;
+    }
+    bg_lu_schur(m->schur, w);
+    for (int a = 0; a < BG_LU_NA; a++) x[bg_lu_alg[a]] = w[a];
+    bg_lu_upper(m->uval, m->dinv, x);              /* U of the differential pivots */
+    return 0;
+}
+
+/* Replace the dense solver's setup and solve by the two above: its table of operations is copied
+ * into m (the slots found by the dense functions' addresses, up to its last, free) -> 1, or 0 (the
+ * table is not as expected: the dense solver stays). */
+static int bg_ls_install(bg_ida *m) {
+    void **ls = (void **)m->LS, **ops = NULL;
+    int set = -1, solve = -1, last = -1, slot;
+    for (slot = 1; slot <= 2 && last < 0; slot++) {     /* the pointer after content that is not the context */
+        ops = (void **)ls[slot];
+        if (!ops || (void *)ops == m->ctx) continue;
+        set = solve = -1;
+        for (int i = 0; i < BG_OPS_MAX && last < 0; i++) {
+            if (ops[i] == (void *)m->S.SUNLinSolSetup_Dense) set = i;
+            if (ops[i] == (void *)m->S.SUNLinSolSolve_Dense) solve = i;
+            if (ops[i] == m->S.SUNLinSolFree_Dense) last = i;
+        }
+        if (last >= 0) break;
+    }
+    if (set < 0 || solve < 0 || last < 0) return 0;
+    bg_ops_slot = slot;
+    memcpy(m->ops, ops, sizeof(void *) * (last + 1));
+    m->ops[set] = (void *)bg_ls_setup;
+    m->ops[solve] = (void *)bg_ls_solve;
+    m->ops_orig = ops;
+    ls[slot] = m->ops;
+    return 1;
+}
+
 static void bg_error(int line, const char *func, const char *file, const char *msg, int code, void *ud,
                      SUNContext ctx) {
     bg_ida *m = (bg_ida *)ud;
@@ -240,6 +371,7 @@ BG_EXPORT int bg_ida_sizes(int *out) {
 BG_EXPORT void bg_ida_free(bg_ida *m) {
     if (!m) return;
     if (m->mem) m->S.IDAFree(&m->mem);
+    if (m->LS && m->ops_orig) ((void **)m->LS)[bg_ops_slot] = m->ops_orig;
     if (m->LS) m->S.SUNLinSolFree(m->LS);
     if (m->A) m->S.SUNMatDestroy(m->A);
     N_Vector *v[] = {&m->y, &m->yp, &m->id, &m->tmp, &m->tmpd, &m->atolv};
@@ -268,6 +400,7 @@ BG_EXPORT bg_ida *bg_ida_new(const struct bg_sundials *S) {
     m->LS = m->S.SUNLinSol_Dense(m->y, m->A, m->ctx);
     m->mem = m->S.IDACreate(m->ctx);
     if (!m->LS || !m->mem) goto fail;
+    bg_ls_install(m);
     return m;
 fail:
     bg_ida_free(m);
@@ -284,6 +417,13 @@ BG_EXPORT void bg_ida_options(bg_ida *m, double conv_coef, int max_iters, int ma
 
 BG_EXPORT long bg_ida_nonfinite(bg_ida *m) { return m->nonfinite; }
 BG_EXPORT long bg_ida_ngevals(bg_ida *m) { return m->ngevals; }
+/* Newton matrix factorisations since the solver was made: on the sparse pattern (out[0]), dense (out[1]);
+ * the sparse LU is installed (out[2] = 1). */
+BG_EXPORT void bg_ida_lu_counts(bg_ida *m, long *out) {
+    out[0] = m->sparse_setups, out[1] = m->dense_setups, out[2] = m->ops_orig != NULL;
+}
+/* Factorise the Newton matrix by SUNDIALS' dense LU from now on (on != 0), or on its pattern. */
+BG_EXPORT void bg_ida_dense_lu(bg_ida *m, int on) { m->force_dense = on; }
 
 /* The outputs at n samples: OUT[k, :] = bg_o(X[k, :], Z[k, :], p). */
 BG_EXPORT int bg_outputs(bg_ida *m, const double *p, const double *X, const double *Z, long n, double *OUT) {
