@@ -177,7 +177,8 @@ class IdaDriver:
             gd = ca.jtimes(g, ca.vertcat(x, z), ca.vertcat(xd, zd)) if self.ng else ca.DM.zeros(1)
             fns = [ca.Function("bg_f", [x, z, p], [ca.densify(F)]), ca.Function("bg_j", [x, z, p], [J]),
                    ca.Function("bg_g", [x, z, p], [ca.densify(g) if self.ng else ca.DM.zeros(1)]),
-                   ca.Function("bg_gd", [x, z, p, xd, zd], [ca.densify(gd)]),
+                   ca.Function("bg_gd", [x, z, p, xd, zd],      # the rates, and g with them
+                               [ca.densify(gd), ca.densify(g) if self.ng else ca.DM.zeros(1)]),
                    ca.Function("bg_o", [x, z, p], [outputs])]
             sp = J.sparsity()
             sizes = {k: max(getattr(fn, f"sz_{k}")() for fn in fns) for k in ("arg", "res", "iw", "w")}
@@ -190,6 +191,16 @@ class IdaDriver:
                 red[i] = k
             arrays = {"bg_jcol": sp.colind(), "bg_jrow": sp.row() or [0], "bg_keep": keep or [0], "bg_red": red}
             lu_defines, lu_arrays, lu_code = elimination(sp.colind(), sp.row(), keep, red, self.nx, self.nz)
+            runs = []                     # (unknown, full index, length, algebraic) of consecutive unknowns
+            for i, f in enumerate(keep):
+                a = self.nx <= f < self.nx + self.nz
+                if runs and runs[-1][1] + runs[-1][2] == f and runs[-1][3] == a:
+                    runs[-1][2] += 1
+                else:
+                    runs.append([i, f, 1, a])
+            defines["BG_NRUN"] = len(runs)
+            for k, name in enumerate(("bg_run_i", "bg_run_f", "bg_run_n", "bg_run_alg")):
+                arrays[name] = [int(r[k]) for r in runs] or [0]
             defines.update(lu_defines)
             arrays.update(lu_arrays)
             gen = ca.CodeGenerator("bg_ida.c", {"with_header": False})

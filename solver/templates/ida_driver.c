@@ -179,24 +179,27 @@ static int bg_eval(bg_ida *m, int which, const double *y, double *out) {
     return rc;
 }
 
-/* dg/dt along the trajectory at (y, y'). */
-static int bg_eval_rate(bg_ida *m, const double *y, const double *yd, double *out) {
+/* dg/dt along the trajectory at (y, y'), and g there into `g` unless NULL (one evaluation). */
+static int bg_eval_rate(bg_ida *m, const double *y, const double *yd, double *out, double *g) {
     m->arg[0] = y, m->arg[1] = y + BG_NX, m->arg[2] = m->p, m->arg[3] = yd, m->arg[4] = yd + BG_NX;
-    m->res[0] = out;
+    m->res[0] = out, m->res[1] = g;
     int rc = bg_gd(m->arg, m->res, m->iw, m->w, 0);
     if (rc) m->failed_eval = 1;
     return rc;
 }
 
+/* 1 where every v[i] is finite: x * 0 is 0 for a finite x and NaN for an infinite or NaN one. */
 static int bg_finite(const double *v, int n) {
-    for (int i = 0; i < n; i++)
-        if (!isfinite(v[i])) return 0;
-    return 1;
+    double z = 0.0;
+    for (int i = 0; i < n; i++) z += v[i] * 0.0;
+    return z == 0.0;
 }
 
-/* The full y (discrete states from the segment's start, already in `buf`) with IDA's unknowns yr. */
+/* The full y (discrete states from the segment's start, already in `buf`) with IDA's unknowns yr:
+ * the unknowns come in BG_NRUN runs of consecutive full indices (bg_run_*: the first unknown, its
+ * full index, the length, algebraic or not), copied whole. */
 static const double *bg_expand(const double *yr, double *buf) {
-    for (int i = 0; i < BG_M; i++) buf[bg_keep[i]] = yr[i];
+    for (int k = 0; k < BG_NRUN; k++) memcpy(buf + bg_run_f[k], yr + bg_run_i[k], sizeof(double) * bg_run_n[k]);
     return buf;
 }
 
@@ -209,9 +212,11 @@ static int bg_residual(double t, N_Vector yy, N_Vector yp, N_Vector rr, void *ud
     (void)t;
     if (bg_eval(m, 0, bg_expand(y, m->full), m->F)) return -1;
     if (!bg_finite(m->F, BG_N)) { m->nonfinite++; return 1; }   /* recoverable: IDA tries a smaller step */
-    for (int i = 0; i < BG_M; i++) {
-        int f = bg_keep[i];
-        r[i] = bg_algebraic(f) ? m->F[f] : d[i] - m->F[f];
+    for (int k = 0; k < BG_NRUN; k++) {
+        double *rk = r + bg_run_i[k];
+        const double *Fk = m->F + bg_run_f[k], *dk = d + bg_run_i[k];
+        if (bg_run_alg[k]) memcpy(rk, Fk, sizeof(double) * bg_run_n[k]);
+        else for (int i = 0; i < bg_run_n[k]; i++) rk[i] = dk[i] - Fk[i];
     }
     return 0;
 }
@@ -494,7 +499,7 @@ static int bg_start(bg_ida *m, double t0, const double *y0, double rtol, double 
     if (BG_NG > 0) {
         bg_eval(m, 2, m->full, m->g0);
         memcpy(m->glo, m->g0, sizeof(double) * BG_NG);
-        bg_eval_rate(m, m->full, bg_expand(yp, m->fulld), m->gdlo);
+        bg_eval_rate(m, m->full, bg_expand(yp, m->fulld), m->gdlo, NULL);
     }
     m->tlo = t0;
     return 0;
@@ -508,8 +513,9 @@ static int bg_g_at(bg_ida *m, double t, double *g) {
 
 /* ... and their rates dg/dt there. */
 static int bg_g_rate_at(bg_ida *m, double t, double *g, double *gd) {
-    if (bg_g_at(m, t, g) || m->S.IDAGetDky(m->mem, t, 1, m->tmpd)) return -1;
-    return bg_eval_rate(m, m->fullg, bg_expand(m->S.N_VGetArrayPointer(m->tmpd), m->fulld), gd);
+    if (m->S.IDAGetDky(m->mem, t, 0, m->tmp) || m->S.IDAGetDky(m->mem, t, 1, m->tmpd)) return -1;
+    bg_expand(m->S.N_VGetArrayPointer(m->tmp), m->fullg);
+    return bg_eval_rate(m, m->fullg, bg_expand(m->S.N_VGetArrayPointer(m->tmpd), m->fulld), gd, g);
 }
 
 /* An indicator positive at both ends of [a, b] may dip below 0 between (two crossings inside one
