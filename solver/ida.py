@@ -126,6 +126,13 @@ def elimination(jcol, jrow, keep, red, nx: int, nz: int) -> tuple[dict, dict]:
     return defines, arrays, substitutions(order, lptr, lrow, uptr, ucol, len(trailing))
 
 
+def dispatch(ng: int) -> str:
+    """bg_gi(i, ...): indicator i alone (the generated bg_g0 .. bg_g<ng-1>), for the dip search."""
+    cases = "".join(f"    case {k}: return bg_g{k}(arg, res, iw, w, 0);\n" for k in range(ng))
+    return ("static int bg_gi(int i, const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_real *w) {\n"
+            f"    switch (i) {{\n{cases}    default: (void)arg, (void)res, (void)iw, (void)w; return 1;\n    }}\n}}\n")
+
+
 def substitutions(order, lptr, lrow, uptr, ucol, na: int) -> str:
     """The triangular solves of `elimination`'s LU as straight-line C (the pattern is fixed: no index
     loads, ~3 instructions per multiply-add against the dense solve's ~6): bg_lu_lower(l, x) applies
@@ -180,6 +187,7 @@ class IdaDriver:
                    ca.Function("bg_gd", [x, z, p, xd, zd],      # the rates, and g with them
                                [ca.densify(gd), ca.densify(g) if self.ng else ca.DM.zeros(1)]),
                    ca.Function("bg_o", [x, z, p], [outputs])]
+            fns += [ca.Function(f"bg_g{k}", [x, z, p], [g[k]]) for k in range(self.ng)]   # one each: bg_gi
             sp = J.sparsity()
             sizes = {k: max(getattr(fn, f"sz_{k}")() for fn in fns) for k in ("arg", "res", "iw", "w")}
             defines = {"BG_NX": self.nx, "BG_NZ": self.nz, "BG_NQ": self.nq, "BG_NG": self.ng, "BG_NO": self.no,
@@ -209,12 +217,12 @@ class IdaDriver:
             return (f"/* SUNDIALS {version} */\n" + gen.dump() + "\n"
                     + "".join(f"#define {k} {v}\n" for k, v in defines.items())
                     + "".join(f"static const int {k}[] = {{{', '.join(map(str, v))}}};\n" for k, v in arrays.items())
-                    + lu_code + template)
+                    + lu_code + dispatch(self.ng) + template)
 
         # what determines the source: the expressions, the template, SUNDIALS (a warm build: this)
         raw = ca.Function("bg_raw", [x, z, p], [ode, alg, quad, g, outputs])
         what = "\0".join([version, index, template, raw.serialize(), inspect.getsource(elimination),
-                          inspect.getsource(substitutions)])
+                          inspect.getsource(substitutions), inspect.getsource(dispatch)])
         t0 = time.perf_counter()
         before = cache.stats["compiles"]
         try:

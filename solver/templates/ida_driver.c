@@ -511,6 +511,16 @@ static int bg_g_at(bg_ida *m, double t, double *g) {
     return bg_eval(m, 2, bg_expand(m->S.N_VGetArrayPointer(m->tmp), m->fullg), g);
 }
 
+/* ... indicator i only, into *gi (the dip search: one indicator at many points). */
+static int bg_gi_at(bg_ida *m, double t, int i, double *gi) {
+    if (m->S.IDAGetDky(m->mem, t, 0, m->tmp)) return -1;
+    m->arg[0] = bg_expand(m->S.N_VGetArrayPointer(m->tmp), m->fullg);
+    m->arg[1] = m->fullg + BG_NX, m->arg[2] = m->p, m->res[0] = gi;
+    int rc = bg_gi(i, m->arg, m->res, m->iw, m->w);
+    if (rc) m->failed_eval = 1;
+    return rc;
+}
+
 /* ... and their rates dg/dt there. */
 static int bg_g_rate_at(bg_ida *m, double t, double *g, double *gd) {
     if (m->S.IDAGetDky(m->mem, t, 0, m->tmp) || m->S.IDAGetDky(m->mem, t, 1, m->tmpd)) return -1;
@@ -543,23 +553,23 @@ static double bg_dip(bg_ida *m, int i, double a, double ga, double da, double b,
     if (!(pm < lo)) return b;
     const double phi = 0.6180339887498949;
     double x1 = b - phi * L, x2 = a + phi * L, f1, f2;
-    if (bg_g_at(m, a + s * L, g)) return b;
+    if (bg_gi_at(m, a + s * L, i, g + i)) return b;
     if (!(g[i] > 0)) return a + s * L;
-    if (bg_g_at(m, x1, g)) return b;
+    if (bg_gi_at(m, x1, i, g + i)) return b;
     f1 = g[i];
     if (!(f1 > 0)) return x1;
-    if (bg_g_at(m, x2, g)) return b;
+    if (bg_gi_at(m, x2, i, g + i)) return b;
     f2 = g[i];
     if (!(f2 > 0)) return x2;
     for (int it = 0; it < BG_DIP_ITER; it++) {
         if (f1 < f2) {
             b = x2, x2 = x1, f2 = f1, x1 = b - phi * (b - a);
-            if (bg_g_at(m, x1, g)) return b;
+            if (bg_gi_at(m, x1, i, g + i)) return b;
             f1 = g[i];
             if (!(f1 > 0)) return x1;
         } else {
             a = x1, x1 = x2, f1 = f2, x2 = a + phi * (b - a);
-            if (bg_g_at(m, x2, g)) return b;
+            if (bg_gi_at(m, x2, i, g + i)) return b;
             f2 = g[i];
             if (!(f2 > 0)) return x2;
         }
