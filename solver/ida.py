@@ -42,7 +42,8 @@ SUNDIALS_FUNCTIONS = (   # the order of struct bg_sundials in the template, and 
     ("ida", "IDAGetNumNonlinSolvIters"), ("ida", "IDAGetNumNonlinSolvConvFails"), ("ida", "IDAFree"),
     ("ida", "IDASetNonlinConvCoef"), ("ida", "IDASetMaxNonlinIters"), ("ida", "IDASetMaxOrd"),
     ("ida", "IDASetDeltaCjLSetup"), ("ida", "IDASVtolerances"), ("sunlinsoldense", "SUNLinSolSetup_Dense"),
-    ("sunlinsoldense", "SUNLinSolSolve_Dense"), ("sunlinsoldense", "SUNLinSolFree_Dense"))
+    ("sunlinsoldense", "SUNLinSolSolve_Dense"), ("sunlinsoldense", "SUNLinSolFree_Dense"),
+    ("nvecserial", "N_VEnableFusedOps_Serial"))
 COUNTERS = ("steps", "function_evaluations", "jacobian_evaluations", "error_test_failures",
             "nonlinear_failures", "nonlinear_iterations")      # bg_counters' order
 DONE, ROOT, ROOT_AT_START = 0, 1, 2

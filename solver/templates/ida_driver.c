@@ -104,6 +104,7 @@ struct bg_sundials {
     bg_ls_setup_fn SUNLinSolSetup_Dense;
     bg_ls_solve_fn SUNLinSolSolve_Dense;
     void *SUNLinSolFree_Dense;   /* only compared: the last slot of the solver's operations */
+    int (*N_VEnableFusedOps_Serial)(N_Vector, int);
 };
 
 enum { BG_DONE = 0, BG_ROOT = 1, BG_ROOT_AT_START = 2 };
@@ -402,6 +403,10 @@ BG_EXPORT bg_ida *bg_ida_new(const struct bg_sundials *S) {
     m->atolv = m->S.N_VNew_Serial(BG_M, m->ctx);
     m->A = m->S.SUNDenseMatrix(BG_M, BG_M, m->ctx);
     if (!m->y || !m->yp || !m->id || !m->tmp || !m->tmpd || !m->atolv || !m->A) goto fail;
+    {   /* one pass for IDA's linear combinations (its predictor, interpolation; IDA's vectors are clones of y) */
+        N_Vector all[] = {m->y, m->yp, m->id, m->tmp, m->tmpd, m->atolv};
+        for (int i = 0; i < 6; i++) m->S.N_VEnableFusedOps_Serial(all[i], 1);
+    }
     m->LS = m->S.SUNLinSol_Dense(m->y, m->A, m->ctx);
     m->mem = m->S.IDACreate(m->ctx);
     if (!m->LS || !m->mem) goto fail;
