@@ -527,10 +527,14 @@ static int bg_gi_at(bg_ida *m, double t, int i, double *gi) {
 }
 
 /* ... and their rates dg/dt there. */
+static int bg_g_rate_of(bg_ida *m, const double *y, const double *yd, double *g, double *gd) {
+    bg_expand(y, m->fullg);
+    return bg_eval_rate(m, m->fullg, bg_expand(yd, m->fulld), gd, g);
+}
+
 static int bg_g_rate_at(bg_ida *m, double t, double *g, double *gd) {
     if (m->S.IDAGetDky(m->mem, t, 0, m->tmp) || m->S.IDAGetDky(m->mem, t, 1, m->tmpd)) return -1;
-    bg_expand(m->S.N_VGetArrayPointer(m->tmp), m->fullg);
-    return bg_eval_rate(m, m->fullg, bg_expand(m->S.N_VGetArrayPointer(m->tmpd), m->fulld), gd, g);
+    return bg_g_rate_of(m, m->S.N_VGetArrayPointer(m->tmp), m->S.N_VGetArrayPointer(m->tmpd), g, gd);
 }
 
 /* An indicator positive at both ends of [a, b] may dip below 0 between (two crossings inside one
@@ -649,7 +653,8 @@ static int bg_check(bg_ida *m, double t, double h, double *t_root, int *roots) {
      * checks cost as much as the rest of the integration of paper_2d, measured). */
     int substeps = BG_SUBSTEPS;
     double g_end[BG_NG1], gd_end[BG_NG1];
-    if (bg_g_rate_at(m, t, g_end, gd_end)) return -1;
+    /* at the step's end, y and y' as IDASolve returned them (the interpolant there: no IDAGetDky) */
+    if (bg_g_rate_of(m, m->S.N_VGetArrayPointer(m->y), m->S.N_VGetArrayPointer(m->yp), g_end, gd_end)) return -1;
     if (m->npending == 0) {
         int near = 0;
         for (int i = 0; i < BG_NG && !near; i++) {
