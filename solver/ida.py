@@ -16,7 +16,6 @@ from __future__ import annotations
 import ctypes
 import functools
 import importlib.util
-import inspect
 import time
 from importlib import resources
 from pathlib import Path
@@ -222,8 +221,8 @@ class IdaDriver:
 
         # what determines the source: the expressions, the template, SUNDIALS (a warm build: this)
         raw = ca.Function("bg_raw", [x, z, p], [ode, alg, quad, g, outputs])
-        what = "\0".join([version, index, template, raw.serialize(), inspect.getsource(elimination),
-                          inspect.getsource(substitutions), inspect.getsource(dispatch)])
+        # ... and this module, which generates part of it (elimination, substitutions, dispatch)
+        what = "\0".join([version, index, template, raw.serialize(), Path(__file__).read_text()])
         t0 = time.perf_counter()
         before = cache.stats["compiles"]
         try:
