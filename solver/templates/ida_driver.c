@@ -38,6 +38,7 @@
  * index, -1 for a discrete state). */
 
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -53,6 +54,8 @@ typedef void *SUNContext;
 typedef int (*bg_res_fn)(double, N_Vector, N_Vector, N_Vector, void *);
 typedef int (*bg_jac_fn)(double, double, N_Vector, N_Vector, N_Vector, SUNMatrix, void *, N_Vector, N_Vector,
                          N_Vector);
+typedef int (*bg_ls_setup_fn)(SUNLinearSolver, SUNMatrix);
+typedef int (*bg_ls_solve_fn)(SUNLinearSolver, SUNMatrix, N_Vector, N_Vector, double);
 typedef void (*bg_err_fn)(int, const char *, const char *, const char *, int, void *, SUNContext);
 
 /* The SUNDIALS 7 functions used, in the order solver/ida.py fills them. */
@@ -98,6 +101,10 @@ struct bg_sundials {
     int (*IDASetMaxOrd)(void *, int);
     int (*IDASetDeltaCjLSetup)(void *, double);
     int (*IDASVtolerances)(void *, double, N_Vector);
+    bg_ls_setup_fn SUNLinSolSetup_Dense;
+    bg_ls_solve_fn SUNLinSolSolve_Dense;
+    void *SUNLinSolFree_Dense;   /* only compared: the last slot of the solver's operations */
+    int (*N_VEnableFusedOps_Serial)(N_Vector, int);
 };
 
 enum { BG_DONE = 0, BG_ROOT = 1, BG_ROOT_AT_START = 2 };
@@ -118,6 +125,8 @@ enum { IDA_ONE_STEP_ = 2 };
 #define BG_DIP_ITER 40        /* trials of the search for a dip below 0 at most */
 #define BG_EARLIER 8          /* points before a crossing found at which an earlier one is looked for */
 #define BG_EARLIER_DEPTH 4    /* ... and how often, each time before the earlier one found */
+#define BG_OPS_MAX 32         /* slots of a SUNLinearSolver's operations looked at (SUNDIALS 7: 15-16) */
+#define BG_PIVOT_REL 1e-12    /* a diagonal pivot this small against its column: the dense LU instead */
 
 typedef struct {
     struct bg_sundials S;
@@ -146,6 +155,17 @@ typedef struct {
     int failed_eval;
     long nonfinite, ngevals;
     char msg[1024];
+    /* The sparse LU of the Newton matrix (bg_ls_setup): the dense solver's operations with setup and
+     * solve replaced (ops, found from LS by its address), the original table to restore on free. */
+    void *ops[BG_OPS_MAX];
+    void **ops_orig;
+    int dense;                /* the last setup fell back to the dense LU */
+    int force_dense;          /* always the dense LU (bg_ida_dense_lu) */
+    double lval[BG_LU_NL > 0 ? BG_LU_NL : 1], uval[BG_LU_NU > 0 ? BG_LU_NU : 1], dinv[BG_LU_ND > 0 ? BG_LU_ND : 1];
+    double schur[BG_LU_NA * BG_LU_NA > 0 ? BG_LU_NA * BG_LU_NA : 1], work[BG_M > 0 ? BG_M : 1];
+    double save[BG_M * BG_M > 0 ? BG_M * BG_M : 1];
+    int spiv[BG_LU_NA > 0 ? BG_LU_NA : 1];
+    long sparse_setups, dense_setups;
 } bg_ida;
 
 static int bg_eval(bg_ida *m, int which, const double *y, double *out) {
@@ -160,24 +180,27 @@ static int bg_eval(bg_ida *m, int which, const double *y, double *out) {
     return rc;
 }
 
-/* dg/dt along the trajectory at (y, y'). */
-static int bg_eval_rate(bg_ida *m, const double *y, const double *yd, double *out) {
+/* dg/dt along the trajectory at (y, y'), and g there into `g` unless NULL (one evaluation). */
+static int bg_eval_rate(bg_ida *m, const double *y, const double *yd, double *out, double *g) {
     m->arg[0] = y, m->arg[1] = y + BG_NX, m->arg[2] = m->p, m->arg[3] = yd, m->arg[4] = yd + BG_NX;
-    m->res[0] = out;
+    m->res[0] = out, m->res[1] = g;
     int rc = bg_gd(m->arg, m->res, m->iw, m->w, 0);
     if (rc) m->failed_eval = 1;
     return rc;
 }
 
+/* 1 where every v[i] is finite: x * 0 is 0 for a finite x and NaN for an infinite or NaN one. */
 static int bg_finite(const double *v, int n) {
-    for (int i = 0; i < n; i++)
-        if (!isfinite(v[i])) return 0;
-    return 1;
+    double z = 0.0;
+    for (int i = 0; i < n; i++) z += v[i] * 0.0;
+    return z == 0.0;
 }
 
-/* The full y (discrete states from the segment's start, already in `buf`) with IDA's unknowns yr. */
+/* The full y (discrete states from the segment's start, already in `buf`) with IDA's unknowns yr:
+ * the unknowns come in BG_NRUN runs of consecutive full indices (bg_run_*: the first unknown, its
+ * full index, the length, algebraic or not), copied whole. */
 static const double *bg_expand(const double *yr, double *buf) {
-    for (int i = 0; i < BG_M; i++) buf[bg_keep[i]] = yr[i];
+    for (int k = 0; k < BG_NRUN; k++) memcpy(buf + bg_run_f[k], yr + bg_run_i[k], sizeof(double) * bg_run_n[k]);
     return buf;
 }
 
@@ -190,9 +213,11 @@ static int bg_residual(double t, N_Vector yy, N_Vector yp, N_Vector rr, void *ud
     (void)t;
     if (bg_eval(m, 0, bg_expand(y, m->full), m->F)) return -1;
     if (!bg_finite(m->F, BG_N)) { m->nonfinite++; return 1; }   /* recoverable: IDA tries a smaller step */
-    for (int i = 0; i < BG_M; i++) {
-        int f = bg_keep[i];
-        r[i] = bg_algebraic(f) ? m->F[f] : d[i] - m->F[f];
+    for (int k = 0; k < BG_NRUN; k++) {
+        double *rk = r + bg_run_i[k];
+        const double *Fk = m->F + bg_run_f[k], *dk = d + bg_run_i[k];
+        if (bg_run_alg[k]) memcpy(rk, Fk, sizeof(double) * bg_run_n[k]);
+        else for (int i = 0; i < bg_run_n[k]; i++) rk[i] = dk[i] - Fk[i];
     }
     return 0;
 }
@@ -218,6 +243,118 @@ static int bg_jacobian(double t, double cj, N_Vector yy, N_Vector yp, N_Vector r
     return 0;
 }
 
+/* The Newton matrix A (dense, column-major, as bg_jacobian filled it) factorised on its fixed
+ * pattern (solver/ida.py `elimination`): the differential unknowns on their diagonals in the order
+ * bg_lu_piv (L below, U right of each, the fill included), then the algebraic block, the Schur
+ * complement, by a dense LU with partial pivoting. Where a diagonal pivot is not finite or below
+ * BG_PIVOT_REL of its column, SUNDIALS' dense LU factorises the unchanged matrix instead (m->dense). */
+static int bg_ops_slot = 1;   /* where a SUNLinearSolver holds its operations: {content, ops, ctx} up to
+                                SUNDIALS 7.4, {content, python, ops, ctx} in 7.9 (found by bg_ls_install) */
+
+static bg_ida *bg_owner(SUNLinearSolver LS) {
+    return (bg_ida *)((char *)((void **)LS)[bg_ops_slot] - offsetof(bg_ida, ops));
+}
+
+#define BG_A(i, j) A[(i) + (long)(j) * BG_M]
+
+static int bg_ls_setup(SUNLinearSolver LS, SUNMatrix J) {
+    bg_ida *m = bg_owner(LS);
+    double *A = m->S.SUNDenseMatrix_Data(J), *save = m->save;
+    int ok = !m->force_dense;
+    memcpy(save, A, sizeof(double) * BG_M * BG_M);   /* the factorisation is in place: A for a fallback */
+    for (int s = 0; s < BG_LU_ND && ok; s++) {
+        int k = bg_lu_piv[s];
+        double d = BG_A(k, k), big = fabs(d);
+        for (int e = bg_lu_lptr[s]; e < bg_lu_lptr[s + 1]; e++)
+            if (fabs(BG_A(bg_lu_lrow[e], k)) > big) big = fabs(BG_A(bg_lu_lrow[e], k));
+        if (!(fabs(d) > BG_PIVOT_REL * big) || !isfinite(big)) { ok = 0; break; }
+        m->dinv[s] = 1.0 / d;
+        for (int e = bg_lu_lptr[s]; e < bg_lu_lptr[s + 1]; e++) m->lval[e] = BG_A(bg_lu_lrow[e], k) /= d;
+        for (int f = bg_lu_uptr[s]; f < bg_lu_uptr[s + 1]; f++) {
+            int j = bg_lu_ucol[f];
+            double u = m->uval[f] = BG_A(k, j);
+            if (u == 0.0) continue;
+            for (int e = bg_lu_lptr[s]; e < bg_lu_lptr[s + 1]; e++) BG_A(bg_lu_lrow[e], j) -= m->lval[e] * u;
+        }
+    }
+    /* the Schur complement: compact, column-major, LU with partial pivoting */
+    double *S = m->schur;
+    for (int b = 0; b < BG_LU_NA && ok; b++)
+        for (int a = 0; a < BG_LU_NA; a++) S[a + b * BG_LU_NA] = BG_A(bg_lu_alg[a], bg_lu_alg[b]);
+    for (int c = 0; c < BG_LU_NA && ok; c++) {
+        int p = c;
+        for (int a = c + 1; a < BG_LU_NA; a++)
+            if (fabs(S[a + c * BG_LU_NA]) > fabs(S[p + c * BG_LU_NA])) p = a;
+        m->spiv[c] = p;
+        if (!(S[p + c * BG_LU_NA] != 0.0) || !isfinite(S[p + c * BG_LU_NA])) { ok = 0; break; }
+        if (p != c)
+            for (int b = 0; b < BG_LU_NA; b++) {
+                double t = S[c + b * BG_LU_NA];
+                S[c + b * BG_LU_NA] = S[p + b * BG_LU_NA], S[p + b * BG_LU_NA] = t;
+            }
+        double inv = 1.0 / S[c + c * BG_LU_NA];
+        for (int a = c + 1; a < BG_LU_NA; a++) S[a + c * BG_LU_NA] *= inv;
+        for (int b = c + 1; b < BG_LU_NA; b++) {
+            double u = S[c + b * BG_LU_NA];
+            if (u == 0.0) continue;
+            for (int a = c + 1; a < BG_LU_NA; a++) S[a + b * BG_LU_NA] -= S[a + c * BG_LU_NA] * u;
+        }
+    }
+    m->dense = !ok;
+    if (ok) {
+        m->sparse_setups++;
+    } else {                                        /* SUNDIALS' dense LU with partial pivoting */
+        memcpy(A, save, sizeof(double) * BG_M * BG_M);
+        m->dense_setups++;
+    }
+    return ok ? 0 : m->S.SUNLinSolSetup_Dense(LS, J);
+}
+
+static int bg_ls_solve(SUNLinearSolver LS, SUNMatrix J, N_Vector xv, N_Vector bv, double tol) {
+    bg_ida *m = bg_owner(LS);
+    if (m->dense) return m->S.SUNLinSolSolve_Dense(LS, J, xv, bv, tol);
+    double *x = m->S.N_VGetArrayPointer(xv), *w = m->work;
+    const double *b = m->S.N_VGetArrayPointer(bv);
+    if (x != b) memcpy(x, b, sizeof(double) * BG_M);
+    bg_lu_lower(m->lval, x);                       /* L of the differential pivots */
+    for (int a = 0; a < BG_LU_NA; a++) w[a] = x[bg_lu_alg[a]];
+    for (int c = 0; c < BG_LU_NA; c++) {           /* the Schur complement's row swaps, L and U */
+        double t = w[m->spiv[c]];
+        w[m->spiv[c]] = w[c], w[c] = t;
+    }
+    bg_lu_schur(m->schur, w);
+    for (int a = 0; a < BG_LU_NA; a++) x[bg_lu_alg[a]] = w[a];
+    bg_lu_upper(m->uval, m->dinv, x);              /* U of the differential pivots */
+    return 0;
+}
+
+/* Replace the dense solver's setup and solve by the two above: its table of operations is copied
+ * into m (the slots found by the dense functions' addresses, up to its last, free) -> 1, or 0 (the
+ * table is not as expected: the dense solver stays). */
+static int bg_ls_install(bg_ida *m) {
+    void **ls = (void **)m->LS, **ops = NULL;
+    int set = -1, solve = -1, last = -1, slot;
+    for (slot = 1; slot <= 2 && last < 0; slot++) {     /* the pointer after content that is not the context */
+        ops = (void **)ls[slot];
+        if (!ops || (void *)ops == m->ctx) continue;
+        set = solve = -1;
+        for (int i = 0; i < BG_OPS_MAX && last < 0; i++) {
+            if (ops[i] == (void *)m->S.SUNLinSolSetup_Dense) set = i;
+            if (ops[i] == (void *)m->S.SUNLinSolSolve_Dense) solve = i;
+            if (ops[i] == m->S.SUNLinSolFree_Dense) last = i;
+        }
+        if (last >= 0) break;
+    }
+    if (set < 0 || solve < 0 || last < 0) return 0;
+    bg_ops_slot = slot;
+    memcpy(m->ops, ops, sizeof(void *) * (last + 1));
+    m->ops[set] = (void *)bg_ls_setup;
+    m->ops[solve] = (void *)bg_ls_solve;
+    m->ops_orig = ops;
+    ls[slot] = m->ops;
+    return 1;
+}
+
 static void bg_error(int line, const char *func, const char *file, const char *msg, int code, void *ud,
                      SUNContext ctx) {
     bg_ida *m = (bg_ida *)ud;
@@ -240,6 +377,7 @@ BG_EXPORT int bg_ida_sizes(int *out) {
 BG_EXPORT void bg_ida_free(bg_ida *m) {
     if (!m) return;
     if (m->mem) m->S.IDAFree(&m->mem);
+    if (m->LS && m->ops_orig) ((void **)m->LS)[bg_ops_slot] = m->ops_orig;
     if (m->LS) m->S.SUNLinSolFree(m->LS);
     if (m->A) m->S.SUNMatDestroy(m->A);
     N_Vector *v[] = {&m->y, &m->yp, &m->id, &m->tmp, &m->tmpd, &m->atolv};
@@ -265,9 +403,14 @@ BG_EXPORT bg_ida *bg_ida_new(const struct bg_sundials *S) {
     m->atolv = m->S.N_VNew_Serial(BG_M, m->ctx);
     m->A = m->S.SUNDenseMatrix(BG_M, BG_M, m->ctx);
     if (!m->y || !m->yp || !m->id || !m->tmp || !m->tmpd || !m->atolv || !m->A) goto fail;
+    {   /* one pass for IDA's linear combinations (its predictor, interpolation; IDA's vectors are clones of y) */
+        N_Vector all[] = {m->y, m->yp, m->id, m->tmp, m->tmpd, m->atolv};
+        for (int i = 0; i < 6; i++) m->S.N_VEnableFusedOps_Serial(all[i], 1);
+    }
     m->LS = m->S.SUNLinSol_Dense(m->y, m->A, m->ctx);
     m->mem = m->S.IDACreate(m->ctx);
     if (!m->LS || !m->mem) goto fail;
+    bg_ls_install(m);
     return m;
 fail:
     bg_ida_free(m);
@@ -284,6 +427,13 @@ BG_EXPORT void bg_ida_options(bg_ida *m, double conv_coef, int max_iters, int ma
 
 BG_EXPORT long bg_ida_nonfinite(bg_ida *m) { return m->nonfinite; }
 BG_EXPORT long bg_ida_ngevals(bg_ida *m) { return m->ngevals; }
+/* Newton matrix factorisations since the solver was made: on the sparse pattern (out[0]), dense (out[1]);
+ * the sparse LU is installed (out[2] = 1). */
+BG_EXPORT void bg_ida_lu_counts(bg_ida *m, long *out) {
+    out[0] = m->sparse_setups, out[1] = m->dense_setups, out[2] = m->ops_orig != NULL;
+}
+/* Factorise the Newton matrix by SUNDIALS' dense LU from now on (on != 0), or on its pattern. */
+BG_EXPORT void bg_ida_dense_lu(bg_ida *m, int on) { m->force_dense = on; }
 
 /* The outputs at n samples: OUT[k, :] = bg_o(X[k, :], Z[k, :], p). */
 BG_EXPORT int bg_outputs(bg_ida *m, const double *p, const double *X, const double *Z, long n, double *OUT) {
@@ -354,7 +504,7 @@ static int bg_start(bg_ida *m, double t0, const double *y0, double rtol, double 
     if (BG_NG > 0) {
         bg_eval(m, 2, m->full, m->g0);
         memcpy(m->glo, m->g0, sizeof(double) * BG_NG);
-        bg_eval_rate(m, m->full, bg_expand(yp, m->fulld), m->gdlo);
+        bg_eval_rate(m, m->full, bg_expand(yp, m->fulld), m->gdlo, NULL);
     }
     m->tlo = t0;
     return 0;
@@ -366,10 +516,25 @@ static int bg_g_at(bg_ida *m, double t, double *g) {
     return bg_eval(m, 2, bg_expand(m->S.N_VGetArrayPointer(m->tmp), m->fullg), g);
 }
 
+/* ... indicator i only, into *gi (the dip search: one indicator at many points). */
+static int bg_gi_at(bg_ida *m, double t, int i, double *gi) {
+    if (m->S.IDAGetDky(m->mem, t, 0, m->tmp)) return -1;
+    m->arg[0] = bg_expand(m->S.N_VGetArrayPointer(m->tmp), m->fullg);
+    m->arg[1] = m->fullg + BG_NX, m->arg[2] = m->p, m->res[0] = gi;
+    int rc = bg_gi(i, m->arg, m->res, m->iw, m->w);
+    if (rc) m->failed_eval = 1;
+    return rc;
+}
+
 /* ... and their rates dg/dt there. */
+static int bg_g_rate_of(bg_ida *m, const double *y, const double *yd, double *g, double *gd) {
+    bg_expand(y, m->fullg);
+    return bg_eval_rate(m, m->fullg, bg_expand(yd, m->fulld), gd, g);
+}
+
 static int bg_g_rate_at(bg_ida *m, double t, double *g, double *gd) {
-    if (bg_g_at(m, t, g) || m->S.IDAGetDky(m->mem, t, 1, m->tmpd)) return -1;
-    return bg_eval_rate(m, m->fullg, bg_expand(m->S.N_VGetArrayPointer(m->tmpd), m->fulld), gd);
+    if (m->S.IDAGetDky(m->mem, t, 0, m->tmp) || m->S.IDAGetDky(m->mem, t, 1, m->tmpd)) return -1;
+    return bg_g_rate_of(m, m->S.N_VGetArrayPointer(m->tmp), m->S.N_VGetArrayPointer(m->tmpd), g, gd);
 }
 
 /* An indicator positive at both ends of [a, b] may dip below 0 between (two crossings inside one
@@ -397,23 +562,23 @@ static double bg_dip(bg_ida *m, int i, double a, double ga, double da, double b,
     if (!(pm < lo)) return b;
     const double phi = 0.6180339887498949;
     double x1 = b - phi * L, x2 = a + phi * L, f1, f2;
-    if (bg_g_at(m, a + s * L, g)) return b;
+    if (bg_gi_at(m, a + s * L, i, g + i)) return b;
     if (!(g[i] > 0)) return a + s * L;
-    if (bg_g_at(m, x1, g)) return b;
+    if (bg_gi_at(m, x1, i, g + i)) return b;
     f1 = g[i];
     if (!(f1 > 0)) return x1;
-    if (bg_g_at(m, x2, g)) return b;
+    if (bg_gi_at(m, x2, i, g + i)) return b;
     f2 = g[i];
     if (!(f2 > 0)) return x2;
     for (int it = 0; it < BG_DIP_ITER; it++) {
         if (f1 < f2) {
             b = x2, x2 = x1, f2 = f1, x1 = b - phi * (b - a);
-            if (bg_g_at(m, x1, g)) return b;
+            if (bg_gi_at(m, x1, i, g + i)) return b;
             f1 = g[i];
             if (!(f1 > 0)) return x1;
         } else {
             a = x1, x1 = x2, f1 = f2, x2 = a + phi * (b - a);
-            if (bg_g_at(m, x2, g)) return b;
+            if (bg_gi_at(m, x2, i, g + i)) return b;
             f2 = g[i];
             if (!(f2 > 0)) return x2;
         }
@@ -488,7 +653,8 @@ static int bg_check(bg_ida *m, double t, double h, double *t_root, int *roots) {
      * checks cost as much as the rest of the integration of paper_2d, measured). */
     int substeps = BG_SUBSTEPS;
     double g_end[BG_NG1], gd_end[BG_NG1];
-    if (bg_g_rate_at(m, t, g_end, gd_end)) return -1;
+    /* at the step's end, y and y' as IDASolve returned them (the interpolant there: no IDAGetDky) */
+    if (bg_g_rate_of(m, m->S.N_VGetArrayPointer(m->y), m->S.N_VGetArrayPointer(m->yp), g_end, gd_end)) return -1;
     if (m->npending == 0) {
         int near = 0;
         for (int i = 0; i < BG_NG && !near; i++) {
