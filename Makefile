@@ -19,11 +19,11 @@ demo: $(STAMP)
 # share a module fixture, the 400 s paper_3d's) on one worker, in tests/conftest.py's order: slow first
 # The suite's compile cache at -O1 (solver/cache.py FLAGS): its runs are short, the compiles dominate
 # (the same numbers at any level; one back-to-back pair on the idle machine: 374 s of CPU instead of 402).
-# Its FMUs at -O0 (fmu/codegen.py OPT_ENV): the FMU test files took 133 s of CPU instead of 181 at -O2
-# on a fresh cache, the same results.
+# Its FMUs at -O0 (tests/conftest.py): the FMU test files took 133 s of CPU instead of 181 at -O2 on a
+# fresh cache (measured under load), the same results.
 TEST_WORKERS ?= logical
 test: $(STAMP)
-	BLINDGRASP_OPT=-O1 BLINDGRASP_FMU_OPT=-O0 $(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup --no-loadscope-reorder --durations=15
+	BLINDGRASP_OPT=-O1 $(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup --no-loadscope-reorder --durations=15
 
 bench: $(STAMP)        # every speed figure in one table (blindgrasp/bench/all.py; --quick: fewer pairs)
 	$(BIN)/python -m blindgrasp.bench.all

@@ -43,7 +43,6 @@ U = ["finger1.u[1]", "finger1.u[2]", "finger1.u[3]", "finger2.u[1]", "finger2.u[
 TORQUE = ["finger1.torque.u[1]", "finger1.torque.u[2]", "finger1.torque.u[3]", "finger2.torque.u[1]",
           "finger2.torque.u[2]"]
 COMPARED = ["finger1.q[1]", "finger1.q[2]", "finger1.q[3]", "finger2.q[1]", "finger2.q[2]", "object.theta"]
-O1 = ("-O1",)                      # the tests' builds: a third of the -O2 compile time, same numbers
 
 
 def _load(scenario_dir, t_end, grid):
@@ -75,7 +74,7 @@ def recorded(scenario_dir):
 def fmus(problem, tmp_path_factory):
     """plant FMUs by (version, kind) and controller FMUs by version, built once."""
     d = tmp_path_factory.mktemp("plant_fmus")
-    out = {(v, k): export_plant(problem, d / f"plant{v}{k}.fmu", v, k, cflags=O1) for v in (2, 3) for k in ("me", "cs")}
+    out = {(v, k): export_plant(problem, d / f"plant{v}{k}.fmu", v, k) for v in (2, 3) for k in ("me", "cs")}
     out.update({v: export_controller(problem, d / f"controller{v}.fmu", v) for v in (2, 3)})
     return out
 

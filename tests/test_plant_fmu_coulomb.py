@@ -33,7 +33,6 @@ from test_plant_fmu import COMPARED, TORQUE, U, torque_table     # the rolling p
 
 MU, T_END, FINE = 0.8, 0.04, 1e-5
 MODES = ["tip1.slip_dir", "tip2.slip_dir", "tip1.separated", "tip2.separated"]
-O1 = ("-O1",)
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +53,7 @@ def recorded(scenario):
 @pytest.fixture(scope="module")
 def fmus(scenario, tmp_path_factory):
     d = tmp_path_factory.mktemp("coulomb_plant_fmus")
-    return {(v, k): export_plant(scenario.problem(), d / f"plant{v}{k}.fmu", v, k, cflags=O1)
+    return {(v, k): export_plant(scenario.problem(), d / f"plant{v}{k}.fmu", v, k)
             for v in (2, 3) for k in ("me", "cs")}
 
 

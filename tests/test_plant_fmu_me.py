@@ -31,7 +31,6 @@ from test_plant_fmu import COMPARED, TORQUE, U     # the rolling plant FMU's tes
 
 T_END, H = 0.05, 1e-4          # the open-loop plant with constant torques loses contact at 0.07 s
 RTOLS = (1e-4, 1e-6, 1e-8, 1e-10)
-O1 = ("-O1",)
 SCENARIOS = {"paper_2d": [], "paper_2d_friction": [f"components.{t}.{m}=0.8" for t in ("tip1", "tip2")
                                                    for m in ("mu_s", "mu_k")]}
 
@@ -46,10 +45,9 @@ def scenarios(scenario_dir):
 @pytest.fixture(scope="module")
 def fmus(scenarios, tmp_path_factory):
     d = tmp_path_factory.mktemp("plant_me_fmus")
-    out = {(n, v, "me"): export_plant(s.problem(), d / f"{n}{v}me.fmu", v, "me", cflags=O1)
+    out = {(n, v, "me"): export_plant(s.problem(), d / f"{n}{v}me.fmu", v, "me")
            for n, s in scenarios.items() for v in (2, 3)}
-    out.update({("paper_2d", v, "cs"): export_plant(scenarios["paper_2d"].problem(), d / f"cs{v}.fmu", v, "cs",
-                                                    cflags=O1) for v in (2, 3)})
+    out.update({("paper_2d", v, "cs"): export_plant(scenarios["paper_2d"].problem(), d / f"cs{v}.fmu", v, "cs") for v in (2, 3)})
     return out
 
 
