@@ -30,7 +30,6 @@ controller (eqs. 18-20, 52-56):
 """
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import casadi as ca
@@ -307,11 +306,13 @@ class LoopModel:
 
 
 def _rest_state(problem: Problem, names: list[str]):
-    """The plant state at the end of the monolithic run (no jit: a one-off run), or (None, t, why)."""
+    """The plant state at the end of the monolithic run, or (None, t, why). The problem's own
+    solver options: `blindgrasp run`'s DAE, so a warm compile cache runs it compiled (paper_3d's
+    400 s: 12 s, against minutes on CasADi's virtual machine), and a miss runs on the VM while the
+    library compiles for the next run (solver/cache.py)."""
     from blindgrasp.solver.prepared import prepare
 
-    quick = dataclasses.replace(problem, solver=dataclasses.replace(problem.solver, jit=False))
-    r = prepare(quick).simulate()
+    r = prepare(problem).simulate()
     if not r.ok:
         return None, r.time[-1] if len(r.time) else 0.0, f"the monolithic run did not finish ({r.message})"
     return np.array([r[n][-1] for n in names]), float(r.time[-1]), ""
@@ -334,8 +335,9 @@ def check(problem: Problem, h: float, algorithm: str = "gauss-seidel", model: Lo
           ) -> StabilityReport:
     """Is co-simulating `problem` at communication step h with `algorithm` (zero-order hold) stable?
 
-    Linearised at the rest state of the monolithic run (LoopModel(problem), about 0.5 s for
-    paper_2d; pass a LoopModel to check several steps). Why the rest state: a step just beyond the
+    Linearised at the rest state of the monolithic run (LoopModel(problem); the whole `blindgrasp
+    stability` command on a warm cache: paper_2d 0.7 s, paper_3d_card 1.1 s, paper_3d 12.5 s; pass a
+    LoopModel to check several steps). Why the rest state: a step just beyond the
     critical one makes |mu| only slightly > 1, so the oscillation needs many steps to grow; the loop
     spends its time at the grasp's rest state, and passes the early transient (where the critical
     step differs by up to 20 %: paper_2d, Jacobi, 0.51 ms at t = 0 against 0.66 ms at rest) too
