@@ -63,29 +63,39 @@ class CompiledLimex:
         self.nx, self.np, self.order = x.numel(), p.numel(), int(order)
         h, f, z1, extra1 = normalised(xdot, z, zsym, tau, extra)     # f = d x / d tau
         dyn, kin, zero = rows(x, xdot)
-        fd = f[dyn]
-        jac = ca.horzcat(ca.jacobian(fd, x), ca.jacobian(fd, tau))
-        # common subexpressions eliminated (ca.cse): 14 % fewer operations in x' for paper_2d
-        fns = [ca.Function("bg_rhs", [x, p, tau, h], [ca.cse(ca.densify(f))]),
-               ca.Function("bg_jac", [x, p, tau, h], [ca.cse(ca.densify(ca.vertcat(ca.vec(jac), f)))]),
-               ca.Function("bg_out", [x, p], [ca.densify(z1), ca.densify(extra1)])]
-        gen = ca.CodeGenerator("bg_limex.c", {"with_header": False})
-        for fn in fns:
-            gen.add(fn)
         self.nz, self.nm = z1.numel(), extra1.numel()
-        sizes = {k: max(getattr(fn, f"sz_{k}")() for fn in fns) for k in ("arg", "res", "iw", "w")}
-        pos = {i: a for a, i in enumerate(dyn)}
-        arrays = {"bg_dyn": dyn, "bg_kin_row": [i for i, _ in kin], "bg_kin_col": [pos[j] for _, j in kin],
-                  "bg_zero": zero}
         self.rows = {"dynamic": len(dyn), "kinematic": len(kin), "zero": len(zero)}
-        defines = {"BG_ND": len(dyn), "BG_NK": len(kin), "BG_NZERO": len(zero), "BG_NX": self.nx, "BG_NZ": self.nz, "BG_NM": self.nm, "BG_ORDER_MAX": self.order,
-                   "BG_SZ_ARG": max(sizes["arg"], 4), "BG_SZ_RES": max(sizes["res"], 2),
-                   "BG_SZ_IW": max(sizes["iw"], 1), "BG_SZ_W": max(sizes["w"], 1),
-                   "BG_RHS": "bg_rhs", "BG_JAC": "bg_jac", "BG_OUT": "bg_out"}
-        source = (gen.dump() + "\n" + "".join(f"#define {k} {v}\n" for k, v in defines.items())
-                  + "".join(f"static const int {k}[] = {{{', '.join(map(str, v or [0]))}}};\n" for k, v in arrays.items())
-                  + (resources.files(__package__) / "templates" / TEMPLATE).read_text())
-        self.library = cache.library(source)
+        template = (resources.files(__package__) / "templates" / TEMPLATE).read_text()
+        # what determines the C (cache.library_by_alias): a warm build loads the library without the
+        # Jacobian, ca.cse and the code generation (0.3 s for paper_2d, counted in every cosim run)
+        what = (ca.Function("what", [x, p, tau, h], [f, z1, extra1]).serialize()
+                + repr((dyn, kin, zero, self.order)) + template)
+
+        def source() -> str:
+            fd = f[dyn]
+            jac = ca.horzcat(ca.jacobian(fd, x), ca.jacobian(fd, tau))
+            # common subexpressions eliminated (ca.cse): 14 % fewer operations in x' for paper_2d
+            fns = [ca.Function("bg_rhs", [x, p, tau, h], [ca.cse(ca.densify(f))]),
+                   ca.Function("bg_jac", [x, p, tau, h], [ca.cse(ca.densify(ca.vertcat(ca.vec(jac), f)))]),
+                   ca.Function("bg_out", [x, p], [ca.densify(z1), ca.densify(extra1)])]
+            gen = ca.CodeGenerator("bg_limex.c", {"with_header": False})
+            for fn in fns:
+                gen.add(fn)
+            sizes = {k: max(getattr(fn, f"sz_{k}")() for fn in fns) for k in ("arg", "res", "iw", "w")}
+            pos = {i: a for a, i in enumerate(dyn)}
+            arrays = {"bg_dyn": dyn, "bg_kin_row": [i for i, _ in kin], "bg_kin_col": [pos[j] for _, j in kin],
+                      "bg_zero": zero}
+            defines = {"BG_ND": len(dyn), "BG_NK": len(kin), "BG_NZERO": len(zero), "BG_NX": self.nx,
+                       "BG_NZ": self.nz, "BG_NM": self.nm, "BG_ORDER_MAX": self.order,
+                       "BG_SZ_ARG": max(sizes["arg"], 4), "BG_SZ_RES": max(sizes["res"], 2),
+                       "BG_SZ_IW": max(sizes["iw"], 1), "BG_SZ_W": max(sizes["w"], 1),
+                       "BG_RHS": "bg_rhs", "BG_JAC": "bg_jac", "BG_OUT": "bg_out"}
+            return (gen.dump() + "\n" + "".join(f"#define {k} {v}\n" for k, v in defines.items())
+                    + "".join(f"static const int {k}[] = {{{', '.join(map(str, v or [0]))}}};\n"
+                              for k, v in arrays.items())
+                    + template)
+
+        self.library = cache.library_by_alias(what, source, "the co-simulation plant's LIMEX step")
         lib = self._lib = ctypes.CDLL(str(self.library))
         self._step = lib.bg_limex_step
         self._step.restype = ctypes.c_int
@@ -93,7 +103,7 @@ class CompiledLimex:
         self.x0, self.P = np.zeros(self.nx), np.zeros(self.np)
         self.xf, self.zf, self.extra = np.zeros(self.nx), np.zeros(self.nz), np.zeros(max(self.nm, 1))
         self._work = np.zeros(lib.bg_work_doubles())
-        self._iw = np.zeros(defines["BG_SZ_IW"], dtype=np.int64)     # casadi_int: long long
+        self._iw = np.zeros(lib.bg_iw_ints(), dtype=np.int64)     # casadi_int: long long
         # prebuilt ctypes arguments, no argtypes: nothing is converted per call
         self._step.argtypes = None
         self._ptr = [ctypes.c_void_p(a.ctypes.data)

@@ -22,6 +22,9 @@ BG_EXPORT int bg_work_doubles(void) {
 
 BG_EXPORT int bg_nx(void) { return BG_NX; }
 
+/* casadi_ints of the integer work array (BG_SZ_IW) */
+BG_EXPORT int bg_iw_ints(void) { return BG_SZ_IW; }
+
 static int bg_lu(double *A, int *piv, int n) {
     int i, j, k;
     for (k = 0; k < n; k++) {
