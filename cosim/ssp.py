@@ -38,7 +38,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import tempfile
 import warnings
 import zipfile
 from collections.abc import Mapping, Sequence
@@ -46,6 +45,8 @@ from pathlib import Path, PurePosixPath
 from urllib.parse import unquote, urlparse
 
 from lxml import etree
+
+from blindgrasp.solver.files import atomic_path
 
 from .slave import CosimError
 
@@ -605,21 +606,13 @@ def write_ssp(path: str | os.PathLike, slaves: Mapping[str, str | os.PathLike],
         if order:
             cs.set("order", " ".join(order))
     _validate(root, "SystemStructureDescription.xsd", f"{path}: {SSD} as written")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    os.close(fd)
-    try:
-        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-            z.writestr(SSD, etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True))
-            for cname, fmu in slaves.items():
-                z.write(fmu, f"resources/{cname}.fmu")
-            for cname, doc in ssv_files.items():
-                z.writestr(f"resources/{cname}.ssv", etree.tostring(doc, xml_declaration=True, encoding="UTF-8",
-                                                                    pretty_print=True))
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    with atomic_path(path) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:     # complete or absent
+        z.writestr(SSD, etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True))
+        for cname, fmu in slaves.items():
+            z.write(fmu, f"resources/{cname}.fmu")
+        for cname, doc in ssv_files.items():
+            z.writestr(f"resources/{cname}.ssv", etree.tostring(doc, xml_declaration=True, encoding="UTF-8",
+                                                                pretty_print=True))
     return path
 
 
