@@ -145,7 +145,8 @@ def _same_unit(a: str | None, b: str | None, *tables: Mapping[str, tuple]) -> bo
     return ka is not None and ka == kb
 
 
-def _unit_of(v, md) -> str | None:
+def _unit_of(v) -> str | None:
+    """An FMU variable's unit: its own, else its declared type's."""
     if getattr(v, "unit", None):
         return v.unit
     dt = getattr(v, "declaredType", None)
@@ -285,12 +286,12 @@ def _component(el, root: Path, label: str, ssd_units) -> dict:
                            f"'{v.causality}'")
         real = c.find("ssc:Real", NS)
         unit = real.get("unit") if real is not None else None
-        if not _same_unit(unit, _unit_of(v, md), ssd_units, units):
+        if not _same_unit(unit, _unit_of(v), ssd_units, units):
             raise SspError(f"{cw} of component '{name}': unit '{unit}', the FMU's '{cname}' is in "
-                           f"'{_unit_of(v, md)}': unit conversions are not done")
-        connectors[cname] = {"kind": ckind, "unit": unit or _unit_of(v, md), "element": c}
-    return {"name": name, "element": el, "fmu": fmu, "md": md, "variables": variables, "units": units,
-            "connectors": connectors, "interface": interface, "source": source}
+                           f"'{_unit_of(v)}': unit conversions are not done")
+        connectors[cname] = {"kind": ckind, "unit": unit or _unit_of(v)}
+    return {"name": name, "element": el, "fmu": fmu, "variables": variables, "units": units,
+            "connectors": connectors, "interface": interface}
 
 
 def _connections(system, comps, sys_conn, label, ssd_units) -> list[tuple[str, str]]:
@@ -372,7 +373,7 @@ def _binding(b, root: Path, label: str, fmu: Path | None):
     elif inline is not None:
         sets = inline.findall("ssv:ParameterSet", NS)
         for s in sets:
-            _validate(etree.fromstring(etree.tostring(s)), "SystemStructureParameterValues.xsd", where)
+            _validate(s, "SystemStructureParameterValues.xsd", where)        # lxml validates a subtree in place
     else:
         sets = []
     prefix = b.get("prefix", "")
@@ -413,8 +414,8 @@ def _assign(values, comps, comp: str, var: str, raw, where: str, ssd_units):
     if _SSP_TYPE.get(v.type) != kind:
         raise SspError(f"{where}: an ssv:{kind} value for '{comp}.{var}' (FMI type {v.type})")
     if kind == "Real":
-        if not _same_unit(unit, _unit_of(v, c["md"]), ssv_units, ssd_units, c["units"]):
-            raise SspError(f"{where}: value in '{unit}', '{comp}.{var}' is in '{_unit_of(v, c['md'])}': unit "
+        if not _same_unit(unit, _unit_of(v), ssv_units, ssd_units, c["units"]):
+            raise SspError(f"{where}: value in '{unit}', '{comp}.{var}' is in '{_unit_of(v)}': unit "
                            "conversions are not done")
         value = float(text)
     elif kind == "Integer":
@@ -564,12 +565,12 @@ def write_ssp(path: str | os.PathLike, slaves: Mapping[str, str | os.PathLike],
             c = etree.SubElement(conns, _q("ssd", "Connector"), name=v.name, kind=kind)
             if v.description:
                 c.set("description", v.description)
-            _type_element(c, t, v, md, fmu_units, units)
+            _type_element(c, t, v, fmu_units, units)
         if len(conns) == 0:
             comp.remove(conns)
         given = parameters.get(cname)
         if given:
-            ssv_files[cname] = _parameter_set(path, cname, given, variables[cname], md, fmu_units)
+            ssv_files[cname] = _parameter_set(path, cname, given, variables[cname], fmu_units)
             binds = etree.SubElement(comp, _q("ssd", "ParameterBindings"))
             etree.SubElement(binds, _q("ssd", "ParameterBinding"), source=f"resources/{cname}.ssv")
     if connections:
@@ -634,14 +635,20 @@ def _unit_key(unit: str, fmu_units) -> tuple | None:
     return None if b is None else (b[0], 0.0, tuple(b[1].get(k, 0) for k in BASE))
 
 
-def _type_element(parent, t: str, v, md, fmu_units, units):
+def _set_unit(el, v, fmu_units, units):
+    """The variable's unit on `el` (and in `units`, name -> base unit) where its base unit is known
+    and agrees with the one of that name already in `units`."""
+    unit = _unit_of(v)
+    key = _unit_key(unit, fmu_units) if unit else None
+    if key is not None and units.setdefault(unit, key) == key:
+        el.set("unit", unit)
+
+
+def _type_element(parent, t: str, v, fmu_units, units):
     """ssc:Real (with the unit, defined in `units`), ssc:Integer, ... under a connector."""
     el = etree.SubElement(parent, _q("ssc", t))
     if t == "Real":
-        unit = _unit_of(v, md)
-        key = _unit_key(unit, fmu_units) if unit else None
-        if key is not None and units.setdefault(unit, key) == key:
-            el.set("unit", unit)
+        _set_unit(el, v, fmu_units, units)
     elif t == "Enumeration":
         dt = getattr(v, "declaredType", None)
         el.set("name", getattr(dt, "name", None) or v.name)
@@ -663,7 +670,7 @@ def _units_element(parent, units, prefix: str):
             b.set("offset", _text(offset))
 
 
-def _parameter_set(path, cname, given, variables, md, fmu_units):
+def _parameter_set(path, cname, given, variables, fmu_units):
     """The ssv:ParameterSet of one component's parameter values."""
     doc = etree.Element(_q("ssv", "ParameterSet"), nsmap={"ssv": NS["ssv"], "ssc": NS["ssc"]}, version="1.0",
                         name=cname, generationTool="blindgrasp")
@@ -679,10 +686,8 @@ def _parameter_set(path, cname, given, variables, md, fmu_units):
                            "Integer and Boolean parameters are written")
         p = etree.SubElement(box, _q("ssv", "Parameter"), name=var)
         el = etree.SubElement(p, _q("ssv", t), value=_text(_typed(v, value)))
-        unit = _unit_of(v, md) if t == "Real" else None
-        key = _unit_key(unit, fmu_units) if unit else None
-        if key is not None and units.setdefault(unit, key) == key:
-            el.set("unit", unit)
+        if t == "Real":
+            _set_unit(el, v, fmu_units, units)
     if units:
         _units_element(doc, units, "ssv")
     _validate(doc, "SystemStructureParameterValues.xsd", f"{path}: resources/{cname}.ssv as written")
