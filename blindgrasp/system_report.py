@@ -38,8 +38,7 @@ def status_of(result) -> str:
     """completed (the stop time reached), terminated (a slave asked to end the run), or failed."""
     if result.status == "ok":
         return "completed"
-    fmi = (result.stats.get("failure") or {}).get("fmi_status") or ""
-    return "terminated" if result.status == "terminated" or "terminateSimulation" in fmi else "failed"
+    return "terminated" if result.status == "terminated" else "failed"     # cosim.Terminated's status
 
 
 def prepare(sf: SystemFile, step=None, algorithm=None, progress=None):
