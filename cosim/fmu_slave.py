@@ -240,7 +240,7 @@ class FmuSlave(Slave):
         e = self._elements.get(name)
         if e is None:
             raise CosimError(f"FMU {self.path}: no variable '{name}'")
-        return next(v for v in self.model_description.modelVariables if v.name == e.variable)
+        return self._variables[e.variable]
 
     def unit(self, name: str) -> str | None:
         """The unit of a variable (its own, else its declared type's), None if it has none."""
@@ -261,13 +261,13 @@ class FmuSlave(Slave):
         if not given:
             return out
         settable = self.settable()
-        variables = {v.name: v for v in self.model_description.modelVariables}
+        allowed_names = set(settable)
         for e, x in self._elementwise(given, "start value of", "start values"):
             if e not in self._elements:
                 raise CosimError(f"FMU {self.path}: start value of '{e}': the FMU has no such variable; settable "
                                  f"before initialisation are: {', '.join(settable) or 'none'}")
-            if e not in settable:
-                mv = variables[self._elements[e].variable]
+            if e not in allowed_names:
+                mv = self._variables[self._elements[e].variable]
                 raise CosimError(f"FMU {self.path}: start value of '{e}': it cannot be set before initialisation "
                                  f"(causality {mv.causality}, variability {mv.variability}, initial {mv.initial}); "
                                  "settable are the variables that are not constant and have initial exact or "
