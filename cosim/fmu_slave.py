@@ -520,13 +520,18 @@ class FmuSlave(Slave):
         request is kept in `terminated`; before it, raised (see the module)."""
         self._set_since_step = False
         end = t + h
-        err = Terminated(f"{self.name} asked to terminate the simulation at t = {last:.9g} s ({how})"
-                         + self._last_message(n_before), slave=self.name, time=last, fmi_status=status)
+        err = self._termination(last, how, status, self._last_message(n_before))
         self.t = last
         if abs(last - end) <= 1e-9 * max(1.0, abs(end)):
             self.t, self.terminated = end, err
             return
         raise err.inside_step(t, end)
+
+    def _termination(self, time: float, how: str, status: str, said: str = "") -> Terminated:
+        """The slave's request to end the simulation at `time` (`how`: the call that asked; `said`:
+        the FMU's last message, quoted)."""
+        return Terminated(f"{self.name} asked to terminate the simulation at t = {time:.9g} s ({how})" + said,
+                          slave=self.name, time=float(time), fmi_status=status)
 
     def terminate(self):
         fmu, self._fmu = self._fmu, None

@@ -41,7 +41,7 @@ from pathlib import Path
 
 
 from .fmu_slave import FmuSlave, _NUMERIC
-from .slave import CosimError, SlaveError, Terminated
+from .slave import CosimError, SlaveError
 
 
 class _HeldInputs:
@@ -224,9 +224,8 @@ class MeSlave(FmuSlave):
     def _stop(self, time, where):
         """The FMU asked to terminate at `time`: kept in `terminated` (do_step raises it if that is
         inside its step)."""
-        self.terminated = Terminated(f"{self.name} asked to terminate the simulation at t = {time:.9g} s "
-                                     f"({where}: terminateSimulation = true)", slave=self.name, time=float(time),
-                                     fmi_status=f"fmi{self.fmi_version}OK (terminateSimulation)")
+        self.terminated = self._termination(time, f"{where}: terminateSimulation = true",
+                                            f"fmi{self.fmi_version}OK (terminateSimulation)")
 
     def terminate(self):
         self._solver = None                   # CVode's memory before the FMU's
