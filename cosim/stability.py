@@ -184,7 +184,6 @@ class LoopModel:
         c0 = (C @ x0)[law._captured_from]                  # q_i(0), eqs. 19-20
         pk = ca.SX.sym("p", len(law.p))
         self._K_of_p = ca.Function("K", [yk, pk], [S @ ca.jacobian(law.fn(yk, pk, c0), yk)])
-        self._K = lambda y: self._K_of_p(y, law.p)
         self._law_p = np.asarray(law.p, dtype=float)
         self._gain_names = [q.name for q in ctrl.parameter_list()]
         self.law = ca.Function("u", [yk], [S @ law.fn(yk, law.p, c0)])   # plant inputs u(y), the law itself
@@ -207,7 +206,7 @@ class LoopModel:
         """Linearise plant and law at the plant state x (the controller's q_i(0) stay those of t = 0)."""
         x = self.x_lin = np.asarray(x, dtype=float)
         A, B = (np.array(M) for M in self._lin(x, self._p))
-        self.A, self.B, self.KC = A, B, np.array(self._K(self.C @ x)) @ self.C
+        self.A, self.B, self.KC = A, B, np.array(self._K_of_p(self.C @ x, self._law_p)) @ self.C
         self.continuous = np.linalg.eigvals(A + B @ self.KC)
         self._critical = {}
         self.state = where or "a given state"
