@@ -240,7 +240,7 @@ class FmuSlave(Slave):
         e = self._elements.get(name)
         if e is None:
             raise CosimError(f"FMU {self.path}: no variable '{name}'")
-        return next(v for v in self.model_description.modelVariables if v.name == e.variable)
+        return self._variables[e.variable]
 
     def unit(self, name: str) -> str | None:
         """The unit of a variable (its own, else its declared type's), None if it has none."""
@@ -261,13 +261,13 @@ class FmuSlave(Slave):
         if not given:
             return out
         settable = self.settable()
-        variables = {v.name: v for v in self.model_description.modelVariables}
+        allowed_names = set(settable)
         for e, x in self._elementwise(given, "start value of", "start values"):
             if e not in self._elements:
                 raise CosimError(f"FMU {self.path}: start value of '{e}': the FMU has no such variable; settable "
                                  f"before initialisation are: {', '.join(settable) or 'none'}")
-            if e not in settable:
-                mv = variables[self._elements[e].variable]
+            if e not in allowed_names:
+                mv = self._variables[self._elements[e].variable]
                 raise CosimError(f"FMU {self.path}: start value of '{e}': it cannot be set before initialisation "
                                  f"(causality {mv.causality}, variability {mv.variability}, initial {mv.initial}); "
                                  "settable are the variables that are not constant and have initial exact or "
@@ -520,13 +520,18 @@ class FmuSlave(Slave):
         request is kept in `terminated`; before it, raised (see the module)."""
         self._set_since_step = False
         end = t + h
-        err = Terminated(f"{self.name} asked to terminate the simulation at t = {last:.9g} s ({how})"
-                         + self._last_message(n_before), slave=self.name, time=last, fmi_status=status)
+        err = self._termination(last, how, status, self._last_message(n_before))
         self.t = last
         if abs(last - end) <= 1e-9 * max(1.0, abs(end)):
             self.t, self.terminated = end, err
             return
         raise err.inside_step(t, end)
+
+    def _termination(self, time: float, how: str, status: str, said: str = "") -> Terminated:
+        """The slave's request to end the simulation at `time` (`how`: the call that asked; `said`:
+        the FMU's last message, quoted)."""
+        return Terminated(f"{self.name} asked to terminate the simulation at t = {time:.9g} s ({how})" + said,
+                          slave=self.name, time=float(time), fmi_status=status)
 
     def terminate(self):
         fmu, self._fmu = self._fmu, None
