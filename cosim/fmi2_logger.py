@@ -21,13 +21,14 @@ from blindgrasp.solver import cache
 
 @functools.lru_cache(maxsize=1)
 def _formatter():
-    """bg_fmi2_log of the compiled template, as an fmi2CallbackLogger (None without a compiler)."""
+    """(library, bg_fmi2_log as an fmi2CallbackLogger) of the compiled template, the library held
+    with its function; None without a compiler."""
     try:
         lib = ctypes.CDLL(str(cache.library((resources.files(__package__) / "templates" / "fmi2_logger.c")
                                             .read_text())))
     except (RuntimeError, OSError):
         return None
-    return ctypes.cast(lib.bg_fmi2_log, fmi2CallbackLoggerTYPE)
+    return lib, ctypes.cast(lib.bg_fmi2_log, fmi2CallbackLoggerTYPE)
 
 
 def callbacks(log) -> tuple[fmi2CallbackFunctions, tuple]:
@@ -40,7 +41,7 @@ def callbacks(log) -> tuple[fmi2CallbackFunctions, tuple]:
     cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
     formatter = _formatter()
     if formatter is not None:
-        cb.logger = formatter
+        cb.logger = formatter[1]
         cb.componentEnvironment = ctypes.cast(text_logger, ctypes.c_void_p)
     else:
         from fmpy.logging import addLoggerProxy
