@@ -399,9 +399,9 @@ def test_a_slave_that_asks_to_terminate_ends_the_run_as_terminated(tmp_path, fmi
     assert summary["status"] == "terminated" and "outcome" not in summary
     cols = read_csv(tmp_path / "out" / "results.csv")
     assert cols["time"][-1] == 9.0 and len(cols["time"]) == 19
-    # x' = 1 from x = 0: RK4 (CS) and BDF (CVode, ME) are exact on a linear solution, so x(9 s) = 9 up
-    # to the rounding of 18 steps' sums (~18 eps 9 = 4e-14); the bound leaves room for CVode's
-    # interpolation to the communication point at its tolerance (1e-10 relative of 9)
+    # x' = 1 from x = 0: RK4 (CS) and CVode's BDF and its interpolation to the communication point
+    # (ME) are exact on a linear solution, so x(9 s) = 9 up to the rounding of the steps' sums (a few
+    # hundred steps at most: < 1e-12); the bound is above that on any machine
     assert abs(cols["stop.x"][-1] - 9.0) < 1e-9
 
 
