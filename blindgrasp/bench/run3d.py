@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import statistics
 import tempfile
@@ -25,7 +26,7 @@ from pathlib import Path
 from ..report import EXIT_CODES
 from ..runner import prepare
 from ..scenario import Scenario
-from .check import Refused, refusing, tolerance
+from .check import Reference, refusing, tolerance
 from .run import COMMAND, timed as run_timed, wait_for_compile
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
@@ -38,21 +39,19 @@ def timed(cmd, env) -> float:
     return run_timed(cmd, env, ok=tuple(EXIT_CODES.values()))[0]
 
 
-def reference(scenario: Path) -> tuple[float, float]:
+def reference(scenario: Path) -> Reference:
     """theta(T) of the scenario as `blindgrasp run` computes it (in this process), and its tolerance."""
     prepared = prepare(Scenario.load(scenario))
     result = prepared.simulate()
     o = prepared.problem.solver
-    return float(result.columns["theta"][-1]), tolerance(result, o.reltol, o.abstol, "theta")
+    return Reference(prepared.problem.name, prepared.problem.stop_time, float(result.columns["theta"][-1]),
+                     tolerance(result, o.reltol, o.abstol, "theta"), "the in-process run's")
 
 
-def checked(summary: dict, ref: tuple[float, float], what: str):
-    """Refused unless the run timed ended at the reference's theta(T)."""
-    theta, tol = ref
+def checked(summary: dict, ref: Reference, what: str):
+    """Refused unless the run timed ended at the reference's theta(T) (Reference.check)."""
     final = (summary.get("final") or {}).get("theta")
-    if final is None or not abs(final - theta) <= tol:
-        raise Refused(f"{what}: theta(T) = {final!r}, the in-process run's {theta:.12g} (tolerance {tol:.1e}); "
-                      "no figure is printed")
+    ref.check(what, math.nan if final is None else final)
 
 
 def measure(scenario: Path, repeat: int, work: Path) -> dict:
@@ -87,7 +86,7 @@ def main(argv=None):
     work = Path(tempfile.mkdtemp(prefix="bench-3d-"))
     rows = [(sc.stem, measure(sc, args.repeat, work)) for sc in args.scenarios]
     print("checked: every run timed ended at theta(T) of the scenario simulated in this process ("
-          + ", ".join(f"{name} {m['ref'][0]:.11g} rad to {m['ref'][1]:.1e}" for name, m in rows) + ")")
+          + ", ".join(f"{name} {m['ref'].theta:.11g} rad to {m['ref'].tol:.1e}" for name, m in rows) + ")")
     print(f"blindgrasp run SCENARIO -o DIR, warm cache, median of {args.repeat} (subprocesses; "
           f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs)")
     head = (f"  {'scenario':22s}{'horizon':>9s}{'run':>9s}{'run/real':>10s}{'integrate':>11s}{'int/real':>10s}"

@@ -19,12 +19,13 @@ so that the other agents' load on the shared cores falls on all alike; min and m
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import tempfile
 import time
 from pathlib import Path
 
-from blindgrasp.bench.check import Refused, refusing, tolerance
+from blindgrasp.bench.check import Reference, refusing, tolerance
 from blindgrasp.runner import prepare
 from blindgrasp.scenario import Scenario
 from blindgrasp.sweep import Sweep
@@ -57,17 +58,17 @@ def references(scenario: str, stop_time: float, rows) -> dict:
         prepared = prepare(Scenario.load(scenario, sets))
         result = prepared.simulate()
         o = prepared.problem.solver
-        refs[(r["k"], r["object.M"])] = (float(result["object.theta"][-1]), tolerance(result, o.reltol, o.abstol))
+        refs[(r["k"], r["object.M"])] = Reference(prepared.problem.name, prepared.problem.stop_time,
+                                                  float(result["object.theta"][-1]),
+                                                  tolerance(result, o.reltol, o.abstol))
     return refs
 
 
 def check(label: str, rows, refs: dict):
-    """Refused unless every case of the sweep ended at its reference's theta(T)."""
+    """Refused unless every case of the sweep ended at its reference's theta(T) (Reference.check)."""
     for r in rows:
-        theta, tol = refs[(r["k"], r["object.M"])]
-        if r["final_theta"] is None or not abs(r["final_theta"] - theta) <= tol:
-            raise Refused(f"{label}: case k = {r['k']:g}, M = {r['object.M']:g}: theta(T) = {r['final_theta']!r}, "
-                          f"blindgrasp run's {theta:.12g} (tolerance {tol:.1e}); no figure is printed")
+        theta = math.nan if r["final_theta"] is None else r["final_theta"]
+        refs[(r["k"], r["object.M"])].check(f"{label}: case k = {r['k']:g}, M = {r['object.M']:g}", theta)
 
 
 def measure(path: Path, make, workers: int, tmp: Path, label: str = "", refs: dict | None = None) -> dict:
