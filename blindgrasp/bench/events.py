@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from blindgrasp.bench.check import Refused, refusing
 from blindgrasp.runner import prepare
 from blindgrasp.scenario import Scenario
 
@@ -52,6 +53,7 @@ def second_slips(switches) -> list[tuple[float, float]]:
     return episodes
 
 
+@refusing
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--mu", nargs=3, type=float, default=[0.80, 0.95, 0.01], metavar=("FROM", "TO", "STEP"))
@@ -77,8 +79,7 @@ def main(argv=None) -> int:
                      max(abs(got[dt][1] - finest[1]) for dt in args.outputs),
                      [got[dt][2] for dt in args.outputs], shown, finest[3]))
     if bad:
-        print("REFUSED: the result depends on the output interval:\n  " + "\n  ".join(bad))
-        return 3
+        raise Refused("the result depends on the output interval:\n  " + "\n  ".join(bad))
     outs = " / ".join(f"{dt * 1e3:g} ms" for dt in args.outputs)
     print(f"paper_2d_friction, mu_s = mu_k = mu on both tips, T = {args.stop} s; output {outs}")
     print(f"{'mu':>5} {'switches':>12} {'theta(T) [rad]':>18} {'max dtheta':>11} {'wall [s]':>20}  "
