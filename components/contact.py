@@ -262,6 +262,14 @@ class ContactModes:
         across = [a - along * b for a, b in zip(v, d)]
         return v if _norm(across) > self.turn_speed else None
 
+    def _starts_on_face(self, ctx):
+        """ModelError if the contact point starts beyond its face's edge (a tip touching at t = 0)."""
+        if self._edged and ctx.value("edge_margin") < 0:
+            raise ModelError(f"component '{self.name}' ({self.type_name}): the contact point starts off its face, "
+                             f"{-ctx.value('edge_margin') * 1e3:.4g} mm beyond the edge (the face extends "
+                             f"extent/2 either side of the surface frame's origin, extent bound to "
+                             f"{', '.join(p.binding for p in self._edge[0])}): start the tip on the face")
+
     def initial_modes(self, ctx):
         """Mode at t = 0: separated if dx < 0 (or 0 and opening); a coulomb tip slides if its initial
         velocities slide, sticks if the rolling constraint's force is inside the cone, else slips."""
@@ -270,11 +278,7 @@ class ContactModes:
         dx, dxd = ctx.value("dx"), ctx.value("dxd")
         if dx < -_ZERO or (dx <= _ZERO and dxd < 0):
             return self._free(), "dx <= 0 and not approaching: the tip starts off the surface"
-        if self._edged and ctx.value("edge_margin") < 0:
-            raise ModelError(f"component '{self.name}' ({self.type_name}): the contact point starts off its face, "
-                             f"{-ctx.value('edge_margin') * 1e3:.4g} mm beyond the edge (the face extends "
-                             f"extent/2 either side of the surface frame's origin, extent bound to "
-                             f"{', '.join(p.binding for p in self._edge[0])}): start the tip on the face")
+        self._starts_on_face(ctx)
         v = self._sliding(ctx)
         if v is not None:
             return self._slip(_unit(v), f"the initial velocities slide (slip velocity {_shown(v)} m/s)")

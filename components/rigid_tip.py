@@ -94,9 +94,7 @@ class RigidTip(ContactModes, Component):
 
     def initial_modes(self, ctx):
         """In contact if the constraint's multiplier f is > 0 at t = 0, else free for the whole run."""
-        if self._edged and ctx.value("edge_margin") < 0:
-            raise ModelError(f"component '{self.name}' ({self.type_name}): the contact point starts off its face, "
-                             f"{-ctx.value('edge_margin') * 1e3:.4g} mm beyond the edge: start the tip on the face")
+        self._starts_on_face(ctx)
         f = ctx.value("f")
         if not f > 0:
             return self._free(), (f"the normal constraint needs f = {f:.3g} N <= 0 at t = 0 (it would pull): "
