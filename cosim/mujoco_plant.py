@@ -266,8 +266,7 @@ def _xml(problem, flat, p, fingers, obj, oname, contacts, angles, g, dt) -> str:
               f'      <inertial pos="0 0 0" mass="{M:.17g}" diaginertia="{_fmt(I, I, I)}"/>']
     for t in contacts:
         l = v(f"{oname}.l{t.face}")
-        key = obj._faces[f"surface{t.face}"]
-        extent = v(f"{oname}.{key}")
+        extent = v(obj.face_extent(f"surface{t.face}")[0].name)       # h, or h1 / h2
         phi = angles[t.face - 1]
         centre = (0.5 * l * math.cos(phi), -0.5 * l * math.sin(phi))      # (l/2) r_X(phi)
         depth = 4 * max(c.r for c in contacts)
