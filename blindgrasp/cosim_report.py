@@ -192,23 +192,25 @@ def setup(scenario: Scenario, step=None, algorithm=None, coupling=None, fmi=None
     return CosimSetup(master, plant, ctrl, float(step), algorithm, coupling, fmi or 0, jacobian, engine)
 
 
-def stability(scenario: Scenario, cs: CosimSetup):
+def stability(scenario: Scenario, cs: CosimSetup, monolithic=None):
     """cosim.stability.check of the sampled loop (zero-order hold, plant + controller), or None
-    when it does not apply (the Jacobian coupling, or no plant-controller loop). The MuJoCo plant: the
+    when it does not apply (the Jacobian coupling, or no plant-controller loop); linearised at the
+    end of `monolithic` (the scenario's finished monolithic run) if given, else of a run made now. The MuJoCo plant: the
     stricter of its initial state (the tips not yet touching: the free distal links limit the step) and
     its rest state (cosim/mujoco_stability.py)."""
     if cs.coupling != "zoh" or cs.plant is None or len(cs.master.slaves) != 2:
         return None
     from blindgrasp.cosim import CosimError
-    from blindgrasp.cosim.stability import check
+    from blindgrasp.cosim.stability import LoopModel, check
     try:
         if cs.engine == "mujoco":       # the stricter of the approach (tips apart, t = 0) and the grasp (rest)
             from blindgrasp.cosim.mujoco_stability import MujocoLoopModel
             problem = scenario.problem()
-            reports = [check(problem, cs.step, cs.algorithm, MujocoLoopModel(problem, at=at))
+            reports = [check(problem, cs.step, cs.algorithm, MujocoLoopModel(problem, at=at, monolithic=monolithic))
                        for at in ("initial", "rest")]
             return min(reports, key=lambda r: r.critical_step)
-        return check(scenario.problem(), cs.step, cs.algorithm)
+        problem = scenario.problem()
+        return check(problem, cs.step, cs.algorithm, LoopModel(problem, monolithic=monolithic))
     except CosimError as err:
         raise ScenarioError(f"{scenario.where('cosimulation')}: stability check: {err}") from None
 
@@ -306,10 +308,11 @@ def run(path, overrides, out, step=None, algorithm=None, coupling=None, fmi=None
             bar.total = p.t_end
             bar.update(p.t - bar.n)
     cs = setup(scenario, step, algorithm, coupling, fmi, progress=progress or None, engine=engine)
-    report = stability(scenario, cs)
+    prepared = prepare(scenario.problem())
+    mono = prepared.simulate() if compare else None      # once: the comparison's and the stability check's
+    report = stability(scenario, cs, mono)
     if report is not None and not report.stable and strict:
         raise ScenarioError(f"{scenario.source}: --strict: {report.message}")
-    prepared = prepare(scenario.problem())
     load_time = _time.perf_counter() - t0
     from blindgrasp.cosim import CosimError
     try:
@@ -347,7 +350,6 @@ def run(path, overrides, out, step=None, algorithm=None, coupling=None, fmi=None
         write_text(out / "summary.json", json.dumps(summary, indent=1) + "\n")
     rows = None
     if compare:
-        mono = prepared.simulate()
         rows, files = write_comparison(mono, result, out, result.info["title"], plots=True)
         if cs.engine == "mujoco":
             from .mujoco_report import plant_figure

@@ -38,8 +38,8 @@ SETTLE = 0.3     # [s] MuJoCo settles into its own rest state from ours, the law
 class MujocoLoopModel(LoopModel):
     """LoopModel's analysis with MuJoCo's discrete plant (see the module docstring)."""
 
-    def __init__(self, problem: Problem, max_step: float = MAX_STEP, at: str = "rest"):
-        super().__init__(problem, at=at)
+    def __init__(self, problem: Problem, max_step: float = MAX_STEP, at: str = "rest", monolithic=None):
+        super().__init__(problem, at=at, monolithic=monolithic)
         self.at = at
         self.max_step = float(max_step)
         self.slave = MujocoSlave(problem, self.max_step, max_step=self.max_step)

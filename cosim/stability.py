@@ -145,7 +145,9 @@ class StabilityReport:
 class LoopModel:
     """The linearised plant and controller of a problem (built once; `radius(h, algorithm)` is cheap)."""
 
-    def __init__(self, problem: Problem, at: str = "rest"):
+    def __init__(self, problem: Problem, at: str = "rest", monolithic=None):
+        """at: "rest" (the end of the monolithic run: `monolithic`, a finished run of the problem,
+        else run now) or "initial" (the consistent state of t = 0)."""
         full = problem.build()
         ctrls = [c for c in full.components.values() if isinstance(c, GraspController)]
         if len(ctrls) != 1:
@@ -194,7 +196,7 @@ class LoopModel:
         if at == "initial":
             self.relinearise(x0, "the consistent initial state (t = 0)")
         elif at == "rest":
-            x_rest, t_rest, why = _rest_state(problem, flat.x_names)
+            x_rest, t_rest, why = _rest_state(problem, flat.x_names, monolithic)
             if x_rest is None:
                 self.relinearise(x0, f"the consistent initial state (t = 0): no rest state, {why}")
             else:
@@ -304,14 +306,15 @@ class LoopModel:
         return best
 
 
-def _rest_state(problem: Problem, names: list[str]):
-    """The plant state at the end of the monolithic run, or (None, t, why). The problem's own
-    solver options: `blindgrasp run`'s DAE, so a warm compile cache runs it compiled (paper_3d's
-    400 s: 12 s, against minutes on CasADi's virtual machine), and a miss runs on the VM while the
-    library compiles for the next run (solver/cache.py)."""
+def _rest_state(problem: Problem, names: list[str], r=None):
+    """The plant state at the end of the monolithic run r (run now if None), or (None, t, why). The
+    problem's own solver options: `blindgrasp run`'s DAE, so a warm compile cache runs it compiled
+    (paper_3d's 400 s: 12 s, against minutes on CasADi's virtual machine), and a miss runs on the VM
+    while the library compiles for the next run (solver/cache.py)."""
     from blindgrasp.solver.prepared import prepare
 
-    r = prepare(problem).simulate()
+    if r is None:
+        r = prepare(problem).simulate()
     if not r.ok:
         return None, r.time[-1] if len(r.time) else 0.0, f"the monolithic run did not finish ({r.message})"
     return np.array([r[n][-1] for n in names]), float(r.time[-1]), ""
