@@ -79,7 +79,7 @@ def sundials() -> tuple[dict[str, ctypes.CDLL], str, str]:
     return libs, version, index
 
 
-def elimination(jcol, jrow, keep, red, nx: int, nz: int) -> tuple[dict, dict]:
+def elimination(jcol, jrow, keep, red, nx: int, nz: int) -> tuple[dict, dict, str]:
     """The fixed elimination order of the Newton matrix dF/dy + c_j dF/dy' (IDA's unknowns; CCS
     pattern jcol/jrow of dF/d(x, z) over the full y, red: the unknown of each full index) for the
     driver's sparse LU (templates/ida_driver.c, bg_ls_setup): the differential unknowns first, each
@@ -87,7 +87,8 @@ def elimination(jcol, jrow, keep, red, nx: int, nz: int) -> tuple[dict, dict]:
     count (fewest fill-ins next), then the algebraic unknowns as one dense block factorised with
     partial pivoting (the Schur complement: for a mechanical DAE the effective mass
     M + C/c_j + K/c_j^2 over accelerations and multipliers). The pattern after fill, per pivot: the
-    rows below it in its column (L) and the columns right of it in its row (U) -> (#defines, arrays)."""
+    rows below it in its column (L) and the columns right of it in its row (U) -> (#defines, arrays,
+    the triangular solves' C: `substitutions`)."""
     m = len(keep)
     alg = [nx <= f < nx + nz for f in keep]
     S = [set() for _ in range(m)]                  # S[i]: the columns of row i
@@ -127,7 +128,8 @@ def elimination(jcol, jrow, keep, red, nx: int, nz: int) -> tuple[dict, dict]:
 
 
 def dispatch(ng: int) -> str:
-    """bg_gi(i, ...): indicator i alone (the generated bg_g0 .. bg_g<ng-1>), for the dip search."""
+    """bg_gi(i, ...): indicator i alone (the generated bg_g0 .. bg_g<ng-1>), for the dip search and
+    the refinement."""
     cases = "".join(f"    case {k}: return bg_g{k}(arg, res, iw, w, 0);\n" for k in range(ng))
     return ("static int bg_gi(int i, const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_real *w) {\n"
             f"    switch (i) {{\n{cases}    default: (void)arg, (void)res, (void)iw, (void)w; return 1;\n    }}\n}}\n")
@@ -183,11 +185,11 @@ class IdaDriver:
             xd, zd = ca.SX.sym("xd", x.sparsity()), ca.SX.sym("zd", z.sparsity())
             gd = ca.jtimes(g, ca.vertcat(x, z), ca.vertcat(xd, zd)) if self.ng else ca.DM.zeros(1)
             fns = [ca.Function("bg_f", [x, z, p], [ca.densify(F)]), ca.Function("bg_j", [x, z, p], [J]),
-                   ca.Function("bg_g", [x, z, p], [ca.densify(g) if self.ng else ca.DM.zeros(1)]),
                    ca.Function("bg_gd", [x, z, p, xd, zd],      # the rates, and g with them
                                [ca.densify(gd), ca.densify(g) if self.ng else ca.DM.zeros(1)]),
                    ca.Function("bg_o", [x, z, p], [outputs])]
-            fns += [ca.Function(f"bg_g{k}", [x, z, p], [g[k]]) for k in range(self.ng)]   # one each: bg_gi
+            # one each (bg_gi): the dip search and the refinement evaluate one indicator at many points
+            fns += [ca.Function(f"bg_g{k}", [x, z, p], [g[k]]) for k in range(self.ng)]
             sp = J.sparsity()
             sizes = {k: max(getattr(fn, f"sz_{k}")() for fn in fns) for k in ("arg", "res", "iw", "w")}
             defines = {"BG_NX": self.nx, "BG_NZ": self.nz, "BG_NQ": self.nq, "BG_NG": self.ng, "BG_NO": self.no,

@@ -143,8 +143,8 @@ typedef struct {
     double F[BG_N > 0 ? BG_N : 1];
     double full[BG_N], fullg[BG_N], fulld[BG_N];   /* full y for the DAE, the indicators, their rates */
     double jnz[BG_JNNZ > 0 ? BG_JNNZ : 1];
-    double g0[BG_NG1], g[BG_NG1], glo[BG_NG1], gdlo[BG_NG1], tlo;   /* at the start; the last point
-                                                                    checked: g, dg/dt, t */
+    double g0[BG_NG1], glo[BG_NG1], gdlo[BG_NG1], tlo;   /* at the start; the last point
+                                                       checked: g, dg/dt, t */
     int pending[BG_NG1];      /* not positive at the segment's start, not positive since */
     int npending;
     double conv_coef, delta_cj, atol_z;
@@ -173,9 +173,7 @@ static int bg_eval(bg_ida *m, int which, const double *y, double *out) {
     m->arg[1] = y + BG_NX;
     m->arg[2] = m->p;
     m->res[0] = out;
-    int rc = which == 0 ? bg_f(m->arg, m->res, m->iw, m->w, 0)
-           : which == 1 ? bg_j(m->arg, m->res, m->iw, m->w, 0)
-                        : bg_g(m->arg, m->res, m->iw, m->w, 0);
+    int rc = which == 0 ? bg_f(m->arg, m->res, m->iw, m->w, 0) : bg_j(m->arg, m->res, m->iw, m->w, 0);
     if (rc) m->failed_eval = 1;
     return rc;
 }
@@ -502,21 +500,15 @@ static int bg_start(bg_ida *m, double t0, const double *y0, double rtol, double 
         return BG_SETUP;
     }
     if (BG_NG > 0) {
-        bg_eval(m, 2, m->full, m->g0);
+        bg_eval_rate(m, m->full, bg_expand(yp, m->fulld), m->gdlo, m->g0);
         memcpy(m->glo, m->g0, sizeof(double) * BG_NG);
-        bg_eval_rate(m, m->full, bg_expand(yp, m->fulld), m->gdlo, NULL);
     }
     m->tlo = t0;
     return 0;
 }
 
-/* The indicators at t on the last step's interpolant (y there in m->tmp); 0 or -1. */
-static int bg_g_at(bg_ida *m, double t, double *g) {
-    if (m->S.IDAGetDky(m->mem, t, 0, m->tmp)) return -1;
-    return bg_eval(m, 2, bg_expand(m->S.N_VGetArrayPointer(m->tmp), m->fullg), g);
-}
-
-/* ... indicator i only, into *gi (the dip search: one indicator at many points). */
+/* Indicator i at t on the last step's interpolant (y there in m->tmp), into *gi (the dip search and
+ * the refinement: one indicator at many points); 0 or -1. */
 static int bg_gi_at(bg_ida *m, double t, int i, double *gi) {
     if (m->S.IDAGetDky(m->mem, t, 0, m->tmp)) return -1;
     m->arg[0] = bg_expand(m->S.N_VGetArrayPointer(m->tmp), m->fullg);
@@ -526,7 +518,7 @@ static int bg_gi_at(bg_ida *m, double t, int i, double *gi) {
     return rc;
 }
 
-/* ... and their rates dg/dt there. */
+/* The indicators and their rates dg/dt at (y, y') / at t on the interpolant. */
 static int bg_g_rate_of(bg_ida *m, const double *y, const double *yd, double *g, double *gd) {
     bg_expand(y, m->fullg);
     return bg_eval_rate(m, m->fullg, bg_expand(yd, m->fulld), gd, g);
@@ -540,9 +532,12 @@ static int bg_g_rate_at(bg_ida *m, double t, double *g, double *gd) {
 /* An indicator positive at both ends of [a, b] may dip below 0 between (two crossings inside one
  * check interval). Where the cubic through g and dg/dt at the ends has a minimum inside that falls
  * below both end values, the minimum is searched on the interpolant (golden
- * section, at most BG_DIP_ITER trials) -> a time in (a, b) where g_i is not > 0, or b if none. */
-static double bg_dip(bg_ida *m, int i, double a, double ga, double da, double b, double gb, double db) {
-    double L = b - a, g[BG_NG1];
+ * section, at most BG_DIP_ITER trials) -> a time in (a, b) where g_i is not > 0, g_i there into
+ * *g_at, or b if none (*g_at unchanged). */
+static double bg_dip(bg_ida *m, int i, double a, double ga, double da, double b, double gb, double db,
+                     double *g_at) {
+    const double b0 = b;
+    double L = b - a, gi;
     if (!(da < 0 && db > 0) || !(L > 0)) return b;
     /* Hermite cubic on s in [0, 1]: p'(s) = A s^2 + B s + C */
     double A = 6 * ga + 3 * L * da - 6 * gb + 3 * L * db, B = -6 * ga - 4 * L * da + 6 * gb - 2 * L * db, C = L * da;
@@ -562,34 +557,30 @@ static double bg_dip(bg_ida *m, int i, double a, double ga, double da, double b,
     if (!(pm < lo)) return b;
     const double phi = 0.6180339887498949;
     double x1 = b - phi * L, x2 = a + phi * L, f1, f2;
-    if (bg_gi_at(m, a + s * L, i, g + i)) return b;
-    if (!(g[i] > 0)) return a + s * L;
-    if (bg_gi_at(m, x1, i, g + i)) return b;
-    f1 = g[i];
-    if (!(f1 > 0)) return x1;
-    if (bg_gi_at(m, x2, i, g + i)) return b;
-    f2 = g[i];
-    if (!(f2 > 0)) return x2;
+    if (bg_gi_at(m, a + s * L, i, &gi)) return b0;
+    if (!(gi > 0)) return *g_at = gi, a + s * L;
+    if (bg_gi_at(m, x1, i, &f1)) return b0;
+    if (!(f1 > 0)) return *g_at = f1, x1;
+    if (bg_gi_at(m, x2, i, &f2)) return b0;
+    if (!(f2 > 0)) return *g_at = f2, x2;
     for (int it = 0; it < BG_DIP_ITER; it++) {
         if (f1 < f2) {
             b = x2, x2 = x1, f2 = f1, x1 = b - phi * (b - a);
-            if (bg_gi_at(m, x1, i, g + i)) return b;
-            f1 = g[i];
-            if (!(f1 > 0)) return x1;
+            if (bg_gi_at(m, x1, i, &f1)) return b0;
+            if (!(f1 > 0)) return *g_at = f1, x1;
         } else {
             a = x1, x1 = x2, f1 = f2, x2 = a + phi * (b - a);
-            if (bg_gi_at(m, x2, i, g + i)) return b;
-            f2 = g[i];
-            if (!(f2 > 0)) return x2;
+            if (bg_gi_at(m, x2, i, &f2)) return b0;
+            if (!(f2 > 0)) return *g_at = f2, x2;
         }
     }
-    return b;
+    return b0;
 }
 
 /* Refine indicator i's crossing in (a, b], g_i(a) > 0 >= g_i(b), on the interpolant -> the point
  * just past it (g_i not > 0 there). */
 static double bg_refine(bg_ida *m, int i, double a, double ga, double b, double gb, double width) {
-    double g[BG_NG1], checked = b - a;
+    double gt, checked = b - a;
     int side = 0;
     for (int it = 0; it < BG_ROOT_ITER && b - a > width; it++) {
         double span = b - a, w = ga / (ga - gb);
@@ -601,13 +592,13 @@ static double bg_refine(bg_ida *m, int i, double a, double ga, double b, double 
         double t = a + span * w;
         if (!(a < t && t < b)) t = a + span / 2;
         if (!(a < t && t < b)) break;
-        if (bg_g_at(m, t, g)) break;
-        if (g[i] > 0) {
-            a = t, ga = g[i];
+        if (bg_gi_at(m, t, i, &gt)) break;
+        if (gt > 0) {
+            a = t, ga = gt;
             if (side == 1) gb /= 2;             /* Illinois: the stagnant end's value is halved */
             side = 1;
         } else {
-            b = t, gb = isfinite(g[i]) ? g[i] : -ga;
+            b = t, gb = isfinite(gt) ? gt : -ga;
             if (side == -1) ga /= 2;
             side = -1;
         }
@@ -620,20 +611,14 @@ static double bg_refine(bg_ida *m, int i, double a, double ga, double b, double 
  * between them) look for an earlier sign change; where one is, it is refined and the search repeats
  * before it (BG_EARLIER_DEPTH times at most) -> the earliest crossing seen. Called at crossings only. */
 static double bg_earliest(bg_ida *m, int i, double a, double ga, double gda, double t, double width) {
-    double g[BG_NG1], gd[BG_NG1], gi[BG_NG1];
+    double g[BG_NG1], gd[BG_NG1];
     for (int depth = 0; depth < BG_EARLIER_DEPTH; depth++) {
         double lo = a, g_lo = ga, gd_lo = gda, found = t;
         for (int j = 1; j < BG_EARLIER && found == t; j++) {
             double tj = a + (t - a) * j / BG_EARLIER, end, g_end;
             if (!(tj - lo > width) || bg_g_rate_at(m, tj, g, gd)) continue;
             end = tj, g_end = g[i];
-            if (g[i] > 0) {
-                end = bg_dip(m, i, lo, g_lo, gd_lo, tj, g[i], gd[i]);
-                if (end < tj) {
-                    if (bg_g_at(m, end, gi)) return t;
-                    g_end = gi[i];
-                }
-            }
+            if (g[i] > 0) end = bg_dip(m, i, lo, g_lo, gd_lo, tj, g[i], gd[i], &g_end);
             if (!(g_end > 0)) found = bg_refine(m, i, lo, g_lo, end, g_end, width);
             else lo = tj, g_lo = g[i], gd_lo = gd[i];
         }
@@ -684,14 +669,8 @@ static int bg_check(bg_ida *m, double t, double h, double *t_root, int *roots) {
                 }
             } else {
                 double end = tj, g_end = g[i];
-                if (g[i] > 0) {               /* no sign change at the ends: a dip between? */
-                    end = bg_dip(m, i, m->tlo, m->glo[i], m->gdlo[i], tj, g[i], gd[i]);
-                    if (end < tj) {
-                        double gi[BG_NG1];
-                        if (bg_g_at(m, end, gi)) return -1;
-                        g_end = gi[i];
-                    }
-                }
+                if (g[i] > 0)                 /* no sign change at the ends: a dip between? */
+                    end = bg_dip(m, i, m->tlo, m->glo[i], m->gdlo[i], tj, g[i], gd[i], &g_end);
                 if (!(g_end > 0)) {
                     roots[i] = 1;
                     tcross[i] = bg_earliest(m, i, m->tlo, m->glo[i], m->gdlo[i],
