@@ -185,9 +185,18 @@ def compile_shared(sources: Path, files: list[str], output: Path, extra_flags: t
     cmd = [cc, *flags, *extra_flags, f"-I{sources}", *LDFLAGS, "-o", str(output),
            *(str(sources / f) for f in files), *LIBS]
     cached = _cached_library(sources, files, [cc, *flags, *extra_flags, *LDFLAGS, *LIBS])
-    if cached is not None and cached.is_file():
-        shutil.copyfile(cached, output)
-        return output
+    if cached is None:
+        return _compile(cmd, output, None)
+    from blindgrasp.solver._compile import exclusive
+    with exclusive(cached.parent, cached.stem):         # the same FMU built at once: one compile
+        if cached.is_file():
+            shutil.copyfile(cached, output)
+            return output
+        return _compile(cmd, output, cached)
+
+
+def _compile(cmd: list[str], output: Path, cached: Path | None) -> Path:
+    """Run the compile `cmd` (which writes `output`); keep a copy at `cached` for the next export."""
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
         raise FmuExportError(f"C compilation failed ({' '.join(cmd)}):\n{proc.stderr}")

@@ -7,6 +7,8 @@ complete library. Standard library only (the policy around it is solver/cache.py
 """
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import hashlib
 import json
 import os
@@ -16,6 +18,24 @@ import tempfile
 from pathlib import Path
 
 COMPILE_TIMEOUT = 600.0    # [s] a compile that hangs longer is a failure
+
+
+@contextlib.contextmanager
+def exclusive(directory: Path, key: str):
+    """One process at a time compiles entry `key`: the others wait here, then find it (a sweep's
+    workers, pytest-xdist's, that miss the same structure at once pay one compile, not one each).
+    An flock: released when its holder ends, however it ends, so a dead compile blocks nobody. The
+    holder removes the file before it lets go: whoever locked it meanwhile finds the entry, whoever
+    comes later locks a new file and finds it too."""
+    directory.mkdir(parents=True, exist_ok=True)
+    path = directory / f".{key}.compiling"
+    with open(path, "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            with contextlib.suppress(OSError):
+                path.unlink()
 
 
 def sha256_file(path) -> str:

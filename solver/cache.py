@@ -43,7 +43,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from ._compile import compile_entry, sha256_file, write_atomic
+from ._compile import compile_entry, exclusive, sha256_file, write_atomic
 
 # -O2: 0.026 s per paper_2d run, -O0/-O1 0.04 s. $BLINDGRASP_OPT (-O1, say) sets the level for a cache of
 # short runs, where the compile dominates (the test suite's: paper_3d's driver 5.8 s at -O2, 3.8 s at -O1);
@@ -250,12 +250,14 @@ def produce(directory: Path, F: ca.Function, alias: str | None) -> dict[str, ca.
         key = entry_key(source, cc)
         functions = load(directory, key, names)
         if functions is None:
-            stats["compiles"] += 1
-            directory.mkdir(parents=True, exist_ok=True)
-            error = compile_entry(directory, key, source, cc[0], FLAGS, names)
-            functions = None if error else load(directory, key, names)
-            if functions is None:
-                raise RuntimeError(error or f"the library compiled for entry {key} does not load")
+            with exclusive(directory, key):
+                functions = load(directory, key, names)     # compiled by another while we waited
+                if functions is None:
+                    stats["compiles"] += 1
+                    error = compile_entry(directory, key, source, cc[0], FLAGS, names)
+                    functions = None if error else load(directory, key, names)
+                    if functions is None:
+                        raise RuntimeError(error or f"the library compiled for entry {key} does not load")
     except (RuntimeError, OSError) as err:
         stats["failures"] += 1
         if alias:
@@ -300,15 +302,17 @@ def library(source: str) -> Path:
     key = entry_key(source, cc)
     meta = _entry_meta(directory, key)
     if meta is None:
-        stats["compiles"] += 1
-        directory.mkdir(parents=True, exist_ok=True)
-        error = compile_entry(directory, key, source, cc[0], FLAGS, [])
-        if error:
-            stats["failures"] += 1
-            raise RuntimeError(error)
-        meta = _entry_meta(directory, key)
-        if meta is None:
-            raise RuntimeError(f"the library compiled for entry {key} does not load")
+        with exclusive(directory, key):
+            meta = _entry_meta(directory, key)              # compiled by another while we waited
+            if meta is None:
+                stats["compiles"] += 1
+                error = compile_entry(directory, key, source, cc[0], FLAGS, [])
+                if error:
+                    stats["failures"] += 1
+                    raise RuntimeError(error)
+                meta = _entry_meta(directory, key)
+                if meta is None:
+                    raise RuntimeError(f"the library compiled for entry {key} does not load")
     return directory / meta["library"]
 
 
@@ -408,7 +412,7 @@ def _younger(path: Path, seconds: float) -> bool:
 # WORKER_DELAY: a command line run ends within it; a long-lived process gets its compile soon
 # after), and only then imports casadi and this package (~0.3 s CPU) and compiles: on a machine
 # with a free core the compile would otherwise still share its caches and memory with the run.
-WORKER_DELAY = 3.0          # [s]
+WORKER_DELAY = float(os.environ.get("BLINDGRASP_COMPILE_DELAY", 3.0))   # [s] (the test suite: 0)
 _WORKER = f"""import os, sys, time
 try:
     os.nice(19)

@@ -165,17 +165,19 @@ def test_background_compile_publishes_and_upgrades(cache_dir):
 
 
 def test_concurrent_builds_publish_one_sound_entry(cache_dir):
-    """Four processes miss at once and all compile: each gets working code; one entry remains."""
+    """Four processes miss at once: one compiles, the others wait for it (solver/_compile.py
+    exclusive) and load its entry; each gets working code; one entry remains."""
     code = ("import sys; sys.path.insert(0, sys.argv[1]); import test_cache as t; from blindgrasp.solver import cache;"
             "F = cache.build_integrator('osc', t.oscillator(), 0.0, t.GRID, t.OPTS, True, wait=True);"
-            "print(cache.is_compiled(F), repr(float(t.run(F)[0][0, -1])))")
+            "print(cache.is_compiled(F), repr(float(t.run(F)[0][0, -1])), cache.stats['compiles'])")
     procs = [subprocess.Popen([sys.executable, "-c", code, str(Path(__file__).parent)], stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, text=True) for _ in range(4)]
     outs = [p.communicate(timeout=300) for p in procs]
     assert all(p.returncode == 0 for p in procs), [err for _, err in outs]
-    lines = {out.strip() for out, _ in outs}
+    lines = [out.split() for out, _ in outs]
     reference = run(cache.build_integrator("osc", oscillator(), 0.0, GRID, OPTS, False))[0][0, -1]
-    assert lines == {f"True {float(reference)!r}"}
+    assert {" ".join(line[:2]) for line in lines} == {f"True {float(reference)!r}"}
+    assert sum(int(line[2]) for line in lines) == 1, lines
     [manifest] = entry_files(cache_dir, ".json")
     meta = json.loads(manifest.read_text())
     assert [p.name for p in entry_files(cache_dir, ".so")] == [meta["library"]]

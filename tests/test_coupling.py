@@ -42,8 +42,10 @@ def monolithic(problem):
 
 @pytest.fixture(scope="module")
 def runs(problem, fmus):
-    """run(h) -> Result of the full horizon, Gauss-Seidel, Jacobian coupling, controller FMU (FMI 2)."""
-    plant = PlantSlave(problem, observe=["tip1.f", "tip2.f"])
+    """run(h) -> Result of the full horizon, Gauss-Seidel, Jacobian coupling, controller FMU (FMI 2);
+    the plant steps with LIMEX in C, as `blindgrasp cosim` does (tests/test_fast_cosim.py: it follows the
+    IDAS plant step; here it is 1 s of CPU for the three horizons instead of 11)."""
+    plant = PlantSlave(problem, method="limex", observe=["tip1.f", "tip2.f"])
     connections = controller_connections(problem.build())
     cache = {}
 

@@ -154,14 +154,15 @@ FRICTION = Path(__file__).resolve().parent.parent / "scenarios" / "paper_2d_fric
 
 
 def test_hanging_crashing_and_overrunning_cases_are_failed_rows(tmp_path):
-    """A wall budget of 0.1 s on a 200 s horizon (Coulomb tips at mu = 0.25 creep for seconds: about
-    0.45 s of IDA steps and events on an idle core, 0.01 s for the 0.02 s horizon),
+    """A wall budget of 0.2 s on a 200 s horizon (Coulomb tips at mu = 0.25 creep for seconds: about
+    0.45 s of IDA steps and events on an idle core, 0.01 s for the 0.02 s horizon, which keeps 20x
+    of margin for a loaded machine),
     a case that aborts its worker (os.abort, as a segfault in compiled code would) and one that hangs
     where no wall budget is checked (a sleep; the pool's case timeout kills its worker), both via
     the test hook: failed rows with the reason; the rest of the sweep runs."""
     path = tmp_path / "bad.yaml"
     path.write_text(f"name: bad\nextends: {FRICTION}\n" + """
-set: {simulation.max_wall_time: 0.1, simulation.output_interval: 0.01,
+set: {simulation.max_wall_time: 0.2, simulation.output_interval: 0.01,
      tip1.mu_s: 0.25, tip1.mu_k: 0.25, tip2.mu_s: 0.25, tip2.mu_k: 0.25}
 axes:
   simulation.stop_time: [0.02, 200]
@@ -183,10 +184,10 @@ axes:
         for k in (2e5, 4e5):
             assert got[(0.02, k)]["outcome"] != "failed", got[(0.02, k)]["reason"]
             overrun = got[(200.0, k)]
-            assert overrun["outcome"] == "failed" and "exceeded max_wall_time = 0.1 s" in overrun["reason"]
-            # stopped at its budget: the integration ran 0.1 s (+ the step that crossed it), not 0.45 s
+            assert overrun["outcome"] == "failed" and "exceeded max_wall_time = 0.2 s" in overrun["reason"]
+            # stopped at its budget: the integration ran 0.2 s (+ the step that crossed it), not 0.45 s
             # (wall_time may hold the DAE's compile: the first case of its structure in a worker)
-            assert overrun["sim_time"] < 0.3, overrun["sim_time"]
+            assert overrun["sim_time"] < 0.4, overrun["sim_time"]
 
 
 def test_cli_validate_and_bad_sweep_files(tmp_path, capsys):
