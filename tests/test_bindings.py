@@ -3,8 +3,6 @@
 Issue 6 item 2: `--set components.tip1.r=0.015` alone used to settle at Delta N'_1 = 0.268 because
 the controller kept its own copy of the radius; bound, it converges. An own value that differs is
 a deliberate mismatch and is reported."""
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -18,6 +16,7 @@ from blindgrasp.runner import prepare
 from blindgrasp.scenario import Scenario
 
 from grasp_claims import check_converged
+from cli_inprocess import blindgrasp
 
 
 @pytest.fixture
@@ -52,9 +51,8 @@ def _tip_r_claims(r):
 
 def test_tip_radius_alone_through_the_cli_converges(tmp_path, scenario_dir):
     out = tmp_path / "run"
-    p = subprocess.run([sys.executable, "-m", "blindgrasp.cli", "run", str(scenario_dir / "paper_2d.yaml"),
-                        "-o", str(out), "--set", "components.tip1.r=0.015", "--columns", "variables"],
-                       capture_output=True, text=True, timeout=300)
+    p = blindgrasp("run", scenario_dir / "paper_2d.yaml", "-o", out, "--set", "components.tip1.r=0.015",
+                   "--columns", "variables")
     assert p.returncode == 0, p.stderr
     r = read_csv(out / "results.csv")
     _tip_r_claims(r)

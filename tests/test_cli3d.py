@@ -4,8 +4,6 @@ schema on a 3-D scenario. One short run of scenarios/paper_3d.yaml (0.2 s, the r
 turned 4 deg about the vertical at the start) is shared by the figure and animation tests."""
 import json
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import casadi as ca
@@ -24,6 +22,7 @@ from blindgrasp.runner import prepare
 from blindgrasp.scenario import Scenario
 from blindgrasp.solver.diagnostics3d import PANELS_3D
 from blindgrasp.plots import fig6_figure, joints_figure, outcome_phrase
+from cli_inprocess import blindgrasp
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER_3D = ROOT / "scenarios" / "paper_3d.yaml"
@@ -33,7 +32,7 @@ TYPES_3D = ("SpatialFinger", "SoftTip3D", "RigidObject3D", "BlindGraspController
 
 
 def cli(*args):
-    return subprocess.run([sys.executable, "-m", "blindgrasp.cli", *map(str, args)], capture_output=True, text=True)
+    return blindgrasp(*args)
 
 
 @pytest.fixture(scope="module")

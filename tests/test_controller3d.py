@@ -15,8 +15,6 @@
 """
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import casadi as ca
@@ -40,6 +38,7 @@ from blindgrasp.solver.initialize import algebraic_state
 from blindgrasp.solver.simulate import SolverOptions, Simulator
 from fmi_instance import FmiInstance
 from test_controller_fmu import assert_matches_law
+from cli_inprocess import blindgrasp
 
 # Two fingers with unequal everything (an index mix-up shows): finger 1 planar (2 links), finger 2
 # with the base joint q_20 and 2 planar links, mirrored (handedness -1), at O' = (L, 0, 0).
@@ -480,8 +479,7 @@ def test_export_controller_cli_on_a_3d_scenario(tmp_path):
     version = 3
     path = _scenario(tmp_path, M_hat0=0.004, N_hat0=[0.0, 0.001, 0.002])
     out = tmp_path / "controller3d.fmu"
-    p = subprocess.run([sys.executable, "-m", "blindgrasp.cli", "export-controller", str(path), "-o", str(out),
-                        "--fmi", str(version)], capture_output=True, text=True, timeout=300)
+    p = blindgrasp("export-controller", path, "-o", out, "--fmi", version)
     assert p.returncode == 0, p.stderr
     assert validate_fmu(str(out)) == []
     md = read_model_description(str(out))

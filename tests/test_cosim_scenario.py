@@ -10,9 +10,6 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -23,14 +20,13 @@ from blindgrasp.cosim import controller_connections
 from blindgrasp.cosim_report import controller_fmu
 from blindgrasp.scenario import Scenario, ScenarioError
 from blindgrasp.solver.table import read_csv
+from cli_inprocess import blindgrasp
 
 HORIZON = 0.1
 
 
 def _cli(*args, cache):
-    env = {**os.environ, "BLINDGRASP_CACHE_DIR": str(cache)}
-    return subprocess.run([sys.executable, "-m", "blindgrasp.cli", *map(str, args)], capture_output=True, text=True,
-                          env=env)
+    return blindgrasp(*args, env={"BLINDGRASP_CACHE_DIR": str(cache)})
 
 
 def _scenario(scenario_dir, folder: Path, section: dict, name="cosim.yaml") -> Path:

@@ -2,7 +2,6 @@
 on the plate) is an event; the tip is free from then on, the run says which tip slid (or rolled) off
 when, the energy identity holds across it, and the paper's grasps never come near an edge."""
 import json
-import subprocess
 import sys
 from pathlib import Path
 
@@ -13,6 +12,7 @@ import pytest
 from blindgrasp.components import ModelError
 from blindgrasp.runner import prepare
 from blindgrasp.scenario import Scenario
+from cli_inprocess import blindgrasp
 
 HERE = Path(__file__).resolve().parent
 SCENARIOS = HERE.parent / "scenarios"
@@ -112,8 +112,7 @@ def test_heavy_object_slides_off_the_face_and_then_falls_freely(heavy_coulomb):
 def test_the_cli_reports_the_slide_off_the_face_with_exit_3(heavy_coulomb, tmp_path):
     _, r = heavy_coulomb
     sets = [a for s in (*FINE, *HEAVY, "simulation.stop_time=0.08") for a in ("--set", s)]   # just past the edge
-    p = subprocess.run([sys.executable, "-m", "blindgrasp.cli", "run", str(SCENARIOS / "paper_2d_friction.yaml"),
-                        "-o", str(tmp_path / "out"), *sets], capture_output=True, text=True)
+    p = blindgrasp("run", SCENARIOS / "paper_2d_friction.yaml", "-o", tmp_path / "out", *sets)
     assert p.returncode == 3, p.stderr
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     (edge,) = edge_events(r)

@@ -1,8 +1,6 @@
 """The judged outcome: runs built to fail are judged right, through the CLI's exit status and
 summary.json, and the summary's figures are what the results say."""
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -10,14 +8,13 @@ import pytest
 from blindgrasp.results import read_csv
 from blindgrasp.scenario import Scenario, ScenarioError
 from blindgrasp.solver.outcome import JudgementSettings, friction_demand, judge, settling_time
+from cli_inprocess import blindgrasp
 
 NO_JIT = ["--set", "solver.jit=false"]     # these runs are short: compiling would cost more than it saves
 
 
 def run_cli(scenario_dir, out, *sets):
-    args = [sys.executable, "-m", "blindgrasp.cli", "run", str(scenario_dir / "paper_2d.yaml"), "-o", str(out),
-            *NO_JIT, *[a for s in sets for a in ("--set", s)]]
-    p = subprocess.run(args, capture_output=True, text=True)
+    p = blindgrasp("run", scenario_dir / "paper_2d.yaml", "-o", out, *NO_JIT, *[a for s in sets for a in ("--set", s)])
     summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").exists() else None
     return p, summary
 

@@ -1,7 +1,5 @@
 """What a run writes: units for every column, the scenario as run, safe files, figures, the animation."""
 import json
-import subprocess
-import sys
 
 import casadi as ca
 import numpy as np
@@ -12,6 +10,7 @@ from blindgrasp.report import figure_title, write_outputs
 from blindgrasp.results import read_csv
 from blindgrasp.runner import prepare
 from blindgrasp.scenario import Scenario
+from cli_inprocess import blindgrasp
 
 SETS = ["simulation.stop_time=0.3", "solver.jit=false", "components.tip1.k=2e5"]
 
@@ -25,9 +24,8 @@ def short_run(scenario_dir):
 
 def test_cli_writes_every_output_with_units(tmp_path, scenario_dir):
     out = tmp_path / "out"                                    # --columns all: every variable, every port's
-    p = subprocess.run([sys.executable, "-m", "blindgrasp.cli", "run", str(scenario_dir / "paper_2d.yaml"), "-o",
-                        str(out), "--columns", "all", *[a for s in SETS for a in ("--set", s)]],
-                       capture_output=True, text=True)
+    p = blindgrasp("run", scenario_dir / "paper_2d.yaml", "-o", out, "--columns", "all",
+                   *[a for s in SETS for a in ("--set", s)])
     assert p.returncode == 1, p.stdout + p.stderr            # 0.3 s: not settled
     assert {f.name for f in out.iterdir()} == {"results.csv", "results.units.json", "summary.json", "scenario.yaml"}
     cols = read_csv(out / "results.csv")
@@ -128,6 +126,5 @@ def test_progress_reaches_the_horizon(short_run):
 def test_output_dir_errors_are_clear(tmp_path, scenario_dir):
     blocker = tmp_path / "file"
     blocker.write_text("")
-    p = subprocess.run([sys.executable, "-m", "blindgrasp.cli", "run", str(scenario_dir / "paper_2d.yaml"), "-o",
-                        str(blocker)], capture_output=True, text=True)
+    p = blindgrasp("run", scenario_dir / "paper_2d.yaml", "-o", blocker)
     assert p.returncode == 2 and "exists and is not a directory" in p.stderr and "Traceback" not in p.stderr

@@ -11,7 +11,6 @@ Physics asserted, not "it runs":
   monolithic run within the zero-order-hold bound, and both importers give the same numbers.
 """
 import subprocess
-import sys
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
@@ -36,6 +35,7 @@ from blindgrasp.fmu.plant_export import export_plant
 from blindgrasp.runner import prepare
 from blindgrasp.scenario import Scenario
 from blindgrasp.solver.initialize import consistent_state
+from cli_inprocess import blindgrasp
 
 T_LOOP, GRID = 0.5, 5e-4          # closed loop: the horizon of tests/test_cosim.py
 T_ALONE, FINE = 0.05, 1e-5        # open loop: short (unstable plant), torques recorded finely
@@ -498,8 +498,7 @@ def test_closed_loop_in_an_fmpy_container(fmus, connections, loops, monolithic, 
 
 def test_cli_export_plant(scenario_dir, tmp_path):
     out = tmp_path / "plant.fmu"
-    p = subprocess.run([sys.executable, "-m", "blindgrasp.cli", "export-plant", str(scenario_dir / "paper_2d.yaml"),
-                        "-o", str(out), "--fmi", "3", "--kind", "me"], capture_output=True, text=True)
+    p = blindgrasp("export-plant", scenario_dir / "paper_2d.yaml", "-o", out, "--fmi", "3", "--kind", "me")
     assert p.returncode == 0, p.stderr
     assert f"wrote {out}" in p.stdout
     md = read_model_description(str(out))
@@ -507,8 +506,7 @@ def test_cli_export_plant(scenario_dir, tmp_path):
     pr = Scenario.load(scenario_dir / "paper_2d.yaml").problem()
     exp = ET.fromstring(zipfile.ZipFile(out).read("modelDescription.xml")).find("DefaultExperiment")
     assert (float(exp.get("stopTime")), float(exp.get("stepSize"))) == (pr.stop_time, pr.output_interval)
-    bad = subprocess.run([sys.executable, "-m", "blindgrasp.cli", "export-plant", str(scenario_dir / "paper_2d.yaml"),
-                          "-o", str(tmp_path / "x.fmu"), "--inner-step", "-1"], capture_output=True, text=True)
+    bad = blindgrasp("export-plant", scenario_dir / "paper_2d.yaml", "-o", tmp_path / "x.fmu", "--inner-step", "-1")
     assert bad.returncode == 2 and "inner_step must be a finite number > 0" in bad.stderr
     assert not (tmp_path / "x.fmu").exists()
 

@@ -2,8 +2,6 @@
 all), each connected variable once with its aliases in the units file, and the same table as
 Parquet (--format parquet) reading back equal to the CSV to the last digit printed."""
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -15,6 +13,7 @@ from blindgrasp.results import (BALANCES, COLUMN_SETS, DIAGNOSTICS, FORMATS, rea
                                 select_columns)
 from blindgrasp.runner import prepare
 from blindgrasp.scenario import Scenario
+from cli_inprocess import blindgrasp
 
 SETS = ["simulation.stop_time=0.2", "solver.jit=false"]
 printed = np.vectorize(lambda v: float(format(v, ".15g")))        # a value as results.csv spells it
@@ -123,8 +122,7 @@ def test_scenario_output_section_and_the_command_line(run, tmp_path):
 
 
 def cli_run(scenario_dir, out, *args):
-    return subprocess.run([sys.executable, "-m", "blindgrasp.cli", "run", str(scenario_dir / "paper_2d.yaml"),
-                           "-o", str(out), *args], capture_output=True, text=True)
+    return blindgrasp("run", scenario_dir / "paper_2d.yaml", "-o", out, *args)
 
 
 @pytest.mark.parametrize("option, value, choices", [

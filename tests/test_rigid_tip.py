@@ -4,7 +4,6 @@ energy W of eq. 30 never increases with no tip energy, SoftTip's trajectory appr
 k grows at the rate dx ~ (f/k)^(1/2) predicts, and a rigid tip whose multiplier f reaches 0 separates
 for good at the instant the analytic solution gives."""
 import math
-import subprocess
 import sys
 from pathlib import Path
 
@@ -20,6 +19,7 @@ from blindgrasp.runner import prepare
 from blindgrasp.scenario import Scenario
 from blindgrasp.solver import InitialSpec, Problem, SolverOptions
 from blindgrasp.solver import prepare as prepare_problem
+from cli_inprocess import blindgrasp
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from contact_systems import G, FixedPlane, SlidingBlock  # noqa: E402
@@ -223,9 +223,7 @@ def test_cosimulation_with_the_idas_plant_slave_converges_at_first_order(tmp_pat
     errors = {}
     for h in (5e-4, 2.5e-4):
         out = tmp_path / f"h{h:g}"
-        p = subprocess.run([sys.executable, "-m", "blindgrasp.cli", "cosim", str(RIGID), "-o", str(out), "--step",
-                            str(h), "--compare", "-q", "--set", "simulation.stop_time=0.1"], capture_output=True,
-                           text=True)
+        p = blindgrasp("cosim", RIGID, "-o", out, "--step", h, "--compare", "-q", "--set", "simulation.stop_time=0.1")
         assert p.returncode in (0, 1), p.stderr              # 1: judged not settled within 0.1 s
         rows = (out / "compare.csv").read_text().splitlines()[1:]
         errors[h] = {r.split(",")[0]: float(r.split(",")[2]) for r in rows}

@@ -22,6 +22,7 @@ from blindgrasp.inspect_cmds import check, describe
 from blindgrasp.runner import prepare
 from blindgrasp.overrides import apply_override
 from blindgrasp.scenario import Scenario, ScenarioError, ScenarioModel
+from cli_inprocess import blindgrasp
 
 HERE = Path(__file__).resolve().parent
 MALFORMED = HERE / "malformed"
@@ -33,8 +34,7 @@ SETS = ["components.object.M=0.06", "components.controller.f_d=1.5", "components
 
 
 def cli_run(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "blindgrasp.cli", *map(str, args)], capture_output=True,
-                          text=True, cwd=cwd)
+    return blindgrasp(*args, cwd=cwd)
 
 
 # -- extends ------------------------------------------------------------------------------------

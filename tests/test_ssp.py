@@ -15,8 +15,6 @@ from __future__ import annotations
 
 import copy
 import math
-import subprocess
-import sys
 import zipfile
 
 import numpy as np
@@ -29,6 +27,7 @@ from blindgrasp.cosim.ssp import SspError, SspWarning, parameter_values, read_ss
 from blindgrasp.scenario import Scenario
 from blindgrasp.system_file import system_from_mapping
 from tiny_fmus import build
+from cli_inprocess import blindgrasp
 
 HORIZON = 0.1
 OVERRIDES = [f"simulation.stop_time={HORIZON}", "components.tip1.k=2.5e5", "components.controller.f_d=1.2"]
@@ -52,10 +51,10 @@ def grasp(tmp_path_factory, scenario_dir):
     """`blindgrasp export-ssp` of paper_2d over 0.1 s with two parameters changed, read back."""
     d = tmp_path_factory.mktemp("ssp_grasp")
     path = d / "grasp.ssp"
-    args = [sys.executable, "-m", "blindgrasp.cli", "export-ssp", str(scenario_dir / "paper_2d.yaml"), "-o", str(path)]
+    args = ["export-ssp", scenario_dir / "paper_2d.yaml", "-o", path]
     for o in OVERRIDES:
         args += ["--set", o]
-    p = subprocess.run(args, capture_output=True, text=True)
+    p = blindgrasp(*args)
     assert p.returncode == 0, p.stderr
     assert p.stdout.strip() == f"wrote {path}"
     scenario = Scenario.load(scenario_dir / "paper_2d.yaml", OVERRIDES)
@@ -486,8 +485,7 @@ def test_export_ssp_refuses_a_directory_and_a_bad_step(tmp_path, scenario_dir):
     for extra, fragment in (([], "is a directory; expected the path of the file to write"),
                             (["--step", "0"], "--step 0.0: expected a communication step > 0 [s]")):
         out = tmp_path if not extra else tmp_path / "g.ssp"
-        p = subprocess.run([sys.executable, "-m", "blindgrasp.cli", "export-ssp", str(scenario_dir / "paper_2d.yaml"),
-                            "-o", str(out), *extra], capture_output=True, text=True)
+        p = blindgrasp("export-ssp", scenario_dir / "paper_2d.yaml", "-o", out, *extra)
         assert p.returncode == 2 and fragment in p.stderr and "Traceback" not in p.stderr, p.stderr
     assert not (tmp_path / "g.ssp").exists()
 
