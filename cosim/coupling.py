@@ -70,7 +70,8 @@ class _FmuJacobian:
         self._rows = [[i for i, o in enumerate(outputs) if n in deps.get(o, inputs)] for n in inputs]
         self._call, self._instance = None, None
 
-    def __call__(self) -> np.ndarray:
+    def calls(self):
+        """The callable giving du/dy for the slave's current instance: a fmi_direct Jacobian, or _ViaFmpy."""
         fmu = self.slave._fmu
         if fmu is None:
             raise SlaveError(f"{self.slave.name}: not set up (no FMU instance for its directional derivatives)")
@@ -78,8 +79,12 @@ class _FmuJacobian:
             self._call = (Jacobian(fmu, self.slave.fmi_version, self._unknowns, self._knowns, self._rows)
                           if allowed(fmu) else _ViaFmpy(self.slave, self._unknowns, self._knowns))
             self._instance = fmu
+        return self._call
+
+    def __call__(self) -> np.ndarray:
+        call = self.calls()
         try:
-            return self._call()
+            return call()
         except FMICallException as err:
             raise SlaveError(f"{self.slave.name}: fmi{self.slave.fmi_version}GetDirectionalDerivative failed: "
                              f"{err}", slave=self.slave.name) from None
@@ -202,11 +207,7 @@ class JacobianCoupling:
         """du/dx for the step starting now, and the state u was evaluated at."""
         w = _time.perf_counter()
         J = self._jac()
-        if self._in_c is None:          # Gauss-Seidel with the plant's C step: D, x_ref, r in C as below
-            make = getattr(plant, "_c_coupled", None)
-            ok = make is not None and self.algorithm == "gauss-seidel" and self._scatter is not None
-            self._in_c = (ok and make(*self._rows_cols, self.curvature)) or False
-        if self._in_c:
+        if self._c_assembly(plant):
             self._in_c(np.ascontiguousarray(J, dtype=float), self._last is None)
             self._last = True
             self.time += _time.perf_counter() - w
@@ -231,6 +232,14 @@ class JacobianCoupling:
         self._last = (x, u, D)
         plant._affine(D, x_ref, np.zeros(len(u)) if r is None else r)
         self.time += _time.perf_counter() - w
+
+    def _c_assembly(self, plant):
+        """The plant's C assembly of D, x_ref, r (Gauss-Seidel with the C step; decided once), or False."""
+        if self._in_c is None:
+            make = getattr(plant, "_c_coupled", None)
+            ok = make is not None and self.algorithm == "gauss-seidel" and self._scatter is not None
+            self._in_c = (ok and make(*self._rows_cols, self.curvature)) or False
+        return self._in_c
 
     def detach(self):
         """Back to the zero-order hold."""

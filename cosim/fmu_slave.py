@@ -144,6 +144,7 @@ class FmuSlave(Slave):
         self._set_since_step = False            # in Step Mode: inputs set since the last doStep
         self.logging = logging
         self.messages: list[str] = []
+        self._logged = np.zeros(1, dtype=np.int64)   # messages logged, counted where C can read it (cosim/fused.py)
         self._scan_variables(md)
         self.parameters = self._parameter_values(parameters or {})
         self.start = self._start_values(start or {})
@@ -387,9 +388,11 @@ class FmuSlave(Slave):
 
     def _log2(self, env, instance, status, category, message):
         self.messages.append(message.decode(errors="replace"))
+        self._logged[0] += 1
 
     def _log3(self, env, status, category, message):
         self.messages.append(message.decode(errors="replace"))
+        self._logged[0] += 1
 
     def exit_initialization(self):
         self._require()
@@ -473,10 +476,8 @@ class FmuSlave(Slave):
     def do_step(self, t: float, h: float):
         self._require()
         v, n_before = self.fmi_version, len(self.messages)
-        if self._direct_step is None:
-            self._direct_step = DoStep(self._fmu, v) if allowed(self._fmu) else self._fmu.doStep
         try:
-            out = self._direct_step(t, h)
+            out = self._stepper()(t, h)
         except FMICallException as err:
             if err.status == 2 and v == 2 and self._fmi2_terminated():
                 return self._terminated_at(self._fmi2_last_time(t), t, h, "fmi2DoStep returned fmi2Discard and "
@@ -500,6 +501,12 @@ class FmuSlave(Slave):
                                  "true); the master cannot continue the other slaves from there"
                                  + self._last_message(n_before), slave=self.name, time=float(last),
                                  fmi_status="fmi3OK (earlyReturn)")
+
+    def _stepper(self):
+        """The doStep callable of this instance: direct (cosim/fmi_direct.py) when allowed, else fmpy's."""
+        if self._direct_step is None:
+            self._direct_step = DoStep(self._fmu, self.fmi_version) if allowed(self._fmu) else self._fmu.doStep
+        return self._direct_step
 
     def _fmi2_terminated(self) -> bool:
         """fmi2GetBooleanStatus(fmi2Terminated) after a Discard (False if the FMU cannot say)."""

@@ -142,6 +142,7 @@ class CompiledLimex:
             p_in[:] = p
             x_in[:] = x
             return fn(*head, J_at[1], c_ne, *fixed, *tail, one if first else zero, c_mem) == 0
+        assemble.arrays, assemble.sizes = keep, (ne, nu, int(curvature))     # for cosim/fused.py's loop
         return assemble
 
     def __call__(self, x, P, h: float, n_basic: int = 1, order: int | None = None, fresh: bool = True):

@@ -48,7 +48,8 @@ stepping order that gives every slave consistent inputs; it is refused before th
 the chain of slave variables (`Master.algebraic_loop()`).
 
 Per slave, Result.stats says the wall time spent in its do_step calls ("slave_time" [s]) and how
-many it made ("slave_steps", a failed call included).
+many it made ("slave_steps", a failed call included); "fused_steps": how many communication steps
+ran in C (GaussSeidel's fused loop, cosim/fused.py; the same results).
 
 Results: the recorded outputs at every communication point, in a blindgrasp.solver.result.Result with
 `time` first. A column is named like the output (finger1.q[1], object.theta, ...: the monolithic
@@ -60,8 +61,10 @@ located inside their steps: the plant slave with coulomb tips) in time order.
 from __future__ import annotations
 
 import math
+import os
 import time as _time
 from collections.abc import Callable, Mapping, Sequence
+from contextlib import nullcontext
 from dataclasses import dataclass
 
 import numpy as np
@@ -312,6 +315,7 @@ class Master:
         self._fresh: dict[str, tuple] = {}     # slave -> (names, values) read since its last set or step
         self.slave_time = {s: 0.0 for s in self.slaves}
         self.slave_steps = {s: 0 for s in self.slaves}
+        self.fused_steps = 0                   # steps run in C (cosim/fused.py)
         wall0 = _time.perf_counter()
         status, message, done, failure = "ok", "", 0, {}
         reporter = self._reporter(t_end, n)
@@ -340,17 +344,26 @@ class Master:
                 return self._result(points[:0], wall0, err.status, f"initialisation at t = {self.t0:.6g} s: {err}",
                                     err.details())
             last_report = _time.perf_counter()
-            for k in range(n):
-                t, t_next = float(points[k]), float(points[k + 1])
-                self._now = t_next
-                try:
-                    self._step(k, t, t_next - t)   # t + (t_next - t) == t_next exactly (Sterbenz)
-                except SlaveError as err:
-                    err = self._located(err, None, t)
-                    status, failure = err.status, err.details()
-                    message = f"step from t = {t:.6g} s to t = {t_next:.6g} s: {err}"
-                    break
-                done = k + 1
+            fused, k = self._fused_loop(points), 0
+            while k < n:
+                m = fused.advance(k, n) if fused is not None else 0    # steps done in C (cosim/fused.py)
+                if m:
+                    self._now = float(points[k + m])
+                    self.fused_steps += m
+                else:
+                    t, t_next = float(points[k]), float(points[k + 1])
+                    self._now = t_next
+                    try:
+                        with fused.replaying() if fused is not None else nullcontext():
+                            self._step(k, t, t_next - t)   # t + (t_next - t) == t_next exactly (Sterbenz)
+                    except SlaveError as err:
+                        err = self._located(err, None, t)
+                        status, failure = err.status, err.details()
+                        message = f"step from t = {t:.6g} s to t = {t_next:.6g} s: {err}"
+                        break
+                    m = 1
+                k = done = k + m
+                t_next = float(points[k])
                 asked = self._asked_to_terminate()
                 if asked is not None:
                     status, failure, message = asked.status, asked.details(), f"at t = {t_next:.6g} s: {asked}"
@@ -367,6 +380,10 @@ class Master:
 
     def _step(self, k: int, t: float, h: float):
         raise NotImplementedError
+
+    def _fused_loop(self, points):
+        """A loop that runs many steps of this run in C (cosim/fused.py), or None: step by step."""
+        return None
 
     def _asked_to_terminate(self) -> SlaveError | None:
         """The first slave's (in `order`) request to end the simulation at this communication point."""
@@ -448,7 +465,7 @@ class Master:
             cols[c] = self._data[:n, j].copy()
         stats = {"wall_time": _time.perf_counter() - wall0, "algorithm": self.algorithm, "h": self.h,
                  "steps": max(n - 1, 0), "slave_time": dict(self.slave_time),
-                 "slave_steps": dict(self.slave_steps)}
+                 "slave_steps": dict(self.slave_steps), "fused_steps": self.fused_steps}
         if failure:
             stats["failure"] = dict(failure)
         result = Result(cols["time"], cols, status, message, stats)
@@ -491,9 +508,25 @@ class Jacobi(Master):
 
 
 class GaussSeidel(Master):
-    """The slaves step one after another in `order`; each passes its fresh outputs on at once."""
+    """The slaves step one after another in `order`; each passes its fresh outputs on at once.
+
+    fused  run the communication steps in C when the configuration allows (a PlantSlave with the
+           C LIMEX step and a JacobianCoupling, then a controller FMU with direct calls: cosim/fused.py),
+           with the same results; False (or the environment's BLINDGRASP_FUSED=0): step by step in Python.
+    """
 
     algorithm = "gauss-seidel"
+
+    def __init__(self, *args, fused: bool = True, **kw):
+        super().__init__(*args, **kw)
+        self.fused = fused
+
+    def _fused_loop(self, points):
+        if not self.fused or os.environ.get("BLINDGRASP_FUSED", "1") == "0" or type(self)._step is not GaussSeidel._step:
+            return None
+        from .fused import FusedLoop
+
+        return FusedLoop.of(self, points)
 
     def _step(self, k, t, h):
         for s in self.order:

@@ -438,6 +438,7 @@ class PlantSlave(Slave):
             self.D, self.x_ref, self.r = D, x_ref, r
             self._z_current = False
             self._P_ready = True
+        coupled.assemble, coupled.views = assemble, (D, x_ref, r)     # for cosim/fused.py's loop
         return coupled
 
     def _fresh_jacobian(self) -> bool:
