@@ -5,27 +5,35 @@
 
 For paper_2d over its horizon: the compile cache warmed first by the reference run (Prepared.simulate,
 as `blindgrasp run`); then Gauss-Seidel with the Jacobian coupling (plant slave + the exported
-controller FMU, FMI 2) at each step and plant method, warm (built by a first short run), in R
-interleaved pairs with the monolithic IDAS integration (Prepared.simulate: its wall time without
-building/compiling); the ratios are the pairs' (min and median). Checked before anything is
-printed (bench/check.py): every monolithic run timed is blindgrasp run's (compiled, theta(T) the
+controller FMU, FMI 2, extracted once into a work directory) at each step and plant method, warm
+(built by a first short run), in R interleaved pairs with the monolithic IDAS integration
+(Prepared.simulate: its wall time without building/compiling), once with GaussSeidel's fused loop
+(the communication steps in C, cosim/fused.py: the default) and once on the Python path
+(fused=False); the ratios are the pairs' (min and median). Checked before anything is printed
+(bench/check.py): every monolithic run timed is blindgrasp run's (compiled, theta(T) the
 reference's), every co-simulation reached T with theta within FOLLOWS of theta's excursion of the
-monolithic samples; otherwise the bench refuses (exit status 3). Printed per run: wall time of the master's run, its ratio to the fastest
-monolithic integration, the max error in theta against the monolithic samples, microseconds per
-communication step, split into the plant step, the coupling's directional derivatives (the
-controller FMU's, taken before each plant step), the controller's doStep, and the master (the
-rest: reading, setting, recording).
+monolithic samples, and the fused loop's theta is the Python path's bit for bit; otherwise the bench
+refuses (exit status 3). Printed per run: wall time of the master's run (set-up and terminate
+included), its ratio to the monolithic integration, the max error in theta against the monolithic
+samples, microseconds per communication step, split into the plant step, the coupling's
+directional derivatives (the controller FMU's, taken before each plant step, with the coupled
+parameters), the controller's doStep, and the master (the rest: reading, setting, recording, and the
+run's set-up: the FMU's instantiation, the plant's consistent start). The fused loop times its
+parts with CLOCK_MONOTONIC (vDSO, no system call), the same split.
 
 The master's own overhead is also measured alone: the same connections between two slaves that do
-nothing (outputs constant, do_step empty), microseconds per step.
+nothing (outputs constant, do_step empty), microseconds per step (the Python path's).
 
-Measured (paper_2d, 6 s, 2 shared cores at load average ~3; docs/plant-fmu.md has the table):
-monolithic 31.8 ms; Jacobian coupling at 4 ms with the plant's LIMEX step in C (the Jacobian kept
-for two steps, the default): 84 ms = 2.65x, theta within 9.14e-5 rad, 56 us a step (plant step 28,
-coupling derivatives 8, controller doStep 2, master + get/set + recording 19); 2 ms 5.3x (1.24e-5
-rad), 1 ms 10.5x (1.50e-6 rad); the IDAS plant at 4 ms 11x. Master alone 7-9 us per step. The 3x
-target is met at 4 ms: 2.65-2.82x in repeated runs (median of back-to-back pairs 2.66-2.75x).
-Before (main): 16.1x with IDAS, 10.6x with the LIMEX graph, 285-433 us a step.
+Measured (paper_2d, 6 s, `--repeat 5`, 2 shared cores at load average ~3; docs/plant-fmu.md has the
+table): monolithic 13.8-13.9 ms. Jacobian coupling at 4 ms with the plant's LIMEX step in C (the
+Jacobian kept for two steps, the default), theta within 9.14e-5 rad: fused loop 54 ms = 3.35-3.81x
+(min of the pairs; median 3.73-3.94x), 36 us a step (plant step 30.7, coupling derivatives 2.2,
+controller doStep 0.2, master + get/set + recording 3.1, most of it the run's set-up); the Python
+path 149-150 ms = 7.1-10.1x (min; median 10.7-10.9x), 100 us a step (45 / 15 / 3.7 / 36). 2 ms 7.5x
+(1.24e-5 rad), 1 ms 12-15x (1.50e-6 rad). The 3x target is not met: the LIMEX step itself (30 us)
+is now the cost (at order 5 instead of 6 it takes ~25 % less, but theta is 1.18e-4 rad off, over the
+1e-4 bound); reusing the controller's derivatives for two steps would save ~1 us a step and puts
+theta 2.6e-4 rad off (measured, not kept).
 """
 from __future__ import annotations
 
@@ -83,6 +91,31 @@ def master_overhead(connections, plant, controller, steps=20000) -> float:
     return r.stats["wall_time"] / steps * 1e6
 
 
+def _checked(r, label, h, grid, theta_ref, bound) -> float:
+    """max |theta - blindgrasp run's| of a co-simulation that reached the end; else Refused."""
+    th = r["object.theta"][:: int(round(grid / h))]
+    err = np.max(np.abs(th - theta_ref[: len(th)]))
+    if r.status != "ok" or len(th) != len(theta_ref) or not err <= bound:
+        raise Refused(f"co-simulation {label}: {r.status} at t = {r.time[-1]:g} s, max |theta - blindgrasp run's| "
+                      f"= {err:.2e} rad (allowed {bound:.1e}: {FOLLOWS:g} of theta's excursion); no figure is printed")
+    return err
+
+
+def _line(r, fused, label, h, ratios, error) -> str:
+    """The figures of the fastest run: wall, ratio, error, microseconds per step and their split."""
+    n = max(r.stats["steps"], 1)
+    wall, st, t_coupling = r.stats["wall_time"], r.stats["slave_time"], r.stats["coupling_time"]
+    us = lambda t: f"{t / n * 1e6:.1f}"          # noqa: E731
+    split = (f"per step {us(wall)} us (plant step {us(st['plant'] - t_coupling)}, coupling derivatives "
+             f"{us(t_coupling)}, controller doStep {us(st['controller'])}, master + get/set + recording "
+             f"{us(wall - st['plant'] - st['controller'])})")
+    if not fused:
+        return f"    the same on the Python path (fused=False): fastest {wall * 1e3:.0f} ms, {ratios}; {split}"
+    return (f"  jacobian coupling, plant {label}, h = {h * 1e3:g} ms ({r.stats['fused_steps']} of {r.stats['steps']} "
+            f"steps in the fused C loop): {r.status}, fastest {wall * 1e3:.0f} ms; co-simulation / monolithic: "
+            f"{ratios}; max |theta error| {error:.2e} rad; {split}")
+
+
 @refusing
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -117,41 +150,32 @@ def main(argv=None):
             plant = PlantSlave(problem, method=method, limex_jacobian_every=every)
             label = f"{method}" + (f" (J every {every})" if method == "limex" else "")
             for h in steps:
-                ctrl = FmuSlave(fmu, "controller")
-                coupling = JacobianCoupling(plant, ctrl, connections)
-                GaussSeidel([plant, ctrl], connections, h).run(10 * h)       # warm: build, compile
-                runs = []
+                theta = {}
+                for fused in (True, False):
+                    # extracted once (workdir): unzipping and removing the FMU at every run cost ~25 ms
+                    # of this file system's time, the same for both paths and no part of the coupling
+                    ctrl = FmuSlave(fmu, "controller", workdir=Path(tmp) / "controller")
+                    coupling = JacobianCoupling(plant, ctrl, connections)
+                    GaussSeidel([plant, ctrl], connections, h, fused=fused).run(10 * h)   # warm: build, compile
+                    runs = []
 
-                def cosim():
-                    r = GaussSeidel([plant, ctrl], connections, h).run(problem.stop_time)
-                    r.stats["coupling_time"] = coupling.time
-                    runs.append(r)
-                    return r.stats["wall_time"]
-                ratios = pairs(cosim, monolithic, args.repeat)
-                stride = int(round(max(steps) / h))
-                errors = []
-                for r in runs:           # what was timed is the grasp of `blindgrasp run`, coupled
-                    th = r["object.theta"][::stride]
-                    err = np.max(np.abs(th - theta_ref[: len(th)]))
-                    errors.append(err)
-                    if r.status != "ok" or len(th) != len(theta_ref) or not err <= bound:
-                        raise Refused(f"co-simulation {label}, h = {h:g} s: {r.status} at t = {r.time[-1]:g} s, "
-                                      f"max |theta - blindgrasp run's| = {err:.2e} rad (allowed {bound:.1e}: "
-                                      f"{FOLLOWS:g} of theta's excursion); no figure is printed")
-                r = min(runs, key=lambda r: r.stats["wall_time"])
-                t_coupling = r.stats["coupling_time"]
-                coupling.detach()
-                n = max(r.stats["steps"], 1)
-                wall = r.stats["wall_time"]
-                st = r.stats["slave_time"]
-                rest = wall - st["plant"] - st["controller"]
-                us = lambda t: t / n * 1e6          # noqa: E731
-                lines.append(
-                    f"  jacobian coupling, plant {label}, h = {h * 1e3:g} ms: {r.status}, fastest {wall * 1e3:.0f} ms; "
-                    f"co-simulation / monolithic: {ratio(*ratios)}; max |theta error| {max(errors):.2e} rad; "
-                    f"per step {us(wall):.0f} us (plant step {us(st['plant'] - t_coupling):.0f}, coupling "
-                    f"derivatives {us(t_coupling):.0f}, controller doStep {us(st['controller']):.0f}, "
-                    f"master + get/set + recording {us(rest):.0f})")
+                    def cosim():
+                        r = GaussSeidel([plant, ctrl], connections, h, fused=fused).run(problem.stop_time)
+                        r.stats["coupling_time"] = coupling.time
+                        runs.append(r)
+                        return r.stats["wall_time"]
+                    ratios = pairs(cosim, monolithic, args.repeat)
+                    coupling.detach()
+                    path = "fused loop in C" if fused else "Python path (fused=False)"
+                    errors = [_checked(r, f"{label}, h = {h:g} s, {path}", h, max(steps), theta_ref, bound)
+                              for r in runs]
+                    r = min(runs, key=lambda r: r.stats["wall_time"])
+                    theta[fused] = r["object.theta"]
+                    lines.append(_line(r, fused, label, h, ratio(*ratios), max(errors)))
+                if not np.array_equal(theta[True], theta[False]):
+                    raise Refused(f"co-simulation {label}, h = {h:g} s: the fused loop's theta is not the Python "
+                                  f"path's (max difference {np.max(np.abs(theta[True] - theta[False])):.1e} rad); "
+                                  "no figure is printed")
         t_mono = min(monolithic.walls)
         print(f"{problem.name}: {problem.stop_time:g} s; monolithic integration fastest {t_mono * 1e3:.1f} ms, "
               f"median {np.median(monolithic.walls) * 1e3:.1f} ms ({len(reference.time)} samples, "
