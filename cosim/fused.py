@@ -57,6 +57,8 @@ def _library():
         lib = ctypes.CDLL(str(cache.library((resources.files(__package__) / "templates" / "fused_loop.c").read_text())))
     except (RuntimeError, OSError):
         return None
+    if lib.bg_fused_size() != ctypes.sizeof(_Struct):
+        raise RuntimeError("cosim/templates/fused_loop.c: struct bg_fused and fused.py's _FIELDS differ")
     fn = lib.bg_fused_steps
     fn.restype, fn.argtypes = ctypes.c_longlong, [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_longlong,
                                                   ctypes.c_longlong]

@@ -49,6 +49,7 @@ def run(problem, plant, fmu, fused, t_end=HORIZON, parameters=None, on_contact_l
              "r": plant.r.copy(), "jac_age": plant._jac_age, "jac_of": plant._c_limex._jac_of,
              "note": plant.contact_note, "ctrl_t": ctrl.t, "messages": list(ctrl.messages),
              "coupling_first": coupling._last is None}
+    state["f"] = plant.get(["tip1.f", "tip2.f"]).copy()     # from the state left (z, D, x_ref, r, p)
     return r, state
 
 

@@ -73,6 +73,9 @@ typedef struct {
     long long *store_changed;           /* the controller's outputs changed a plant input */
 } bg_fused;
 
+/* its size, which Python checks against its Structure's */
+__attribute__((visibility("default"))) long long bg_fused_size(void) { return (long long)sizeof(bg_fused); }
+
 enum { BG_DERIV = 1, BG_JACNAN, BG_LIMEX, BG_MONITOR, BG_SET, BG_DOSTEP, BG_GET, BG_RECGET };
 
 static double bg_now(void) {
