@@ -10,6 +10,7 @@
  * the step's start state is restored (curvature memory, first flag, Jacobian age, plant inputs)
  * and Python repeats the step, replaying the results of the calls made here (`stage`, `status`).
  * Every buffer is the caller's (numpy arrays of the Python objects): no allocation, no state. */
+#define _POSIX_C_SOURCE 199309L      /* clock_gettime under a strict -std */
 #include <math.h>
 #include <stdbool.h>
 #include <stddef.h>
