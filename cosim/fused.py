@@ -9,8 +9,12 @@ chunk, so the results are the Python path's bit for bit (tests/test_fused.py).
 
 Used by GaussSeidel.run when the run is exactly that: a PlantSlave (LIMEX in C, no contact modes)
 stepped first, with a JacobianCoupling assembled in C, then an FmuSlave with direct calls allowed
-(cosim/fmi_direct.allowed: no tracer, no call logger), Float64 variables, recorded plant columns
-that are states. Anything else runs step by step in Python, as before.
+(cosim/fmi_direct.allowed: no tracer, no call logger) reading plant states, Float64 variables.
+Anything else runs step by step in Python, as before. Recorded plant outputs of z (a tip force) are
+computed after each chunk from the stored steps by the plant's own compiled functions mapped over
+the chunk (Function.map: the single calls' numbers); where their consistent z is not finite the
+run ends at that step as the Python path's does (the controller FMU, stepped further by the C,
+is terminated with the run).
 
 Anything the Python path treats specially ends the chunk at that step with the step's start state
 restored (see the C); Python then makes that step itself, through the master's own code, with the
@@ -31,7 +35,9 @@ from blindgrasp.solver import cache
 
 from .coupling import JacobianCoupling, _FmuJacobian
 from .fmi_direct import DoStep, Jacobian, Values, _address
+from .fastcall import FastCall
 from .fmu_slave import FmuSlave
+from .limex import basic_steps
 from .plant_slave import PlantSlave
 
 CHUNK = 256        # steps per C call: ~10-20 ms of paper_2d, so progress reports stay timely
@@ -41,7 +47,8 @@ nknowns:p seeds:p sens:p scatter_to:p scatter_from:p J:p nset:i nget:i nrec:i se
 get_val:p rec_val:p set_from:p nroute:i route_from:p route_to:p flags:p last:p logged:p limex:p coupled:p nx:i nz:i
 np:i nm:i order:i every:i h_max:d P:p p:p x0:p xf:p zf:p mon:p work:p iw:p ne:i nu:i curvature:i pd:p row:p col:p
 upos:p mem:p mem_saved:p u_saved:p check_monitors:i first:i jac_age:i jac_valid:i jac_n:i jac_h:d t_plant:d
-t_deriv:d t_ctrl:d stage:i status:i group:i log_mark:i store_x:p store_z:p store_get:p store_rec:p store_changed:p"""
+t_deriv:d t_ctrl:d stage:i status:i group:i log_mark:i store_x:p store_z:p store_get:p store_rec:p store_changed:p
+nP:i store_P:p"""
 _TYPES = {"p": ctypes.c_void_p, "i": ctypes.c_longlong, "d": ctypes.c_double}
 DERIV, JACNAN, LIMEX, MONITOR, SET, DOSTEP, GET, RECGET = range(1, 9)     # the C's stages
 
@@ -127,8 +134,9 @@ class FusedLoop:
         cnames, [(_, inputs, cpos)] = master._routes[ctrl.name]
         got = list(cnames) if ctrl.outputs_after_set else list(master._needed[ctrl.name])
         s.nroute = len(inputs)
-        s.route_from = ptr([got.index(cnames[j]) for j in np.arange(len(cnames))[cpos]], np.int64)
-        s.route_to = ptr([plant._input_index[n] for n in inputs], np.int64)
+        route_from = np.array([got.index(cnames[j]) for j in np.arange(len(cnames))[cpos]], dtype=np.intp)
+        route_to = np.array([plant._input_index[n] for n in inputs], dtype=np.intp)
+        s.route_from, s.route_to = ptr(route_from, np.int64), ptr(route_to, np.int64)
         if ctrl.fmi_version == 3:
             s.flags, s.last = ctypes.addressof(self.stepper._flags), ctypes.addressof(self.stepper._last)
         s.logged = ctrl._logged.ctypes.data
@@ -147,17 +155,35 @@ class FusedLoop:
         self.store = {"x": np.zeros((CHUNK, c.nx)), "z": np.zeros((CHUNK, max(c.nz, 1))),
                       "get": np.zeros((CHUNK, s.nget)), "rec": np.zeros((CHUNK, max(s.nrec, 1))),
                       "changed": np.zeros(CHUNK, dtype=np.int64)}
+        self._observed = self._plan_observed(route_from, route_to)
+        if self._observed is not None:
+            self.store["P"] = np.zeros((CHUNK, c.P.size))
+            s.nP = c.P.size
         for k, a in self.store.items():
             setattr(s, f"store_{k}", a.ctypes.data)
         self._record = self._plan_record(got, rec_plan)
         self._armed: list | None = None
+        self._fail = None                     # raises the Python path's error of an observed output
+
+    def _plan_observed(self, route_from, route_to):
+        """(table positions, the plant's outputs function, z_of and outputs over a chunk, route) when
+        a recorded plant output depends on z, else None (see _observe)."""
+        plant, rec = self.plant, self.master._record.get(self.plant.name)
+        if rec is None or all(n in plant._x_index for n in rec[0]):
+            return None
+        key = tuple(rec[0])
+        fn = plant._plans.get(key) or plant._plans.setdefault(key, plant._plan(key))
+        # the same compiled functions, column by column (Function.map): the single calls' numbers
+        mapped = [FastCall(f.fn.map(CHUNK)) for f in (plant._z_of, fn[1])]
+        return rec[1], mapped, route_from, route_to
 
     def _plan_record(self, got, rec_plan):
         """[(table positions, store, store columns)] of the recorded columns."""
         m, plan = self.master, []
         for sname, (names, idx) in m._record.items():
             if sname == self.plant.name:
-                plan.append((idx, "x", self.plant._plans.get(tuple(names)) or self.plant._plan(tuple(names))))
+                if self._observed is None:
+                    plan.append((idx, "x", self.plant._plans.get(tuple(names)) or self.plant._plan(tuple(names))))
             elif rec_plan is not None:
                 plan.append((idx, "rec", ("x", np.arange(len(names)))))
             else:
@@ -176,20 +202,66 @@ class FusedLoop:
         s.first = int(coupling._last is None)
         if s.first:
             self.coupled.views[0][:] = 0.0          # D's entries outside the coupling's (the Python path's)
-        s.jac_age = plant._jac_age
+        s.jac_age = self._age0 = plant._jac_age
         s.jac_valid = int(c._jac_of is not None)
         s.jac_h, s.jac_n = c._jac_of or (0.0, 0)
         s.check_monitors = int(plant.on_contact_loss == "stop" or not plant.contact_note)
         s.t_plant = s.t_deriv = s.t_ctrl = 0.0
-        k1 = min(n, k + CHUNK)
+        k1, self._k0 = min(n, k + CHUNK), k
         m = int(_library()[1](ctypes.byref(s), self.points.ctypes.data, k, k1))
+        observed, bad = self._observe(m) if self._observed is not None and m else (None, None)
+        if bad is not None:                   # the Python path fails at step k + bad: done up to there
+            if bad:
+                self._commit(k, bad, observed)
+            self._failed_at(k + bad, bad)
+            return bad
         if m:
-            self._commit(k, m)
+            self._commit(k, m, observed)
         if s.stage:
             self._arm()
         return m
 
-    def _commit(self, k: int, m: int):
+    def _observe(self, m: int):
+        """(the recorded plant outputs of steps' ends 0 .. m - 1, z there; the first row whose consistent
+        z is not finite or None), as the Python path's _sample: z from 0 = g(x, z, p) with the new inputs
+        (PlantSlave._consistent_z, from the step's z) when they changed, then the outputs of (x, z, p)."""
+        _, (z_of, outputs), route_from, route_to = self._observed
+        st, n_p, nz = self.store, len(self.plant.p), self.s.nz
+        P = st["P"].copy()
+        P[:m, route_to] = st["get"][:m, route_from]      # p after the controller's outputs were set
+        zf = st["z"][:, :nz]
+        z_new = z_of(st["x"].T, zf.T, P.T)[0].reshape((-1, CHUNK), order="F").T
+        changed = st["changed"][:m].astype(bool)
+        z = np.where(changed[:, None], z_new[:m], zf[:m])
+        finite = np.isfinite(z).all(axis=1)
+        bad = None if finite.all() else int(np.flatnonzero(~finite)[0])
+        z_use = np.zeros((CHUNK, nz))
+        z_use[:m] = np.where(finite[:, None], z, zf[:m])
+        out = outputs(st["x"].T, z_use.T, P[:, :n_p].T)[0].reshape((-1, CHUNK), order="F").T
+        return (out[:m], z[:m]), bad
+
+    def _failed_at(self, k: int, row: int):
+        """Step k (row `row` of the chunk) ends as in the Python path: both slaves stepped, then the
+        plant's consistent z with the new inputs is not finite (raised by PlantSlave._consistent_z
+        when the master makes that step: replaying); the controller FMU has stepped further."""
+        st, plant, master, (_, _, route_from, route_to) = self.store, self.plant, self.master, self._observed
+        # the step's parameters (D, x_ref, r), curvature memory and Jacobian age, where C went on
+        pd, _, _, upos, mem = self.coupled.assemble.arrays
+        x_start = plant.x if row == 0 else st["x"][row - 1]
+        self.c.P[:] = st["P"][row]
+        mem[:] = np.concatenate([x_start, self.c.P[upos], self.c.P[pd]])
+        self._jacobian_after(k)
+        plant.D, plant.x_ref, plant.r = self.coupled.views
+        self.coupling._last = True
+        plant.x, plant.z, plant.t = st["x"][row].copy(), st["z"][row, : self.s.nz].copy(), float(self.points[k + 1])
+        plant.p[route_to] = st["get"][row, route_from]
+        plant._z_current = False
+        self.ctrl.t = plant.t
+        for name in (plant.name, self.ctrl.name):
+            master.slave_steps[name] += 1
+        self._armed, self._fail = [], plant._consistent_z
+
+    def _commit(self, k: int, m: int, observed=None):
         """The Python objects' state after steps k .. k + m - 1, as the Python path leaves it."""
         s, st, plant, ctrl, master = self.s, self.store, self.plant, self.ctrl, self.master
         rows = slice(k + 1, k + 1 + m)
@@ -197,9 +269,12 @@ class FusedLoop:
             master._data[rows, idx] = st[where][:m, cols]
         t = float(self.points[k + m])
         plant.x, plant.z, plant.t = st["x"][m - 1].copy(), st["z"][m - 1, : s.nz].copy(), t
-        plant._z_current, plant._P_ready, plant._jac_age = not st["changed"][m - 1], False, int(s.jac_age)
+        plant._z_current, plant._P_ready = not st["changed"][m - 1], False
+        self._jacobian_after(k + m - 1)
+        if observed is not None:              # recorded as the plant's get computes them: z made current
+            master._data[rows, self._observed[0]] = observed[0][:m]
+            plant.z, plant._z_current = observed[1][m - 1].copy(), True
         plant.D, plant.x_ref, plant.r = self.coupled.views
-        self.c._jac_of = (float(s.jac_h), int(s.jac_n)) if s.jac_valid else None
         self.coupling._last = True
         self.coupling.time += s.t_deriv
         ctrl.t, ctrl._set_since_step = t, False
@@ -211,6 +286,14 @@ class FusedLoop:
         master.slave_time[ctrl.name] += s.t_ctrl
         master.slave_steps[plant.name] += m
         master.slave_steps[ctrl.name] += m
+
+    def _jacobian_after(self, k: int):
+        """The plant's Jacobian age and key (CompiledLimex._jac_of) after step k (the chunk from
+        k0 began at age _age0): as PlantSlave._fresh_jacobian and the C step set them."""
+        plant = self.plant
+        plant._jac_age = (self._age0 + k - self._k0 + 1) % plant.limex_jacobian_every
+        h = float(self.points[k + 1] - self.points[k])
+        self.c._jac_of = (h, basic_steps(h, plant.limex_step))
 
     # -- replays --------------------------------------------------------------------------------
     def _arm(self):
@@ -237,6 +320,9 @@ class FusedLoop:
     def replaying(self):
         """The master's Python step, with the armed replays (if any) in place; removed after it."""
         try:
+            if self._fail is not None:
+                fail, self._fail = self._fail, None
+                fail()
             yield
         finally:
             for obj, attr, real in self._armed or ():
@@ -265,9 +351,8 @@ def _parts(master):
             or [t for t, _, _ in routes[plant.name][1]] != [ctrl.name]
             or [t for t, _, _ in routes[ctrl.name][1]] != [plant.name]):
         return None
-    read = [routes[plant.name][0]] + [r[0] for r in [master._record.get(plant.name)] if r is not None]
-    if not all(n in plant._x_index for names in read for n in names):
-        return None                            # an observed variable (of z): the Python path computes it
+    if not all(n in plant._x_index for n in routes[plant.name][0]):
+        return None                            # the controller reads an observed variable (of z)
     if not (plant.p.dtype == np.float64 and plant.p.flags.c_contiguous):
         return None
     stepper = ctrl._stepper()

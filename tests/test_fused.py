@@ -8,7 +8,7 @@ for two steps), the exported controller FMU (FMI 2 and 3).
 import numpy as np
 import pytest
 
-from blindgrasp.cosim import FmuSlave, GaussSeidel, PlantSlave, controller_connections
+from blindgrasp.cosim import FmuSlave, GaussSeidel, PlantSlave, SlaveError, controller_connections
 from blindgrasp.cosim import fused as fused_module
 from blindgrasp.cosim.coupling import JacobianCoupling
 from blindgrasp.fmu import export_function
@@ -48,8 +48,12 @@ def run(problem, plant, fmu, fused, t_end=HORIZON, parameters=None, on_contact_l
     state = {"x": plant.x.copy(), "z": plant.z.copy(), "p": plant.p.copy(), "t": plant.t, "D": plant.D.copy(),
              "r": plant.r.copy(), "jac_age": plant._jac_age, "jac_of": plant._c_limex._jac_of,
              "note": plant.contact_note, "ctrl_t": ctrl.t, "messages": list(ctrl.messages),
-             "coupling_first": coupling._last is None}
-    state["f"] = plant.get(["tip1.f", "tip2.f"]).copy()     # from the state left (z, D, x_ref, r, p)
+             "coupling_first": coupling._last is None, "P": plant._full_p(),
+             "curvature memory": coupling._in_c.assemble.arrays[4].copy() if coupling._in_c else None}
+    try:                                    # the outputs from the state left (z, D, x_ref, r, p)
+        state["f"] = plant.get(["tip1.f", "tip2.f"]).copy()
+    except SlaveError as err:
+        state["f"] = str(err)
     return r, state
 
 
@@ -130,8 +134,43 @@ def test_contact_loss_as_in_python(problem, plant, fmus, f_d, mode, status):
     assert_same(python, fused)
 
 
-def test_observed_outputs_run_in_python(problem, fmus):
-    """A recorded plant output that depends on z (a tip force) is not computed by the C loop."""
-    plant = PlantSlave(problem, method="limex", observe=["tip1.f"])
-    r, _ = run(problem, plant, fmus[2], fused=True, t_end=0.02)
-    assert r.ok and r.stats["fused_steps"] == 0 and np.all(r["tip1.f"][1:] > 0)      # 0 at t0: touching
+@pytest.fixture(scope="module")
+def observing(problem):
+    return PlantSlave(problem, method="limex", observe=["tip1.f", "tip2.lambda"])
+
+
+def test_observed_outputs_as_in_python(problem, observing, fmus):
+    """Recorded plant outputs of z (a tip's force and rolling multiplier) are computed after each
+    chunk from the stored steps, by the plant's own compiled functions: the same numbers."""
+    python = run(problem, observing, fmus[2], fused=False)
+    fused = run(problem, observing, fmus[2], fused=True)
+    assert fused[0].stats["fused_steps"] == round(HORIZON / H) and np.all(fused[0]["tip1.f"][1:] > 0)
+    assert_same(python, fused)
+
+
+def test_an_observed_output_that_fails_as_in_python(problem, observing, fmus):
+    """The plant's consistent z with the new inputs not finite at the 40th sample (its solve made to
+    give NaN at exactly that state): the run ends at that step with the Python path's message,
+    samples and plant state (the C loop, ahead by then, is cut back)."""
+    import casadi as ca
+
+    from blindgrasp.cosim.fastcall import FastCall
+
+    real = observing._z_of
+    r0, _ = run(problem, observing, fmus[2], fused=False)
+    x40 = np.array([r0[n][40] for n in observing.flat.x_names])
+    f = real.fn
+    x, zg, P = (ca.MX.sym(n, f.nnz_in(k)) for k, n in enumerate(("x", "zg", "P")))
+    z, xd = f(x, zg, P)
+    at40 = ca.if_else(ca.norm_inf(x - ca.DM(x40)) == 0, np.nan, 0)
+    results = []
+    for fused in (False, True):
+        observing._z_of = FastCall(ca.Function("z_of_fails_at_40", [x, zg, P], [z + at40, xd]))
+        try:
+            results.append(run(problem, observing, fmus[2], fused=fused))
+        finally:
+            observing._z_of = real
+    r = results[1][0]
+    assert r.status == "failed" and "no consistent accelerations and multipliers" in r.message, r.message
+    assert len(r.time) == 40 and r.stats["fused_steps"] == 39
+    assert_same(*results)

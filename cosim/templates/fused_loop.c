@@ -72,6 +72,8 @@ typedef struct {
     long long stage, status, group, log_mark;
     double *store_x, *store_z, *store_get, *store_rec;   /* per completed step */
     long long *store_changed;           /* the controller's outputs changed a plant input */
+    long long nP;
+    double *store_P;                    /* P of each completed step, or NULL (observed outputs recorded) */
 } bg_fused;
 
 /* its size, which Python checks against its Structure's */
@@ -202,6 +204,7 @@ __attribute__((visibility("default"))) long long bg_fused_steps(bg_fused *f, con
         memcpy(f->store_get + row * f->nget, f->get_val, (size_t)f->nget * sizeof(double));
         if (f->nrec) memcpy(f->store_rec + row * f->nrec, f->rec_val, (size_t)f->nrec * sizeof(double));
         f->store_changed[row] = changed;
+        if (f->store_P) memcpy(f->store_P + row * f->nP, f->P, (size_t)f->nP * sizeof(double));
         f->t_deriv += t1 - t0, f->t_plant += t2 - t0, f->t_ctrl += t4 - t3;
     }
     return k1 - k0;
