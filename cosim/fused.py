@@ -152,12 +152,12 @@ class FusedLoop:
         s.pd, s.row, s.col, s.upos, s.mem = (a.ctypes.data for a in (pd, row, col, upos, mem))
         s.mem_saved, s.u_saved = ptr(np.zeros(mem.size)), ptr(np.zeros(len(inputs)))
         # stored per step: the plant's x and z, the controller's outputs read (and the recorded ones)
-        self.store = {"x": np.zeros((CHUNK, c.nx)), "z": np.zeros((CHUNK, max(c.nz, 1))),
-                      "get": np.zeros((CHUNK, s.nget)), "rec": np.zeros((CHUNK, max(s.nrec, 1))),
-                      "changed": np.zeros(CHUNK, dtype=np.int64)}
+        n = self.chunk = CHUNK
+        self.store = {"x": np.zeros((n, c.nx)), "z": np.zeros((n, max(c.nz, 1))), "get": np.zeros((n, s.nget)),
+                      "rec": np.zeros((n, max(s.nrec, 1))), "changed": np.zeros(n, dtype=np.int64)}
         self._observed = self._plan_observed(route_from, route_to)
         if self._observed is not None:
-            self.store["P"] = np.zeros((CHUNK, c.P.size))
+            self.store["P"] = np.zeros((n, c.P.size))
             s.nP = c.P.size
         for k, a in self.store.items():
             setattr(s, f"store_{k}", a.ctypes.data)
@@ -174,7 +174,7 @@ class FusedLoop:
         key = tuple(rec[0])
         fn = plant._plans.get(key) or plant._plans.setdefault(key, plant._plan(key))
         # the same compiled functions, column by column (Function.map): the single calls' numbers
-        mapped = [FastCall(f.fn.map(CHUNK)) for f in (plant._z_of, fn[1])]
+        mapped = [FastCall(f.fn.map(self.chunk)) for f in (plant._z_of, fn[1])]
         return rec[1], mapped, route_from, route_to
 
     def _plan_record(self, got, rec_plan):
@@ -207,7 +207,7 @@ class FusedLoop:
         s.jac_h, s.jac_n = c._jac_of or (0.0, 0)
         s.check_monitors = int(plant.on_contact_loss == "stop" or not plant.contact_note)
         s.t_plant = s.t_deriv = s.t_ctrl = 0.0
-        k1, self._k0 = min(n, k + CHUNK), k
+        k1, self._k0 = min(n, k + self.chunk), k
         m = int(_library()[1](ctypes.byref(s), self.points.ctypes.data, k, k1))
         observed, bad = self._observe(m) if self._observed is not None and m else (None, None)
         if bad is not None:                   # the Python path fails at step k + bad: done up to there
@@ -230,14 +230,14 @@ class FusedLoop:
         P = st["P"].copy()
         P[:m, route_to] = st["get"][:m, route_from]      # p after the controller's outputs were set
         zf = st["z"][:, :nz]
-        z_new = z_of(st["x"].T, zf.T, P.T)[0].reshape((-1, CHUNK), order="F").T
+        z_new = z_of(st["x"].T, zf.T, P.T)[0].reshape((-1, self.chunk), order="F").T
         changed = st["changed"][:m].astype(bool)
         z = np.where(changed[:, None], z_new[:m], zf[:m])
         finite = np.isfinite(z).all(axis=1)
         bad = None if finite.all() else int(np.flatnonzero(~finite)[0])
-        z_use = np.zeros((CHUNK, nz))
+        z_use = np.zeros((self.chunk, nz))
         z_use[:m] = np.where(finite[:, None], z, zf[:m])
-        out = outputs(st["x"].T, z_use.T, P[:, :n_p].T)[0].reshape((-1, CHUNK), order="F").T
+        out = outputs(st["x"].T, z_use.T, P[:, :n_p].T)[0].reshape((-1, self.chunk), order="F").T
         return (out[:m], z[:m]), bad
 
     def _failed_at(self, k: int, row: int):
@@ -353,6 +353,9 @@ def _parts(master):
         return None
     if not all(n in plant._x_index for n in routes[plant.name][0]):
         return None                            # the controller reads an observed variable (of z)
+    rec = master._record.get(plant.name)
+    if rec is not None and not all(n in plant._x_index for n in rec[0]) and type(plant._z_of) is not FastCall:
+        return None                            # observed outputs by a solve we cannot map over a chunk
     if not (plant.p.dtype == np.float64 and plant.p.flags.c_contiguous):
         return None
     stepper = ctrl._stepper()
