@@ -24,16 +24,17 @@ parts with CLOCK_MONOTONIC (vDSO, no system call), the same split.
 The master's own overhead is also measured alone: the same connections between two slaves that do
 nothing (outputs constant, do_step empty), microseconds per step (the Python path's).
 
-Measured (paper_2d, 6 s, `--repeat 5`, 2 shared cores at load average ~3; docs/plant-fmu.md has the
-table): monolithic 13.8-13.9 ms. Jacobian coupling at 4 ms with the plant's LIMEX step in C (the
-Jacobian kept for two steps, the default), theta within 9.14e-5 rad: fused loop 54 ms = 3.35-3.81x
-(min of the pairs; median 3.73-3.94x), 36 us a step (plant step 30.7, coupling derivatives 2.2,
-controller doStep 0.2, master + get/set + recording 3.1, most of it the run's set-up); the Python
-path 149-150 ms = 7.1-10.1x (min; median 10.7-10.9x), 100 us a step (45 / 15 / 3.7 / 36). 2 ms 7.5x
-(1.24e-5 rad), 1 ms 12-15x (1.50e-6 rad). The 3x target is not met: the LIMEX step itself (30 us)
-is now the cost (at order 5 instead of 6 it takes ~25 % less, but theta is 1.18e-4 rad off, over the
-1e-4 bound); reusing the controller's derivatives for two steps would save ~1 us a step and puts
-theta 2.6e-4 rad off (measured, not kept).
+Measured (paper_2d, 6 s, `--repeat 5`, three runs, 2 shared cores at load average 2.2-3.1;
+docs/plant-fmu.md has the table): monolithic 13.8-13.9 ms. Jacobian coupling at 4 ms with the
+plant's LIMEX step in C (the Jacobian kept for two steps, the default), theta within 9.14e-5 rad:
+fused loop 54-55 ms = 3.35-3.95x (min of the pairs; median 3.73-3.96x), 36-37 us a step (plant step
+31, coupling derivatives 2.2, controller doStep 0.2, master + get/set + recording 3.2, of which
+~0.5 in the loop and the rest the run's fixed ~4 ms of set-up); the Python path 149-152 ms =
+7.1-10.9x (min; median 10.7-11.0x), 100 us a step (45 / 15 / 3.7 / 36). 2 ms 7.5x (1.24e-5 rad),
+1 ms 12-15x (1.50e-6 rad). The 3x target is not met: the LIMEX step itself (31 us) is now the cost
+(at order 5 instead of 6 it takes ~25 % less, but theta is 1.18e-4 rad off, over the 1e-4 bound);
+reusing the controller's derivatives for two steps would save ~1 us a step and puts theta 2.6e-4
+rad off (measured, not kept).
 """
 from __future__ import annotations
 
