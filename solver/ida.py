@@ -124,7 +124,7 @@ def elimination(jcol, jrow, keep, red, nx: int, nz: int) -> tuple[dict, dict, st
     defines = {"BG_LU_ND": len(order), "BG_LU_NA": len(trailing), "BG_LU_NL": len(lrow), "BG_LU_NU": len(ucol)}
     arrays = {"bg_lu_piv": order or [0], "bg_lu_lptr": lptr, "bg_lu_lrow": lrow or [0], "bg_lu_uptr": uptr,
               "bg_lu_ucol": ucol or [0], "bg_lu_alg": trailing or [0]}
-    return defines, arrays, substitutions(order, lptr, lrow, uptr, ucol, len(trailing))
+    return defines, arrays, substitutions(order, lptr, lrow, uptr, ucol)
 
 
 def dispatch(ng: int) -> str:
@@ -135,12 +135,12 @@ def dispatch(ng: int) -> str:
             f"    switch (i) {{\n{cases}    default: (void)arg, (void)res, (void)iw, (void)w; return 1;\n    }}\n}}\n")
 
 
-def substitutions(order, lptr, lrow, uptr, ucol, na: int) -> str:
+def substitutions(order, lptr, lrow, uptr, ucol) -> str:
     """The triangular solves of `elimination`'s LU as straight-line C (the pattern is fixed: no index
     loads, ~3 instructions per multiply-add against the dense solve's ~6): bg_lu_lower(l, x) applies
     the differential pivots' L (values l in the order of lrow), bg_lu_upper(u, dinv, x) their U
-    (values in the order of ucol, dinv the pivots' reciprocals), bg_lu_schur(S, w) the Schur
-    complement's unit-lower and upper factors (na x na, column-major, w already row-swapped)."""
+    (values in the order of ucol, dinv the pivots' reciprocals). The Schur complement between them
+    is applied by its inverse (templates/ida_driver.c, bg_schur_inverse)."""
     out = ["static void bg_lu_lower(const double *l, double *x) {\n    double t;\n"]
     for s, k in enumerate(order):
         if lptr[s + 1] > lptr[s]:
@@ -150,14 +150,19 @@ def substitutions(order, lptr, lrow, uptr, ucol, na: int) -> str:
     for s in reversed(range(len(order))):
         terms = "".join(f" - u[{f}] * x[{ucol[f]}]" for f in range(uptr[s], uptr[s + 1]))
         out.append(f"    x[{order[s]}] = (x[{order[s]}]{terms}) * dinv[{s}];\n")
-    out.append("    (void)u, (void)dinv, (void)x;\n}\n\nstatic void bg_lu_schur(const double *S, double *w) {\n")
-    for c in range(na):
-        out.extend(f"    w[{a}] -= S[{a + c * na}] * w[{c}];\n" for a in range(c + 1, na))
-    for c in reversed(range(na)):
-        terms = "".join(f" - S[{c + b * na}] * w[{b}]" for b in range(c + 1, na))
-        out.append(f"    w[{c}] = (w[{c}]{terms}) / S[{c + c * na}];\n")
-    out.append("    (void)S, (void)w;\n}\n")
+    out.append("    (void)u, (void)dinv, (void)x;\n}\n")
     return "".join(out)
+
+
+def shared(*exprs) -> list:
+    """The expressions with their common subexpressions merged (ca.cse: nodes of the same operation
+    on the same operands become one; no algebra, so every value is the same to the last bit). The
+    flattened DAE repeats its kinematics in every component that reads a frame: paper_3d's residual
+    has 3677 operations and 184 sin/cos before, 2485 and 16 after; its Jacobian 25421, 16348."""
+    out = ca.cse([ca.SX(e) for e in exprs])
+    for a, b in zip(exprs, out):
+        assert ca.SX(a).sparsity() == b.sparsity()
+    return out
 
 
 class IdaDriver:
@@ -184,12 +189,14 @@ class IdaDriver:
             J = ca.jacobian(F, ca.vertcat(x, z))
             xd, zd = ca.SX.sym("xd", x.sparsity()), ca.SX.sym("zd", z.sparsity())
             gd = ca.jtimes(g, ca.vertcat(x, z), ca.vertcat(xd, zd)) if self.ng else ca.DM.zeros(1)
-            fns = [ca.Function("bg_f", [x, z, p], [ca.densify(F)]), ca.Function("bg_j", [x, z, p], [J]),
+            # each function's expressions with their common subexpressions merged (`shared`): the same
+            # operations on the same operands, bit for bit the same numbers, fewer of them
+            fns = [ca.Function("bg_f", [x, z, p], shared(ca.densify(F))), ca.Function("bg_j", [x, z, p], shared(J)),
                    ca.Function("bg_gd", [x, z, p, xd, zd],      # the rates, and g with them
-                               [ca.densify(gd), ca.densify(g) if self.ng else ca.DM.zeros(1)]),
-                   ca.Function("bg_o", [x, z, p], [outputs])]
+                               shared(ca.densify(gd), ca.densify(g) if self.ng else ca.DM.zeros(1))),
+                   ca.Function("bg_o", [x, z, p], shared(outputs))]
             # one each (bg_gi): the dip search and the refinement evaluate one indicator at many points
-            fns += [ca.Function(f"bg_g{k}", [x, z, p], [g[k]]) for k in range(self.ng)]
+            fns += [ca.Function(f"bg_g{k}", [x, z, p], shared(g[k])) for k in range(self.ng)]
             sp = J.sparsity()
             sizes = {k: max(getattr(fn, f"sz_{k}")() for fn in fns) for k in ("arg", "res", "iw", "w")}
             defines = {"BG_NX": self.nx, "BG_NZ": self.nz, "BG_NQ": self.nq, "BG_NG": self.ng, "BG_NO": self.no,

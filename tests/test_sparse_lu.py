@@ -30,7 +30,7 @@ def factor_on_pattern(A, defines, arrays):
         for s in range(nd):
             rows = lrow[lptr[s]:lptr[s + 1]]
             x[rows] -= A[rows, piv[s]] * x[piv[s]]
-        x[trail] = np.linalg.solve(S, x[trail])
+        x[trail] = np.linalg.inv(S) @ x[trail]            # bg_ls_solve: the Schur complement by its inverse
         for s in reversed(range(nd)):
             k, cols = piv[s], ucol[uptr[s]:uptr[s + 1]]
             x[k] = (x[k] - A[k, cols] @ x[cols]) / A[k, k]
@@ -59,7 +59,7 @@ def test_pattern_holds_every_fill_in():
     keep, red = list(range(m)), list(range(m))
     defines, arrays, code = elimination(sp.colind(), sp.row(), keep, red, nx, nz)
     assert defines["BG_LU_ND"] == nx + 1 and defines["BG_LU_NA"] == nz
-    assert "bg_lu_lower" in code and "bg_lu_schur" in code
+    assert "bg_lu_lower" in code and "bg_lu_upper" in code
     y = rng.uniform(-1, 1, nx + nz)
     Jv = np.array(ca.Function("J", [x, z, p], [J])(y[:nx], y[nx:], []).full())
     cj = 40.0

@@ -46,6 +46,7 @@
 
 #define BG_EXPORT __attribute__((visibility("default")))
 #define BG_N (BG_NX + BG_NZ + BG_NQ)
+#define BG_LU_LD (BG_LU_NA + (BG_LU_NA & 1))
 
 typedef void *N_Vector;
 typedef void *SUNMatrix;
@@ -162,9 +163,12 @@ typedef struct {
     int dense;                /* the last setup fell back to the dense LU */
     int force_dense;          /* always the dense LU (bg_ida_dense_lu) */
     double lval[BG_LU_NL > 0 ? BG_LU_NL : 1], uval[BG_LU_NU > 0 ? BG_LU_NU : 1], dinv[BG_LU_ND > 0 ? BG_LU_ND : 1];
-    double schur[BG_LU_NA * BG_LU_NA > 0 ? BG_LU_NA * BG_LU_NA : 1], work[BG_M > 0 ? BG_M : 1];
+    double schur[BG_LU_NA * BG_LU_NA > 0 ? BG_LU_NA * BG_LU_NA : 1];
     double save[BG_M * BG_M > 0 ? BG_M * BG_M : 1];
     int spiv[BG_LU_NA > 0 ? BG_LU_NA : 1];
+    /* the Schur complement's inverse, column-major with leading dimension BG_LU_LD (BG_LU_NA rounded up
+     * to even: whole 16-byte vectors); the rows of its first copy (bg_schur_inverse) */
+    double sinv[BG_LU_NA * BG_LU_LD > 0 ? BG_LU_NA * BG_LU_LD : 1], sinvt[BG_LU_NA * BG_LU_LD > 0 ? BG_LU_NA * BG_LU_LD : 1];
     long sparse_setups, dense_setups;
 } bg_ida;
 
@@ -255,6 +259,44 @@ static bg_ida *bg_owner(SUNLinearSolver LS) {
 
 #define BG_A(i, j) A[(i) + (long)(j) * BG_M]
 
+/* The Schur complement's inverse from its LU (m->schur, m->spiv) into m->sinv: the LU's row swaps,
+ * forward and back substitution applied to the identity's columns all at once (row operations on
+ * X = S^-1 stored by rows, m->sinvt, contiguous over the columns: vector code), then transposed.
+ * Once per Newton matrix (~1 us for paper_3d's 15 x 15); each solve is then one product with it
+ * (bg_ls_solve: no divisions, no dependent chain; 80 ns against the substitutions' 220 ns). */
+static void bg_schur_inverse(bg_ida *m) {
+    const double *S = m->schur;
+    double *X = m->sinvt;
+    memset(X, 0, sizeof(double) * BG_LU_NA * BG_LU_LD);
+    for (int a = 0; a < BG_LU_NA; a++) X[a * BG_LU_LD + a] = 1.0;
+    for (int c = 0; c < BG_LU_NA; c++) {
+        int p = m->spiv[c];
+        if (p == c) continue;
+        for (int j = 0; j < BG_LU_LD; j++) {
+            double t = X[p * BG_LU_LD + j];
+            X[p * BG_LU_LD + j] = X[c * BG_LU_LD + j], X[c * BG_LU_LD + j] = t;
+        }
+    }
+    for (int c = 0; c < BG_LU_NA; c++)
+        for (int a = c + 1; a < BG_LU_NA; a++) {
+            double l = S[a + c * BG_LU_NA];
+            if (l == 0.0) continue;
+            for (int j = 0; j < BG_LU_LD; j++) X[a * BG_LU_LD + j] -= l * X[c * BG_LU_LD + j];
+        }
+    for (int c = BG_LU_NA - 1; c >= 0; c--) {
+        for (int b = c + 1; b < BG_LU_NA; b++) {
+            double u = S[c + b * BG_LU_NA];
+            if (u == 0.0) continue;
+            for (int j = 0; j < BG_LU_LD; j++) X[c * BG_LU_LD + j] -= u * X[b * BG_LU_LD + j];
+        }
+        double d = S[c + c * BG_LU_NA];
+        for (int j = 0; j < BG_LU_LD; j++) X[c * BG_LU_LD + j] /= d;
+    }
+    memset(m->sinv, 0, sizeof(double) * BG_LU_NA * BG_LU_LD);
+    for (int a = 0; a < BG_LU_NA; a++)
+        for (int j = 0; j < BG_LU_NA; j++) m->sinv[a + j * BG_LU_LD] = X[a * BG_LU_LD + j];
+}
+
 static int bg_ls_setup(SUNLinearSolver LS, SUNMatrix J) {
     bg_ida *m = bg_owner(LS);
     double *A = m->S.SUNDenseMatrix_Data(J), *save = m->save;
@@ -300,6 +342,7 @@ static int bg_ls_setup(SUNLinearSolver LS, SUNMatrix J) {
     }
     m->dense = !ok;
     if (ok) {
+        bg_schur_inverse(m);
         m->sparse_setups++;
     } else {                                        /* SUNDIALS' dense LU with partial pivoting */
         memcpy(A, save, sizeof(double) * BG_M * BG_M);
@@ -311,17 +354,16 @@ static int bg_ls_setup(SUNLinearSolver LS, SUNMatrix J) {
 static int bg_ls_solve(SUNLinearSolver LS, SUNMatrix J, N_Vector xv, N_Vector bv, double tol) {
     bg_ida *m = bg_owner(LS);
     if (m->dense) return m->S.SUNLinSolSolve_Dense(LS, J, xv, bv, tol);
-    double *x = m->S.N_VGetArrayPointer(xv), *w = m->work;
+    double *x = m->S.N_VGetArrayPointer(xv);
     const double *b = m->S.N_VGetArrayPointer(bv);
     if (x != b) memcpy(x, b, sizeof(double) * BG_M);
     bg_lu_lower(m->lval, x);                       /* L of the differential pivots */
-    for (int a = 0; a < BG_LU_NA; a++) w[a] = x[bg_lu_alg[a]];
-    for (int c = 0; c < BG_LU_NA; c++) {           /* the Schur complement's row swaps, L and U */
-        double t = w[m->spiv[c]];
-        w[m->spiv[c]] = w[c], w[c] = t;
+    double acc[BG_LU_LD > 0 ? BG_LU_LD : 1] = {0};
+    for (int b = 0; b < BG_LU_NA; b++) {           /* the Schur complement's inverse times its part of x */
+        const double xb = x[bg_lu_alg[b]], *col = m->sinv + b * BG_LU_LD;
+        for (int a = 0; a < BG_LU_LD; a++) acc[a] += col[a] * xb;
     }
-    bg_lu_schur(m->schur, w);
-    for (int a = 0; a < BG_LU_NA; a++) x[bg_lu_alg[a]] = w[a];
+    for (int a = 0; a < BG_LU_NA; a++) x[bg_lu_alg[a]] = acc[a];
     bg_lu_upper(m->uval, m->dinv, x);              /* U of the differential pivots */
     return 0;
 }
