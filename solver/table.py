@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import events
+from . import csv_rows, events
 from .diagnostics3d import PANELS_3D, UNITS_3D, has_3d_diagnostics
 from .files import atomic_path, write_text
 
@@ -103,12 +103,18 @@ def write_csv(result, path: str | Path, state_names: list[str], names: list[str]
     header = ",".join('"' + n.replace('"', '""') + '"' for n in names)
     # One %-format over a block of rows: C-level formatting, 3-4x faster than csv.writer row by
     # row; same text as before up to the float spelling ("6" for "6.0"), the same numbers read back.
+    # The default %.15g in C where a compiler is (solver/csv_rows.py: the same bytes, ~10x faster).
     line = ",".join([number] * len(names) if isinstance(number, str) else list(number)) + "\r\n"
+    fast = csv_rows.formatter() if number == "%.15g" and names else None
     with path.open("w", newline="") as fh:
         fh.write(header + "\r\n")
+        fh.flush()
         for k in range(0, data.shape[0], CSV_BLOCK):
             block = data[k:k + CSV_BLOCK]
-            fh.write((line * block.shape[0]) % tuple(block.ravel().tolist()))
+            if fast is not None:
+                fh.buffer.write(fast.rows(block))
+            else:
+                fh.write((line * block.shape[0]) % tuple(block.ravel().tolist()))
     return path
 
 
