@@ -49,6 +49,10 @@ from ._compile import compile_entry, sha256_file, write_atomic
 # short runs, where the compile dominates (the test suite's: paper_3d's driver 5.8 s at -O2, 3.8 s at -O1);
 # the numbers are the same at any level (no fast-math, no contraction: IEEE arithmetic as written).
 FLAGS = (os.environ.get("BLINDGRASP_OPT", "-O2"), "-ffp-contract=off", "-fPIC", "-shared")
+# The IDA driver (solver/ida.py) at -O3: paper_3d's process 5 % less CPU than at -O2 (3 interleaved pairs of
+# 100 s runs, the integration ~7 %), every number the same to the last bit (results.csv compared); its
+# compile takes as long. No -march: an entry must run on any machine of its architecture.
+DRIVER_FLAGS = (os.environ.get("BLINDGRASP_OPT", "-O3"), *FLAGS[1:])
 LOCK_STALE = 900.0          # [s] a lock older than this belongs to a compile that died
 RETRY_FAILED = 3600.0       # [s] a failed compile is not retried before (it would fail again)
 FORMAT = 2                  # bump when the entry layout changes
@@ -141,7 +145,7 @@ def _jsonable(v):
 NUMERIC_OPTIONS = frozenset({"abstol", "reltol", "abstolv", "max_num_steps", "init_xdot"})
 
 
-def alias_key(name: str, serialized_dae: str, opts: dict) -> str | None:
+def alias_key(name: str, serialized_dae: str, opts: dict, flags=FLAGS) -> str | None:
     """A cheap key over what determines the generated code: the serialized DAE, the integrator's
     name and options (but NUMERIC_OPTIONS), the compiler file (path, size, mtime), the flags, the
     CasADi version."""
@@ -150,7 +154,7 @@ def alias_key(name: str, serialized_dae: str, opts: dict) -> str | None:
         cc = os.path.realpath(shutil.which(os.environ.get("CC", "cc")) or "")
         st = os.stat(cc)
         head = json.dumps({"format": FORMAT, "casadi": ca.__version__, "name": name, "opts": opts,
-                           "flags": FLAGS, "compiler": [cc, st.st_size, st.st_mtime_ns]},
+                           "flags": list(flags), "compiler": [cc, st.st_size, st.st_mtime_ns]},
                           sort_keys=True, default=_jsonable)
     except (OSError, TypeError, ValueError):
         return None
@@ -266,12 +270,12 @@ def produce(directory: Path, F: ca.Function, alias: str | None) -> dict[str, ca.
     return functions
 
 
-def library_by_alias(what: str, source, label: str = "a compiled library") -> Path:
+def library_by_alias(what: str, source, label: str | None = "a compiled library", flags=FLAGS) -> Path:
     """library(source()) through an alias over `what` (a cheap description that determines the
     source, e.g. serialized functions and the template): a warm build skips generating the code
     (for the IDA driver of paper_3d, most of a warm build). source: a callable -> the C source;
-    label: what is built, for the CompileNotice on a miss."""
-    alias = alias_key("library", what, {})
+    label: what is built, for the CompileNotice on a miss (None: a compile too short to announce)."""
+    alias = alias_key("library", what, {}, flags)
     directory = cache_dir()
     if alias is not None:
         try:
@@ -282,14 +286,15 @@ def library_by_alias(what: str, source, label: str = "a compiled library") -> Pa
         if meta is not None:
             stats["hits"] += 1
             return directory / meta["library"]
-    _notice(label)
-    path = library(source())
+    if label is not None:
+        _notice(label)
+    path = library(source(), flags)
     if alias is not None:
         _write_quietly(directory / f"{alias}.alias", path.name.split("-")[0])
     return path
 
 
-def library(source: str) -> Path:
+def library(source: str, flags=FLAGS) -> Path:
     """The shared library of the C `source` (a complete translation unit) from the cache, compiled
     now on a miss (FLAGS, keyed like the DAE entries: code, compiler, flags, CasADi version), for
     callers that load it themselves (ctypes). RuntimeError if there is no compiler or it fails."""
@@ -297,12 +302,12 @@ def library(source: str) -> Path:
     if cc is None:
         raise RuntimeError(f"no C compiler found (CC={os.environ.get('CC', 'cc')!r})")
     directory = cache_dir()
-    key = entry_key(source, cc)
+    key = entry_key(source, cc, flags)
     meta = _entry_meta(directory, key)
     if meta is None:
         stats["compiles"] += 1
         directory.mkdir(parents=True, exist_ok=True)
-        error = compile_entry(directory, key, source, cc[0], FLAGS, [])
+        error = compile_entry(directory, key, source, cc[0], flags, [])
         if error:
             stats["failures"] += 1
             raise RuntimeError(error)

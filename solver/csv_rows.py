@@ -50,7 +50,7 @@ def formatter() -> Formatter | None:
     """The compiled formatter (cached on disk), or None where it cannot be built (no compiler)."""
     source = (resources.files(__package__) / "templates" / TEMPLATE).read_text()
     try:
-        path = cache.library_by_alias(source, lambda: source, "the result table's number formatter")
+        path = cache.library_by_alias(source, lambda: source, None)      # ~0.2 s of gcc, once: not announced
         return Formatter(ctypes.CDLL(str(path)))
     except (RuntimeError, OSError):
         return None

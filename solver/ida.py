@@ -235,7 +235,8 @@ class IdaDriver:
         t0 = time.perf_counter()
         before = cache.stats["compiles"]
         try:
-            self.library = cache.library_by_alias(what, source, "the DAE's IDA driver with its event search")
+            self.library = cache.library_by_alias(what, source, "the DAE's IDA driver with its event search",
+                                                  cache.DRIVER_FLAGS)
         except RuntimeError as err:
             raise Unavailable(str(err)) from None
         self.compile_time = time.perf_counter() - t0 if cache.stats["compiles"] > before else 0.0

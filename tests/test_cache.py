@@ -45,6 +45,12 @@ def entry_files(directory, suffix):
     return sorted(directory.glob(f"*{suffix}"))
 
 
+def dae_entries(directory):
+    """The manifests of DAE entries (their functions named); a library loaded by ctypes (the result
+    table's number formatter, solver/csv_rows.py, that a run writing results.csv compiles) names none."""
+    return [p for p in entry_files(directory, ".json") if json.loads(p.read_text())["functions"]]
+
+
 @pytest.fixture
 def cache_dir(tmp_path, monkeypatch):
     monkeypatch.setenv("BLINDGRASP_CACHE_DIR", str(tmp_path))
@@ -270,16 +276,16 @@ def test_cli_run_fills_the_cache_for_the_next(scenario_dir, cache_dir, tmp_path_
     assert done.returncode == 1 and json.loads((out / "summary.json").read_text())["outcome"] == "not_settled", \
         done.stderr
     deadline = time.monotonic() + 120
-    while not entry_files(cache_dir, ".json") and time.monotonic() < deadline:
+    while not dae_entries(cache_dir) and time.monotonic() < deadline:
         time.sleep(0.1)
-    [manifest] = entry_files(cache_dir, ".json")
+    [manifest] = dae_entries(cache_dir)
     check = ("import sys; from blindgrasp.runner import prepare; from blindgrasp.scenario import Scenario;"
              "from blindgrasp.solver import cache; p = prepare(Scenario.load(sys.argv[1]));"
              "F = p.simulator.integrator(0.005, 10); print(cache.is_compiled(F), cache.stats['hits'])")
     probe = subprocess.run([sys.executable, "-c", check, str(scenario_dir / "paper_2d.yaml")],
                            capture_output=True, text=True)
     assert probe.stdout.split() == ["True", "1"], probe.stderr
-    assert entry_files(cache_dir, ".json") == [manifest]
+    assert dae_entries(cache_dir) == [manifest]
 
 
 def test_a_compile_the_run_waits_for_is_announced_once(scenario_dir, cache_dir, tmp_path_factory):

@@ -289,8 +289,8 @@ static void bg_schur_inverse(bg_ida *m) {
             if (u == 0.0) continue;
             for (int j = 0; j < BG_LU_LD; j++) X[c * BG_LU_LD + j] -= u * X[b * BG_LU_LD + j];
         }
-        double d = S[c + c * BG_LU_NA];
-        for (int j = 0; j < BG_LU_LD; j++) X[c * BG_LU_LD + j] /= d;
+        double r = 1.0 / S[c + c * BG_LU_NA];
+        for (int j = 0; j < BG_LU_LD; j++) X[c * BG_LU_LD + j] *= r;
     }
     memset(m->sinv, 0, sizeof(double) * BG_LU_NA * BG_LU_LD);
     for (int a = 0; a < BG_LU_NA; a++)
