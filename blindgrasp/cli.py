@@ -307,7 +307,12 @@ def entry():
     """The console script: main(), then exit without tearing the interpreter down. Freeing CasADi's
     expression graphs and matplotlib's state at exit costs 0.1-0.3 s, a fifth of a warm run; by
     then every file is written and closed (with-blocks; temporary directories removed explicitly),
-    so only the standard streams need a flush."""
+    so only the standard streams need a flush.
+
+    OpenBLAS (numpy's) starts a thread per core at import that spins ~0.15 s of CPU waiting for work;
+    the command's matrices are tiny (a consistent initialisation's Newton steps), so one thread, unless
+    the caller chose otherwise (set before numpy is imported: here, first)."""
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     code = main()
     if not isinstance(code, int):
         sys.exit(code)                        # None or a message: the usual exit

@@ -121,10 +121,18 @@ def elimination(jcol, jrow, keep, red, nx: int, nz: int) -> tuple[dict, dict, st
         order.append(k), lrow.extend(rows), ucol.extend(right)
         lptr.append(len(lrow)), uptr.append(len(ucol))
     trailing = [i for i in range(m) if alg[i]]
-    defines = {"BG_LU_ND": len(order), "BG_LU_NA": len(trailing), "BG_LU_NL": len(lrow), "BG_LU_NU": len(ucol)}
+    # L's entries in the algebraic rows (most of L: the Schur complement's coupling) go into a dense
+    # block, column s for pivot s, leading dimension na rounded up to even (bg_ls_setup, bg_ls_solve)
+    place = {i: a for a, i in enumerate(trailing)}
+    ld = len(trailing) + len(trailing) % 2
+    la = [(e, place[lrow[e]] + s * ld) for s in range(len(order)) for e in range(lptr[s], lptr[s + 1])
+          if lrow[e] in place]
+    defines = {"BG_LU_ND": len(order), "BG_LU_NA": len(trailing), "BG_LU_NL": len(lrow), "BG_LU_NU": len(ucol),
+               "BG_LU_NLA": len(la)}
     arrays = {"bg_lu_piv": order or [0], "bg_lu_lptr": lptr, "bg_lu_lrow": lrow or [0], "bg_lu_uptr": uptr,
-              "bg_lu_ucol": ucol or [0], "bg_lu_alg": trailing or [0]}
-    return defines, arrays, substitutions(order, lptr, lrow, uptr, ucol)
+              "bg_lu_ucol": ucol or [0], "bg_lu_alg": trailing or [0], "bg_lu_la_e": [e for e, _ in la] or [0],
+              "bg_lu_la_pos": [q for _, q in la] or [0]}
+    return defines, arrays, substitutions(order, lptr, lrow, uptr, ucol, set(place))
 
 
 def dispatch(ng: int) -> str:
@@ -135,17 +143,19 @@ def dispatch(ng: int) -> str:
             f"    switch (i) {{\n{cases}    default: (void)arg, (void)res, (void)iw, (void)w; return 1;\n    }}\n}}\n")
 
 
-def substitutions(order, lptr, lrow, uptr, ucol) -> str:
+def substitutions(order, lptr, lrow, uptr, ucol, algebraic=frozenset()) -> str:
     """The triangular solves of `elimination`'s LU as straight-line C (the pattern is fixed: no index
     loads, ~3 instructions per multiply-add against the dense solve's ~6): bg_lu_lower(l, x) applies
-    the differential pivots' L (values l in the order of lrow), bg_lu_upper(u, dinv, x) their U
-    (values in the order of ucol, dinv the pivots' reciprocals). The Schur complement between them
-    is applied by its inverse (templates/ida_driver.c, bg_schur_inverse)."""
+    the differential pivots' L (values l in the order of lrow) to the rows not in `algebraic`,
+    bg_lu_upper(u, dinv, x) their U (values in the order of ucol, dinv the pivots' reciprocals).
+    Between them the algebraic rows take L's entries and the Schur complement's inverse in one
+    product (templates/ida_driver.c, bg_ls_solve)."""
     out = ["static void bg_lu_lower(const double *l, double *x) {\n    double t;\n"]
     for s, k in enumerate(order):
-        if lptr[s + 1] > lptr[s]:
+        rows = [e for e in range(lptr[s], lptr[s + 1]) if lrow[e] not in algebraic]
+        if rows:
             out.append(f"    t = x[{k}];\n")
-            out.extend(f"    x[{lrow[e]}] -= l[{e}] * t;\n" for e in range(lptr[s], lptr[s + 1]))
+            out.extend(f"    x[{lrow[e]}] -= l[{e}] * t;\n" for e in rows)
     out.append("    (void)t, (void)l, (void)x;\n}\n\nstatic void bg_lu_upper(const double *u, const double *dinv, double *x) {\n")
     for s in reversed(range(len(order))):
         terms = "".join(f" - u[{f}] * x[{ucol[f]}]" for f in range(uptr[s], uptr[s + 1]))
