@@ -169,8 +169,8 @@ typedef struct {
     /* the Schur complement's inverse, column-major with leading dimension BG_LU_LD (BG_LU_NA rounded up
      * to even: whole 16-byte vectors); the rows of its first copy (bg_schur_inverse) */
     double sinv[BG_LU_NA * BG_LU_LD > 0 ? BG_LU_NA * BG_LU_LD : 1], sinvt[BG_LU_NA * BG_LU_LD > 0 ? BG_LU_NA * BG_LU_LD : 1];
-    /* L's entries in the algebraic rows, dense (column s: pivot s), and the inverse times them */
-    double lad[BG_LU_LD * BG_LU_ND > 0 ? BG_LU_LD * BG_LU_ND : 1], gmat[BG_LU_LD * BG_LU_ND > 0 ? BG_LU_LD * BG_LU_ND : 1];
+    /* L's entries in the algebraic rows, dense (column s: pivot s; bg_ls_solve's vector code) */
+    double lad[BG_LU_LD * BG_LU_ND > 0 ? BG_LU_LD * BG_LU_ND : 1];
     long sparse_setups, dense_setups;
 } bg_ida;
 
@@ -297,20 +297,6 @@ static void bg_schur_inverse(bg_ida *m) {
     memset(m->sinv, 0, sizeof(double) * BG_LU_NA * BG_LU_LD);
     for (int a = 0; a < BG_LU_NA; a++)
         for (int j = 0; j < BG_LU_NA; j++) m->sinv[a + j * BG_LU_LD] = X[a * BG_LU_LD + j];
-    /* G = S^-1 L_ad: the algebraic rows' part of the forward substitution and the Schur solve, one
-     * product in bg_ls_solve (x_a <- S^-1 x_a - G x_d) */
-    memset(m->lad, 0, sizeof(double) * BG_LU_LD * BG_LU_ND);
-    for (int e = 0; e < BG_LU_NLA; e++) m->lad[bg_lu_la_pos[e]] = m->lval[bg_lu_la_e[e]];
-    for (int s = 0; s < BG_LU_ND; s++) {
-        double *g = m->gmat + s * BG_LU_LD;
-        const double *l = m->lad + s * BG_LU_LD;
-        for (int a = 0; a < BG_LU_LD; a++) g[a] = 0.0;
-        for (int b = 0; b < BG_LU_NA; b++) {
-            const double lb = l[b], *col = m->sinv + b * BG_LU_LD;
-            if (lb == 0.0) continue;
-            for (int a = 0; a < BG_LU_LD; a++) g[a] += col[a] * lb;
-        }
-    }
 }
 
 static int bg_ls_setup(SUNLinearSolver LS, SUNMatrix J) {
@@ -359,6 +345,8 @@ static int bg_ls_setup(SUNLinearSolver LS, SUNMatrix J) {
     m->dense = !ok;
     if (ok) {
         bg_schur_inverse(m);
+        memset(m->lad, 0, sizeof(double) * BG_LU_LD * BG_LU_ND);    /* L's algebraic rows, dense */
+        for (int e = 0; e < BG_LU_NLA; e++) m->lad[bg_lu_la_pos[e]] = m->lval[bg_lu_la_e[e]];
         m->sparse_setups++;
     } else {                                        /* SUNDIALS' dense LU with partial pivoting */
         memcpy(A, save, sizeof(double) * BG_M * BG_M);
@@ -374,14 +362,15 @@ static int bg_ls_solve(SUNLinearSolver LS, SUNMatrix J, N_Vector xv, N_Vector bv
     const double *b = m->S.N_VGetArrayPointer(bv);
     if (x != b) memcpy(x, b, sizeof(double) * BG_M);
     bg_lu_lower(m->lval, x);                       /* L of the differential pivots, differential rows */
-    double acc[BG_LU_LD > 0 ? BG_LU_LD : 1] = {0};
-    for (int b = 0; b < BG_LU_NA; b++) {           /* the Schur complement's inverse times its part of x */
-        const double xb = x[bg_lu_alg[b]], *col = m->sinv + b * BG_LU_LD;
-        for (int a = 0; a < BG_LU_LD; a++) acc[a] += col[a] * xb;
+    double w[BG_LU_LD > 0 ? BG_LU_LD : 1] = {0}, acc[BG_LU_LD > 0 ? BG_LU_LD : 1] = {0};
+    for (int a = 0; a < BG_LU_NA; a++) w[a] = x[bg_lu_alg[a]];
+    for (int s = 0; s < BG_LU_ND; s++) {           /* L of the differential pivots, algebraic rows */
+        const double xs = x[bg_lu_piv[s]], *col = m->lad + s * BG_LU_LD;
+        for (int a = 0; a < BG_LU_LD; a++) w[a] -= col[a] * xs;
     }
-    for (int s = 0; s < BG_LU_ND; s++) {           /* ... less G times the differential pivots' part */
-        const double xs = x[bg_lu_piv[s]], *col = m->gmat + s * BG_LU_LD;
-        for (int a = 0; a < BG_LU_LD; a++) acc[a] -= col[a] * xs;
+    for (int b = 0; b < BG_LU_NA; b++) {           /* the Schur complement's inverse */
+        const double wb = w[b], *col = m->sinv + b * BG_LU_LD;
+        for (int a = 0; a < BG_LU_LD; a++) acc[a] += col[a] * wb;
     }
     for (int a = 0; a < BG_LU_NA; a++) x[bg_lu_alg[a]] = acc[a];
     bg_lu_upper(m->uval, m->dinv, x);              /* U of the differential pivots */
