@@ -51,7 +51,7 @@ from ._compile import compile_entry, sha256_file, write_atomic
 FLAGS = (os.environ.get("BLINDGRASP_OPT", "-O2"), "-ffp-contract=off", "-fPIC", "-shared")
 # The IDA driver (solver/ida.py) at -O3: paper_3d's process 5 % less CPU than at -O2 (3 interleaved pairs of
 # 100 s runs, the integration ~7 %), every number the same to the last bit (results.csv compared); its
-# compile takes as long. No -march: an entry must run on any machine of its architecture.
+# compile 7.4 s of CPU against 6.5 s, once. No -march: an entry must run on any machine of its architecture.
 DRIVER_FLAGS = (os.environ.get("BLINDGRASP_OPT", "-O3"), *FLAGS[1:])
 LOCK_STALE = 900.0          # [s] a lock older than this belongs to a compile that died
 RETRY_FAILED = 3600.0       # [s] a failed compile is not retried before (it would fail again)
