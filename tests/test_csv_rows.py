@@ -1,13 +1,16 @@
 """The result table's C number formatter (solver/csv_rows.py): the same bytes as Python's "%.15g"."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from blindgrasp.solver import csv_rows, table
+from blindgrasp.solver import cache, csv_rows, table
 from blindgrasp.solver.result import Result
 
 
 @pytest.fixture(scope="module")
 def fast():
+    csv_rows.formatter.cache_clear()          # built for this session's cache directory
     f = csv_rows.formatter()
     assert f is not None, "no C compiler: the formatter cannot be built"
     return f
@@ -49,3 +52,8 @@ def test_a_table_written_in_c_equals_the_python_one(fast, tmp_path, monkeypatch)
     monkeypatch.setattr(csv_rows, "formatter", lambda: None)
     slow_path = table.write_csv(result, tmp_path / "py.csv", ["object.theta"])
     assert fast_path.read_bytes() == slow_path.read_bytes()
+
+
+def test_the_formatter_is_compiled_into_the_cache(fast):
+    """No helper is compiled outside the compile cache: the formatter's library is one of its entries."""
+    assert Path(fast._lib._name).parent == cache.cache_dir()
