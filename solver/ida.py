@@ -121,10 +121,18 @@ def elimination(jcol, jrow, keep, red, nx: int, nz: int) -> tuple[dict, dict, st
         order.append(k), lrow.extend(rows), ucol.extend(right)
         lptr.append(len(lrow)), uptr.append(len(ucol))
     trailing = [i for i in range(m) if alg[i]]
-    defines = {"BG_LU_ND": len(order), "BG_LU_NA": len(trailing), "BG_LU_NL": len(lrow), "BG_LU_NU": len(ucol)}
+    # L's entries in the algebraic rows (most of L: the Schur complement's coupling) go into a dense
+    # block, column s for pivot s, leading dimension na rounded up to even (bg_ls_setup, bg_ls_solve)
+    place = {i: a for a, i in enumerate(trailing)}
+    ld = len(trailing) + len(trailing) % 2
+    la = [(e, place[lrow[e]] + s * ld) for s in range(len(order)) for e in range(lptr[s], lptr[s + 1])
+          if lrow[e] in place]
+    defines = {"BG_LU_ND": len(order), "BG_LU_NA": len(trailing), "BG_LU_NL": len(lrow), "BG_LU_NU": len(ucol),
+               "BG_LU_NLA": len(la)}
     arrays = {"bg_lu_piv": order or [0], "bg_lu_lptr": lptr, "bg_lu_lrow": lrow or [0], "bg_lu_uptr": uptr,
-              "bg_lu_ucol": ucol or [0], "bg_lu_alg": trailing or [0]}
-    return defines, arrays, substitutions(order, lptr, lrow, uptr, ucol, len(trailing))
+              "bg_lu_ucol": ucol or [0], "bg_lu_alg": trailing or [0], "bg_lu_la_e": [e for e, _ in la] or [0],
+              "bg_lu_la_pos": [q for _, q in la] or [0]}
+    return defines, arrays, substitutions(order, lptr, lrow, uptr, ucol, set(place))
 
 
 def dispatch(ng: int) -> str:
@@ -135,29 +143,36 @@ def dispatch(ng: int) -> str:
             f"    switch (i) {{\n{cases}    default: (void)arg, (void)res, (void)iw, (void)w; return 1;\n    }}\n}}\n")
 
 
-def substitutions(order, lptr, lrow, uptr, ucol, na: int) -> str:
+def substitutions(order, lptr, lrow, uptr, ucol, algebraic=frozenset()) -> str:
     """The triangular solves of `elimination`'s LU as straight-line C (the pattern is fixed: no index
     loads, ~3 instructions per multiply-add against the dense solve's ~6): bg_lu_lower(l, x) applies
-    the differential pivots' L (values l in the order of lrow), bg_lu_upper(u, dinv, x) their U
-    (values in the order of ucol, dinv the pivots' reciprocals), bg_lu_schur(S, w) the Schur
-    complement's unit-lower and upper factors (na x na, column-major, w already row-swapped)."""
+    the differential pivots' L (values l in the order of lrow) to the rows not in `algebraic`,
+    bg_lu_upper(u, dinv, x) their U (values in the order of ucol, dinv the pivots' reciprocals).
+    Between them the algebraic rows take L's entries and the Schur complement's inverse in one
+    product (templates/ida_driver.c, bg_ls_solve)."""
     out = ["static void bg_lu_lower(const double *l, double *x) {\n    double t;\n"]
     for s, k in enumerate(order):
-        if lptr[s + 1] > lptr[s]:
+        rows = [e for e in range(lptr[s], lptr[s + 1]) if lrow[e] not in algebraic]
+        if rows:
             out.append(f"    t = x[{k}];\n")
-            out.extend(f"    x[{lrow[e]}] -= l[{e}] * t;\n" for e in range(lptr[s], lptr[s + 1]))
+            out.extend(f"    x[{lrow[e]}] -= l[{e}] * t;\n" for e in rows)
     out.append("    (void)t, (void)l, (void)x;\n}\n\nstatic void bg_lu_upper(const double *u, const double *dinv, double *x) {\n")
     for s in reversed(range(len(order))):
         terms = "".join(f" - u[{f}] * x[{ucol[f]}]" for f in range(uptr[s], uptr[s + 1]))
         out.append(f"    x[{order[s]}] = (x[{order[s]}]{terms}) * dinv[{s}];\n")
-    out.append("    (void)u, (void)dinv, (void)x;\n}\n\nstatic void bg_lu_schur(const double *S, double *w) {\n")
-    for c in range(na):
-        out.extend(f"    w[{a}] -= S[{a + c * na}] * w[{c}];\n" for a in range(c + 1, na))
-    for c in reversed(range(na)):
-        terms = "".join(f" - S[{c + b * na}] * w[{b}]" for b in range(c + 1, na))
-        out.append(f"    w[{c}] = (w[{c}]{terms}) / S[{c + c * na}];\n")
-    out.append("    (void)S, (void)w;\n}\n")
+    out.append("    (void)u, (void)dinv, (void)x;\n}\n")
     return "".join(out)
+
+
+def shared(*exprs) -> list:
+    """The expressions with their common subexpressions merged (ca.cse: nodes of the same operation
+    on the same operands become one; no algebra, so every value is the same to the last bit). The
+    flattened DAE repeats its kinematics in every component that reads a frame: paper_3d's residual
+    has 3677 operations and 184 sin/cos before, 2485 and 16 after; its Jacobian 25421, 16348."""
+    out = ca.cse([ca.SX(e) for e in exprs])
+    for a, b in zip(exprs, out):
+        assert ca.SX(a).sparsity() == b.sparsity()
+    return out
 
 
 class IdaDriver:
@@ -184,12 +199,14 @@ class IdaDriver:
             J = ca.jacobian(F, ca.vertcat(x, z))
             xd, zd = ca.SX.sym("xd", x.sparsity()), ca.SX.sym("zd", z.sparsity())
             gd = ca.jtimes(g, ca.vertcat(x, z), ca.vertcat(xd, zd)) if self.ng else ca.DM.zeros(1)
-            fns = [ca.Function("bg_f", [x, z, p], [ca.densify(F)]), ca.Function("bg_j", [x, z, p], [J]),
+            # each function's expressions with their common subexpressions merged (`shared`): the same
+            # operations on the same operands, bit for bit the same numbers, fewer of them
+            fns = [ca.Function("bg_f", [x, z, p], shared(ca.densify(F))), ca.Function("bg_j", [x, z, p], shared(J)),
                    ca.Function("bg_gd", [x, z, p, xd, zd],      # the rates, and g with them
-                               [ca.densify(gd), ca.densify(g) if self.ng else ca.DM.zeros(1)]),
-                   ca.Function("bg_o", [x, z, p], [outputs])]
+                               shared(ca.densify(gd), ca.densify(g) if self.ng else ca.DM.zeros(1))),
+                   ca.Function("bg_o", [x, z, p], shared(outputs))]
             # one each (bg_gi): the dip search and the refinement evaluate one indicator at many points
-            fns += [ca.Function(f"bg_g{k}", [x, z, p], [g[k]]) for k in range(self.ng)]
+            fns += [ca.Function(f"bg_g{k}", [x, z, p], shared(g[k])) for k in range(self.ng)]
             sp = J.sparsity()
             sizes = {k: max(getattr(fn, f"sz_{k}")() for fn in fns) for k in ("arg", "res", "iw", "w")}
             defines = {"BG_NX": self.nx, "BG_NZ": self.nz, "BG_NQ": self.nq, "BG_NG": self.ng, "BG_NO": self.no,
@@ -228,7 +245,8 @@ class IdaDriver:
         t0 = time.perf_counter()
         before = cache.stats["compiles"]
         try:
-            self.library = cache.library_by_alias(what, source, "the DAE's IDA driver with its event search")
+            self.library = cache.library_by_alias(what, source, "the DAE's IDA driver with its event search",
+                                                  cache.DRIVER_FLAGS)
         except RuntimeError as err:
             raise Unavailable(str(err)) from None
         self.compile_time = time.perf_counter() - t0 if cache.stats["compiles"] > before else 0.0
