@@ -48,7 +48,7 @@ get_val:p rec_val:p set_from:p nroute:i route_from:p route_to:p flags:p last:p l
 np:i nm:i order:i every:i h_max:d P:p p:p x0:p xf:p zf:p mon:p work:p iw:p ne:i nu:i curvature:i pd:p row:p col:p
 upos:p mem:p mem_saved:p u_saved:p check_monitors:i first:i jac_age:i jac_valid:i jac_n:i jac_h:d t_plant:d
 t_deriv:d t_ctrl:d stage:i status:i group:i log_mark:i store_x:p store_z:p store_get:p store_rec:p store_changed:p
-nP:i store_P:p"""
+nP:i store_P:p ctl:p lstats:p"""
 _TYPES = {"p": ctypes.c_void_p, "i": ctypes.c_longlong, "d": ctypes.c_double}
 DERIV, JACNAN, LIMEX, MONITOR, SET, DOSTEP, GET, RECGET = range(1, 9)     # the C's stages
 
@@ -147,6 +147,7 @@ class FusedLoop:
         for f in ("P", "x0", "xf", "zf"):
             setattr(s, f, getattr(c, f).ctypes.data)
         s.mon, s.work, s.iw = c.extra.ctypes.data, c._work.ctypes.data, c._iw.ctypes.data
+        s.ctl, s.lstats = c._ctl.value, c.stats.ctypes.data
         pd, row, col, upos, mem = coupled.assemble.arrays
         s.ne, s.nu, s.curvature = coupled.assemble.sizes
         s.pd, s.row, s.col, s.upos, s.mem = (a.ctypes.data for a in (pd, row, col, upos, mem))

@@ -22,6 +22,15 @@ from blindgrasp.solver import cache
 from .limex import normalised
 
 TEMPLATE = "limex_step.c"
+STATS = ("basic steps", "columns", "right-hand sides", "Jacobians", "rejected", "unconverged")
+
+
+def same_step(kept: tuple[float, int] | None, h: float, n_basic: int) -> bool:
+    """Whether a Jacobian kept for (h', n') serves a step (h, n_basic): n' = n_basic and h' = h up to
+    1e-9 relative (the communication points' differences t_k+1 - t_k vary in the last bits; the
+    scaled Jacobian d(h x')/dx is then off by that much, and a W-method takes any matrix). As the
+    C loop's test (templates/fused_loop.c)."""
+    return kept is not None and kept[1] == n_basic and abs(kept[0] - h) <= 1e-9 * h
 
 
 class StepFailed(RuntimeError):
@@ -54,13 +63,21 @@ class CompiledLimex:
 
     x, p, xdot, z, zsym, tau, extra, order: as for cosim.limex.LimexStep (xdot, z expressions of
     (x, p, tau); extra of (x, zsym, p)). `order` is the largest extrapolation order the step may be
-    called with. Buffers: `P` (the parameter vector, written in place by the caller), and the
+    called with. Order control (templates/limex_step.c, bg_basic): `tolerance` = (rtol, atol), each
+    basic step stops at the first column k >= kmin whose subdiagonal estimate |T_kk - T_k,k-1| is
+    within atol + rtol |x| (scaled max norm), and a basic step whose last column fails is made again
+    as two halves, at most `depth` times nested; None: fixed order, `order` columns (LimexStep's).
+    `stats` accumulates over calls: [accepted basic pieces, columns, right-hand sides beyond the
+    Jacobian's, Jacobians, rejected pieces, pieces accepted unconverged at the deepest level]
+    (STATS names them). Buffers: `P` (the parameter vector, written in place by the caller), and the
     outputs `xf`, `zf`, `extra`, overwritten by every call. RuntimeError if nothing compiles.
     """
 
     def __init__(self, x: ca.SX, p: ca.SX, xdot: ca.SX, z: ca.SX, zsym: ca.SX, tau: ca.SX,
-                 extra: ca.SX | None = None, order: int = 6):
+                 extra: ca.SX | None = None, order: int = 6, tolerance: tuple[float, float] | None = None,
+                 kmin: int = 2, depth: int = 4):
         self.nx, self.np, self.order = x.numel(), p.numel(), int(order)
+        self.ctl, self.stats = np.zeros(4), np.zeros(len(STATS))
         h, f, z1, extra1 = normalised(xdot, z, zsym, tau, extra)     # f = d x / d tau
         dyn, kin, zero = rows(x, xdot)
         self.nz, self.nm = z1.numel(), extra1.numel()
@@ -108,6 +125,19 @@ class CompiledLimex:
         self._step.argtypes = None
         self._ptr = [ctypes.c_void_p(a.ctypes.data)
                      for a in (self.x0, self.P, self.xf, self.zf, self.extra, self._work, self._iw)]
+        self._stats = ctypes.c_void_p(self.stats.ctypes.data)
+        self.control(tolerance, kmin, depth)
+
+    def control(self, tolerance: tuple[float, float] | None, kmin: int = 2, depth: int = 4):
+        """Order control with (rtol, atol), or fixed order (None); see the class docstring."""
+        if tolerance is not None:
+            rtol, atol = (float(v) for v in tolerance)
+            if not (rtol >= 0 and atol >= 0 and rtol + atol > 0 and 1 <= kmin and 0 <= depth <= 30):
+                raise ValueError(f"LIMEX order control: tolerance (rtol, atol) = {tolerance} must be >= 0 and not "
+                                 f"both 0, kmin >= 1, 0 <= depth <= 30 (got kmin {kmin}, depth {depth})")
+            self.ctl[:] = rtol, atol, kmin, depth
+        self.tolerance = tolerance
+        self._ctl = ctypes.c_void_p(self.ctl.ctypes.data if tolerance is not None else None)
         self._int = [ctypes.c_int(k) for k in range(max(self.order, 64) + 1)]
 
     def coupled(self, n_p: int, rows, cols, input_positions, curvature: bool):
@@ -153,12 +183,12 @@ class CompiledLimex:
             self.P[:] = P
         x0, Pp, xf, zf, ex, w, iw = self._ptr
         key = (h, n_basic)
-        fresh = fresh or self._jac_of != key
+        fresh = fresh or not same_step(self._jac_of, h, n_basic)
         self._jac_of = None
         i = self._int
         order = order or self.order
         rc = self._step(x0, Pp, ctypes.c_double(h), i[n_basic] if n_basic < len(i) else ctypes.c_int(n_basic),
-                        i[order], i[1] if fresh else i[0], xf, zf, ex, w, iw)
+                        i[order], i[1] if fresh else i[0], self._ctl, self._stats, xf, zf, ex, w, iw)
         if rc:
             raise StepFailed(f"the plant step (C) failed: {_REASONS.get(rc, f'code {rc}')}")
         self._jac_of = key

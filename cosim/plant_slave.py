@@ -63,7 +63,7 @@ from blindgrasp.solver.simulate import SolverOptions, first_line
 
 from .fastcall import FastCall
 from .limex import LimexStep, NotAffineInZ, basic_steps, ode_form
-from .limex_c import CompiledLimex
+from .limex_c import STATS, CompiledLimex
 from .plant_modes import ModeSteps
 from .slave import ContactLost, CosimError, Slave, SlaveError
 
@@ -90,9 +90,19 @@ class PlantSlave(Slave):
     method           "idas" (default) or "limex" (see the module docstring; coulomb tips: idas)
     limex_jacobian_every  "limex" in C: the plant's Jacobian is evaluated every so many steps and kept
                      in between (default 2; 1: every step; see cosim/templates/limex_step.c)
-    limex_order, limex_step  order K and longest basic step [s] of "limex" (default 6, 4 ms: paper_2d
-                     with the Jacobian coupling at 4 ms, theta within 9.2e-5 rad of the monolithic run
-                     over 0.5 s, as with IDAS, measured; order 4 with 1 ms basic steps: 9.0e-5, slower)
+    limex_order, limex_step  largest order K and longest basic step [s] of "limex" (default 6, 4 ms)
+    limex_rtol, limex_atol  "limex" in C: order control (Deuflhard's; cosim/templates/limex_step.c):
+                     each basic step stops at the first column k >= 2 whose subdiagonal estimate
+                     |T_kk - T_k,k-1| is within atol + rtol |x| (max over the states), and one whose
+                     K-th column still misses it is made again as two halves (at most 4 times nested;
+                     counted: limex_stats). Default 1e-5, 1e-7; limex_rtol None: fixed order K (the
+                     CasADi graph without a compiler is always fixed-order). Measured on paper_2d
+                     with the Jacobian coupling, 6 s: the plant's own error in theta (against the
+                     same loop at rtol 1e-11) 8.2e-8 / 7.7e-8 / 5.0e-8 rad at h = 4 / 2 / 1 ms, 1/1100,
+                     1/160, 1/30 of the coupling's (9.0e-5, 1.26e-5, 1.50e-6 rad against the monolithic
+                     run); 2.7 / 2.3 / 2.1 columns a basic step, 5.5 % of the 4 ms basic steps halved.
+                     Fixed order 6 was 6.4e-6 rad off at 4 ms (the steps the control halves) for 15.5
+                     right-hand sides a step against 3.6.
 
     Inputs: <finger>.u[k] [N.m]. Outputs: every differential state (<finger>.q[k], <finger>.qd[k],
     object.x[1], object.theta, ...) and the observed variables asked for. Outputs that depend on z
@@ -105,7 +115,7 @@ class PlantSlave(Slave):
                  observe: Sequence[str] = (), parameters: Mapping[str, float] | None = None,
                  options: SolverOptions | None = None, on_contact_loss: str | None = None,
                  method: str = "idas", limex_order: int = 6, limex_step: float = 4e-3,
-                 limex_jacobian_every: int = 2):
+                 limex_jacobian_every: int = 2, limex_rtol: float | None = 1e-5, limex_atol: float = 1e-7):
         super().__init__(name)
         sc = self.problem = problem
         self.system, self._input_param = plant_system(sc, exclude)
@@ -131,6 +141,10 @@ class PlantSlave(Slave):
         if not int(limex_jacobian_every) >= 1:
             raise CosimError(f"slave '{name}': limex_jacobian_every must be >= 1 (steps)")
         self.limex_jacobian_every = int(limex_jacobian_every)
+        if limex_rtol is not None and not (limex_rtol >= 0 and limex_atol >= 0 and limex_rtol + limex_atol > 0):
+            raise CosimError(f"slave '{name}': limex_rtol and limex_atol must be >= 0 and not both 0 "
+                             f"(got {limex_rtol}, {limex_atol}); limex_rtol None: fixed order")
+        self.limex_tolerance = None if limex_rtol is None else (float(limex_rtol), float(limex_atol))
         self._jac_age = 0
         self._spec = sc.initial
         self._inputs = list(self._input_param)
@@ -441,6 +455,13 @@ class PlantSlave(Slave):
         coupled.assemble, coupled.views = assemble, (D, x_ref, r)     # for cosim/fused.py's loop
         return coupled
 
+    @property
+    def limex_stats(self) -> dict[str, float] | None:
+        """The C LIMEX step's counters since it was built (cosim/limex_c.py STATS: basic steps,
+        columns, right-hand sides, Jacobians, rejected and unconverged basic steps); None without it."""
+        c = getattr(self, "_c_limex", None)
+        return None if c is None else dict(zip(STATS, c.stats.tolist()))
+
     def _fresh_jacobian(self) -> bool:
         """Whether this step evaluates the plant's Jacobian (every limex_jacobian_every steps)."""
         self._jac_age = (self._jac_age + 1) % self.limex_jacobian_every
@@ -463,7 +484,7 @@ class PlantSlave(Slave):
             flat = self.flat
             try:
                 self._c_limex = CompiledLimex(flat.x, self._P, xdot, z, flat.z, self._tau, self._mon,
-                                              order=self.limex_order)
+                                              order=self.limex_order, tolerance=self.limex_tolerance)
             except RuntimeError as err:
                 warnings.warn(f"slave '{self.name}': the C plant step does not compile ({first_line(err)}); "
                               "using CasADi's", RuntimeWarning, stacklevel=3)

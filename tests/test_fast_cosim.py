@@ -11,6 +11,8 @@ direct, the directional derivatives compressed. Same numbers as the paths they r
 - The compressed directional derivatives are the column-by-column ones, to roundoff.
 Speed is measured by `python -m blindgrasp.bench.cosim`, not here.
 """
+from contextlib import contextmanager
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -59,19 +61,38 @@ def loops(problem, fmu, fast_plant):
     return out
 
 
-def test_c_step_is_the_casadi_step(problem, fmu, fast_plant):
+@pytest.fixture(scope="module")
+def transient(problem, fmu, fast_plant):
+    """(x, P): the coupled loop's state at 0.1 s, inside the grasp transient, and the plant's
+    parameters with the controller's torques there (zero-order hold)."""
     plant = fast_plant
     connections = controller_connections(problem.build())
     ctrl = FmuSlave(fmu, "controller")
     JacobianCoupling(plant, ctrl, connections)
-    r = GaussSeidel([plant, ctrl], connections, H).run(0.1)      # a state inside the grasp transient
+    r = GaussSeidel([plant, ctrl], connections, H).run(0.1)
     plant.coupling.detach()
     assert r.ok, r.message
-    flat = plant.flat
-    x = np.array([r[n][-1] for n in flat.x_names])
+    x = np.array([r[n][-1] for n in plant.flat.x_names])
     P = plant._full_p()
     P[plant.input_positions] = [r[n][-1] for n in ("finger1.u[1]", "finger1.u[2]", "finger1.u[3]",
                                                     "finger2.u[1]", "finger2.u[2]")]
+    return x, P
+
+
+@contextmanager
+def fixed_order(c):
+    """The C step without its order control (as the CasADi graph, which is fixed-order)."""
+    kept = c.tolerance
+    c.control(None)
+    try:
+        yield c
+    finally:
+        c.control(kept)
+
+
+def test_c_step_is_the_casadi_step(fast_plant, transient):
+    plant = fast_plant
+    x, P = transient[0], transient[1].copy()
     nu, nx = len(plant.inputs), len(x)
     rng = np.random.default_rng(3)
     D = rng.normal(0, 1e-3, (nu, nx))                  # an affine input du/dx, the curvature term r
@@ -79,7 +100,12 @@ def test_c_step_is_the_casadi_step(problem, fmu, fast_plant):
     P[len(plant.p) + nu * nx: len(plant.p) + nu * nx + nx] = x
     P[-nu:] = rng.normal(0, 1e-4, nu)
     xdot, z = plant._ode_form()
-    c = plant._compiled_limex()
+    with fixed_order(plant._compiled_limex()) as c:
+        _compare_with_the_graph(plant, c, x, P, xdot, z)
+
+
+def _compare_with_the_graph(plant, c, x, P, xdot, z):
+    flat = plant.flat
     mx = LimexStep(flat.x, plant._P, xdot, z, flat.z, plant._tau, plant._mon, order=6, jit=False)
     for n_basic in (1, 2):
         xr, zr, mr = (np.array(a).ravel() for a in mx.function(n_basic)(x, P, H))
@@ -98,6 +124,38 @@ def test_c_step_is_the_casadi_step(problem, fmu, fast_plant):
         diffs.append(np.max(np.abs(xs - xf)))
         assert 0 < diffs[-1] < eps * max(1.0, np.abs(xf).max())
     assert 10 / 2 < diffs[0] / diffs[1] < 10 * 2           # measured 12.0 (5.6e-5, 4.7e-6)
+
+
+def test_order_control_meets_its_tolerance(fast_plant, transient):
+    """Order control (templates/limex_step.c): one 4 ms step from the grasp transient, against 64
+    basic steps of order 6 (truncation error ~1e-14 there). Each tolerance's error is within its
+    scale: the subdiagonal estimate bounds the error of T_k,k-1 and the step takes T_kk, one order
+    higher, so the scaled error is <= 1 but for the estimate's own uncertainty (bound 3; measured
+    0.40, 0.10, 0.41), and a tighter tolerance takes more columns. At these tolerances even the
+    6th column of the whole 4 ms misses rtol 1e-5 and 1e-7: the step is halved (measured 1 and 2
+    rejections), never accepted unconverged. The fixed-order step is 1.6e-5 off: the bound
+    discriminates."""
+    x, P = transient
+    c = fast_plant._compiled_limex()
+    with fixed_order(c):
+        ref = c(x, P, H, 64)[0].copy()
+        fixed = c(x, P, H, 1)[0].copy()
+    kept, stats = c.tolerance, []
+    try:
+        for rtol in (1e-3, 1e-5, 1e-7):
+            atol = rtol / 100
+            c.control((rtol, atol))
+            c.stats[:] = 0
+            xc = c(x, P, H, 1)[0].copy()
+            assert np.max(np.abs(xc - ref) / (atol + rtol * np.abs(ref))) <= 3, rtol
+            assert np.max(np.abs(fixed - ref) / (atol + rtol * np.abs(ref))) > 3 or rtol == 1e-3
+            assert c.stats[5] == 0                          # nothing accepted unconverged
+            stats.append(c.stats.copy())
+    finally:
+        c.control(kept)
+    columns, rhs, rejected = ([s[k] for s in stats] for k in (1, 2, 4))
+    assert columns[0] < columns[1] < columns[2] and rhs[0] < rhs[1] < rhs[2], stats
+    assert columns[0] < 6 and rejected[0] == 0 and rejected[1] >= 1 and rejected[2] >= 1, stats
 
 
 def test_ode_rows(fast_plant):

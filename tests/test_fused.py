@@ -114,14 +114,24 @@ def test_a_discarded_step_ends_the_run_as_in_python(problem, plant, tmp_path, v)
     assert_same(python, fused)
 
 
-@pytest.mark.parametrize("f_d, mode, status", [(-1.0, "stop", "contact_lost"), (-0.2, "continue", "ok"),
-                                               (-1.0, "continue", "failed")])
-def test_contact_loss_as_in_python(problem, plant, fmus, f_d, mode, status):
+@pytest.mark.parametrize("f_d, mode, status, control", [(-1.0, "stop", "contact_lost", True),
+                                                        (-0.2, "continue", "ok", True),
+                                                        (-1.0, "continue", "ok", True),
+                                                        (-1.0, "continue", "failed", False)])
+def test_contact_loss_as_in_python(problem, plant, fmus, f_d, mode, status, control):
     """f_d < 0 pulls the fingers off the object: a tip's monitor (contact force f) falls to 0 at the
     first step. "stop" ends the run there (ContactLost); "continue" notes it once and runs on in C;
-    with f_d = -1 the object then flies off until the LIMEX step fails (its state not finite)."""
-    python = run(problem, plant, fmus[2], fused=False, parameters={"f_d": f_d}, on_contact_loss=mode)
-    fused = run(problem, plant, fmus[2], fused=True, parameters={"f_d": f_d}, on_contact_loss=mode)
+    with f_d = -1 the object then flies off: the LIMEX step's order control follows it (halving the
+    basic steps where the 6th column misses the tolerance), while at fixed order (control off) the
+    step blows up and fails (its state not finite)."""
+    c = plant._compiled_limex()
+    kept = c.tolerance
+    c.control(kept if control else None)
+    try:
+        python = run(problem, plant, fmus[2], fused=False, parameters={"f_d": f_d}, on_contact_loss=mode)
+        fused = run(problem, plant, fmus[2], fused=True, parameters={"f_d": f_d}, on_contact_loss=mode)
+    finally:
+        c.control(kept)
     r, state = fused
     assert r.status == status, r.message
     if mode == "stop":

@@ -110,6 +110,11 @@ def _line(r, fused, label, h, ratios, error) -> str:
     split = (f"per step {us(wall)} us (plant step {us(st['plant'] - t_coupling)}, coupling derivatives "
              f"{us(t_coupling)}, controller doStep {us(st['controller'])}, master + get/set + recording "
              f"{us(wall - st['plant'] - st['controller'])})")
+    lx = r.stats.get("limex")
+    if lx:
+        split += (f"; LIMEX: {lx['columns'] / lx['basic steps']:.2f} columns a basic step, "
+                  f"{lx['right-hand sides'] / n:.2f} right-hand sides and {lx['Jacobians'] / n:.2f} Jacobians a "
+                  f"step, {lx['rejected']:g} basic steps halved, {lx['unconverged']:g} accepted unconverged")
     if not fused:
         return f"    the same on the Python path (fused=False): fastest {wall * 1e3:.0f} ms, {ratios}; {split}"
     return (f"  jacobian coupling, plant {label}, h = {h * 1e3:g} ms ({r.stats['fused_steps']} of {r.stats['steps']} "
@@ -126,6 +131,9 @@ def main(argv=None):
     ap.add_argument("--method", action="append", choices=PlantSlave.METHODS, help="plant integrator (default limex)")
     ap.add_argument("--jacobian-every", type=int, action="append",
                     help="limex: the plant's Jacobian every so many steps (default 1 and 2)")
+    ap.add_argument("--limex-rtol", action="append", type=lambda v: None if v == "fixed" else float(v),
+                    help="limex: the order control's rtol (atol rtol / 100), or 'fixed' (order 6); "
+                         "default the plant slave's")
     ap.add_argument("--repeat", type=int, default=3, help="interleaved pairs co-simulation / monolithic (default 3)")
     args = ap.parse_args(argv)
     steps = args.step or [4e-3, 2e-3, 1e-3]
@@ -146,10 +154,15 @@ def main(argv=None):
     connections = controller_connections(problem.build())
     with tempfile.TemporaryDirectory() as tmp:
         fmu = export_controller(problem, Path(tmp) / "controller.fmu", 2)
-        variants = [(m, e) for m in methods for e in ((args.jacobian_every or [1, 2]) if m == "limex" else [1])]
-        for method, every in variants:
-            plant = PlantSlave(problem, method=method, limex_jacobian_every=every)
-            label = f"{method}" + (f" (J every {every})" if method == "limex" else "")
+        rtols = args.limex_rtol or ["default"]
+        variants = [(m, e, t) for m in methods for e in ((args.jacobian_every or [1, 2]) if m == "limex" else [1])
+                    for t in (rtols if m == "limex" else ["default"])]
+        for method, every, rtol in variants:
+            tol = {} if rtol == "default" else {"limex_rtol": rtol, "limex_atol": (rtol or 0) / 100}
+            plant = PlantSlave(problem, method=method, limex_jacobian_every=every, **tol)
+            label = f"{method}" + (f" (J every {every}, " + ("fixed order" if plant.limex_tolerance is None else
+                                                           "rtol %g, atol %g" % plant.limex_tolerance) + ")"
+                                   if method == "limex" else "")
             for h in steps:
                 theta = {}
                 for fused in (True, False):
@@ -161,8 +174,11 @@ def main(argv=None):
                     runs = []
 
                     def cosim():
+                        before = plant.limex_stats
                         r = GaussSeidel([plant, ctrl], connections, h, fused=fused).run(problem.stop_time)
                         r.stats["coupling_time"] = coupling.time
+                        if before is not None:
+                            r.stats["limex"] = {k: v - before[k] for k, v in plant.limex_stats.items()}
                         runs.append(r)
                         return r.stats["wall_time"]
                     ratios = pairs(cosim, monolithic, args.repeat)

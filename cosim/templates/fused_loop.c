@@ -25,8 +25,8 @@ typedef int (*rw2_fn)(void *, const uint32_t *, size_t, double *);
 typedef int (*rw3_fn)(void *, const uint32_t *, size_t, double *, size_t);
 typedef int (*step2_fn)(void *, double, double, int);
 typedef int (*step3_fn)(void *, double, double, bool, bool *, bool *, bool *, double *);
-typedef int (*limex_fn)(const double *, const double *, double, int, int, int, double *, double *, double *, double *,
-                        long long *);
+typedef int (*limex_fn)(const double *, const double *, double, int, int, int, const double *, double *, double *,
+                        double *, double *, double *, long long *);
 typedef int (*coupled_fn)(double *, const double *, int, const double *, int, const int *, const int *, const int *,
                           const int *, int, const double *, int, int, double *);
 
@@ -74,6 +74,8 @@ typedef struct {
     long long *store_changed;           /* the controller's outputs changed a plant input */
     long long nP;
     double *store_P;                    /* P of each completed step, or NULL (observed outputs recorded) */
+    const double *ctl;                  /* the LIMEX step's order control (NULL: fixed order) */
+    double *lstats;                     /* and its counters (CompiledLimex.stats) */
 } bg_fused;
 
 /* its size, which Python checks against its Structure's */
@@ -147,9 +149,10 @@ __attribute__((visibility("default"))) long long bg_fused_steps(bg_fused *f, con
         fresh = f->jac_age == 1 % f->every;
         n = (int)ceil(h / f->h_max - 1e-9);                /* cosim/limex.py basic_steps */
         if (n < 1) n = 1;
-        fresh = fresh || !f->jac_valid || f->jac_h != h || f->jac_n != n;
+        fresh = fresh || !f->jac_valid || !(fabs(f->jac_h - h) <= 1e-9 * h) || f->jac_n != n;   /* same_step */
         f->jac_valid = 0;
-        st = ((limex_fn)f->limex)(f->x0, f->P, h, n, (int)f->order, fresh, f->xf, f->zf, f->mon, f->work, f->iw);
+        st = ((limex_fn)f->limex)(f->x0, f->P, h, n, (int)f->order, fresh, f->ctl, f->lstats, f->xf, f->zf, f->mon,
+                                  f->work, f->iw);
         if (st) {
             f->stage = BG_LIMEX, f->status = st;
             goto stop;

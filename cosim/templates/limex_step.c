@@ -94,69 +94,132 @@ static void bg_reduced_solve(const double *Jd, const double *R, const int *piv, 
     for (k = 0; k < BG_NK; k++) b[bg_kin_row[k]] += hj * h * r[bg_kin_col[k]];
 }
 
+/* One basic step of normalised length ds from (x, tau0) with the Jacobian in J (and F there, J's
+ * tail): columns j = 1, 2, ... of the extrapolation table. Fixed order (ctl NULL): `order`
+ * columns, T_KK. Order control (Deuflhard's LIMEX): after column k >= kmin (>= 2) the subdiagonal
+ * estimate err_k = max_i |T_kk - T_k,k-1|_i / (atol + rtol max(|x_i|, |T_kk,i|)) (held rows: 0),
+ * and the first k with err_k <= 1 gives T_kk; err_K of the last column is left in *err. The result
+ * in Tp's row k - 1 (its index returned through *cols). 0, or the codes of bg_limex_step. */
+static int bg_basic(const double *x, const double *P, double h, double tau0, double ds, int order,
+                    const double *ctl, double *J, double *M, double *xi, double *f, double *b, double *r,
+                    double **Tp_, double **Tc_, double *w, casadi_int *iw, int *cols, double *err,
+                    double *n_rhs) {
+    const casadi_real *arg[BG_SZ_ARG];
+    casadi_real *res[BG_SZ_RES];
+    const double *Jt = J + BG_ND * BG_NX, *f0 = Jt + BG_ND;
+    double *Tp = *Tp_, *Tc = *Tc_, ti, hj;
+    int piv[BG_ND + 1], j, k, i, a, kmin = ctl ? (int)ctl[2] : order;
+    *err = 0.0;
+    for (j = 0; j < order; j++) {
+        int nj = j + 1;
+        double *t;
+        hj = ds / nj;
+        if (!bg_reduced(J, hj, h, M, piv)) return 2;
+        for (i = 0; i < BG_NX; i++) xi[i] = x[i];
+        ti = tau0;
+        for (k = 0; k < nj; k++) {
+            const double *fk = f0;           /* every column starts at (x, tau0): F once, with J */
+            if (k > 0) {
+                arg[0] = xi, arg[1] = P, arg[2] = &ti, arg[3] = &h, res[0] = f;
+                if (BG_RHS(arg, res, iw, w, 0)) return 1;
+                fk = f;
+                *n_rhs += 1.0;
+            }
+            for (i = 0; i < BG_NX; i++) b[i] = hj * fk[i];
+            for (a = 0; a < BG_ND; a++) b[bg_dyn[a]] += hj * hj * Jt[a];
+            bg_reduced_solve(J, M, piv, hj, h, b, r);
+            for (i = 0; i < BG_NX; i++) xi[i] += b[i];
+            ti += hj;
+        }
+        for (i = 0; i < BG_NX; i++) Tc[i] = xi[i];
+        for (k = 1; k <= j; k++) {       /* Aitken-Neville: n_j / n_j-k = (j + 1) / (j + 1 - k) */
+            double q = (double)nj / (double)(nj - k) - 1.0;
+            for (i = 0; i < BG_NX; i++)
+                Tc[k * BG_NX + i] = Tc[(k - 1) * BG_NX + i] + (Tc[(k - 1) * BG_NX + i] - Tp[(k - 1) * BG_NX + i]) / q;
+        }
+        t = Tp, Tp = Tc, Tc = t;
+        *cols = j + 1;
+        if (ctl && j >= 1) {
+            double e = 0.0, rtol = ctl[0], atol = ctl[1];
+            const double *d = Tp + j * BG_NX, *s = Tp + (j - 1) * BG_NX;
+            for (i = 0; i < BG_NX; i++) {
+                double q = fabs(d[i] - s[i]) / (atol + rtol * fmax(fabs(x[i]), fabs(d[i])));
+                if (!(q <= e)) e = q;         /* NaN: err NaN, not converged */
+            }
+            *err = e;
+            if (j + 1 >= kmin && e <= 1.0) break;
+        }
+    }
+    *Tp_ = Tp, *Tc_ = Tc;
+    return 0;
+}
+
 /* x0 -> xf over one communication step of length h made of n_basic basic steps, extrapolation
- * order `order` (1..BG_ORDER_MAX); zf, mon at its end. fresh = 0: the first basic step keeps the
- * Jacobian the last call left in `work` (same h): extrapolated linearly implicit Euler is a
+ * order up to `order` (1..BG_ORDER_MAX); zf, mon at its end. fresh = 0: the first basic step keeps
+ * the Jacobian the last call left in `work` (same h): extrapolated linearly implicit Euler is a
  * W-method, of order `order` with any matrix in place of J (Hairer & Wanner II, IV.7 and IV.9),
- * and a J one step old still damps the stiff modes. 0: done; 1: an evaluation failed; 2: a
- * Newton matrix is singular; 3: bad arguments; 4: the state is not finite. */
+ * and a J one step old still damps the stiff modes.
+ * ctl NULL: fixed order (`order` columns per basic step, the CasADi graph of cosim/limex.py).
+ * ctl = {rtol, atol, kmin, depth}: order control (bg_basic); a basic step whose last column still
+ * fails the tolerance is rejected and made again as two halves (the same start, the same
+ * Jacobian: J does not depend on the step length), at most `depth` halvings deep; a piece at the
+ * deepest level is accepted as it is, and counted. The halves after the first take a fresh
+ * Jacobian at their start.
+ * stats (NULL or 6 doubles, accumulated): accepted basic pieces, columns used, right-hand sides
+ * (beyond the Jacobian's own F), Jacobians, rejected pieces, pieces accepted unconverged.
+ * 0: done; 1: an evaluation failed; 2: a Newton matrix is singular; 3: bad arguments; 4: the
+ * state is not finite. */
 BG_EXPORT int bg_limex_step(const double *x0, const double *P, double h, int n_basic, int order, int fresh,
-                            double *xf, double *zf, double *mon, double *work, casadi_int *iw) {
+                            const double *ctl, double *stats, double *xf, double *zf, double *mon, double *work,
+                            casadi_int *iw) {
     const casadi_real *arg[BG_SZ_ARG];
     casadi_real *res[BG_SZ_RES];
     double *w = work, *J = w + BG_SZ_W, *M = J + BG_ND * (BG_NX + 1) + BG_NX, *xi = M + BG_ND * BG_ND;
     double *f = xi + BG_NX, *b = f + BG_NX, *x = b + BG_NX, *r = x + BG_NX, *Tp = r + BG_NX;
-    double *Tc = Tp + BG_ORDER_MAX * BG_NX;
-    const double *Jt = J + BG_ND * BG_NX, *f0 = Jt + BG_ND;
-    int piv[BG_ND + 1];
-    double tau0 = 0.0, ds, ti, hj;
-    int s, j, k, i, a;
-    if (n_basic < 1 || order < 1 || order > BG_ORDER_MAX || !(h > 0.0)) return 3;
+    double *Tc = Tp + BG_ORDER_MAX * BG_NX, *f0 = J + BG_ND * BG_NX + BG_ND;
+    double tau, ds, err, sink[6] = {0}, *st = stats ? stats : sink;
+    int s, i, rc, cols, depth_max = ctl ? (int)ctl[3] : 0;
+    if (n_basic < 1 || order < 1 || order > BG_ORDER_MAX || !(h > 0.0) || depth_max < 0 || depth_max > 30 ||
+        (ctl && !(ctl[0] >= 0.0 && ctl[1] >= 0.0 && ctl[0] + ctl[1] > 0.0 && ctl[2] >= 1.0)))
+        return 3;
     ds = 1.0 / n_basic;
     for (i = 0; i < BG_NX; i++)
         if (!isfinite(x[i] = x0[i])) return 4;
     for (s = 0; s < n_basic; s++) {
-        arg[0] = x, arg[1] = P, arg[2] = &tau0, arg[3] = &h;
-        if (fresh || s > 0) {
-            res[0] = J;
-            if (BG_JAC(arg, res, iw, w, 0)) return 1;
-        } else {                                 /* J of the last call: F alone */
-            res[0] = (double *)f0;
-            if (BG_RHS(arg, res, iw, w, 0)) return 1;
-        }
-        for (j = 0; j < order; j++) {
-            int nj = j + 1;
-            double *t;
-            hj = ds / nj;
-            if (!bg_reduced(J, hj, h, M, piv)) return 2;
-            for (i = 0; i < BG_NX; i++) xi[i] = x[i];
-            ti = tau0;
-            for (k = 0; k < nj; k++) {
-                const double *fk = f0;           /* every column starts at (x, tau0): F once, with J */
-                if (k > 0) {
-                    arg[0] = xi, arg[1] = P, arg[2] = &ti, arg[3] = &h, res[0] = f;
-                    if (BG_RHS(arg, res, iw, w, 0)) return 1;
-                    fk = f;
-                }
-                for (i = 0; i < BG_NX; i++) b[i] = hj * fk[i];
-                for (a = 0; a < BG_ND; a++) b[bg_dyn[a]] += hj * hj * Jt[a];
-                bg_reduced_solve(J, M, piv, hj, h, b, r);
-                for (i = 0; i < BG_NX; i++) xi[i] += b[i];
-                ti += hj;
+        /* the basic step [s ds, (s + 1) ds] in 2^d pieces, `pos` of them done */
+        long pos = 0, pieces = 1;
+        int d = 0, need_jac = fresh || s > 0;
+        while (pos < pieces) {
+            tau = (s + (double)pos / (double)pieces) * ds;
+            arg[0] = x, arg[1] = P, arg[2] = &tau, arg[3] = &h;
+            if (need_jac) {
+                res[0] = J;
+                if (BG_JAC(arg, res, iw, w, 0)) return 1;
+                st[3] += 1.0;
+            } else if (pos == 0 && d == 0) {     /* J of the last call: F alone */
+                res[0] = f0;
+                if (BG_RHS(arg, res, iw, w, 0)) return 1;
+                st[2] += 1.0;
             }
-            for (i = 0; i < BG_NX; i++) Tc[i] = xi[i];
-            for (k = 1; k <= j; k++) {       /* Aitken-Neville: n_j / n_j-k = (j + 1) / (j + 1 - k) */
-                double q = (double)nj / (double)(nj - k) - 1.0;
-                for (i = 0; i < BG_NX; i++)
-                    Tc[k * BG_NX + i] = Tc[(k - 1) * BG_NX + i] + (Tc[(k - 1) * BG_NX + i] - Tp[(k - 1) * BG_NX + i]) / q;
+            need_jac = 0;
+            rc = bg_basic(x, P, h, tau, ds / pieces, order, ctl, J, M, xi, f, b, r, &Tp, &Tc, w, iw, &cols, &err,
+                          &st[2]);
+            if (rc) return rc;
+            st[1] += cols;
+            if (ctl && !(err <= 1.0) && d < depth_max) {
+                st[4] += 1.0;                    /* rejected: the same piece as two halves */
+                d++, pos *= 2, pieces *= 2;
+                continue;
             }
-            t = Tp, Tp = Tc, Tc = t;
+            if (ctl && !(err <= 1.0)) st[5] += 1.0;
+            st[0] += 1.0;
+            for (i = 0; i < BG_NX; i++) {
+                x[i] = Tp[(cols - 1) * BG_NX + i];
+                if (!isfinite(x[i])) return 4;
+            }
+            pos++;
+            need_jac = 1;                        /* the next piece starts elsewhere */
         }
-        for (i = 0; i < BG_NX; i++) {
-            x[i] = Tp[(order - 1) * BG_NX + i];
-            if (!isfinite(x[i])) return 4;
-        }
-        tau0 += ds;
     }
     for (i = 0; i < BG_NX; i++) xf[i] = x[i];
     arg[0] = xf, arg[1] = P, res[0] = zf, res[1] = mon;
