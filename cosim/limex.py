@@ -17,7 +17,11 @@ affine in z (accelerations and rolling multipliers enter linearly), so z = -A(x,
 with A = dg/dz, solved symbolically, and x' = f(x, z(x, p), p).
 
 cosim/limex_c.py runs the same method in C (the plant slave's default with jit); this CasADi graph
-is the reference it is tested against, and the path without a compiler.
+is the reference it is tested against (at fixed order), and the path without a compiler. Order
+control (Deuflhard: each basic step stops at the first column whose subdiagonal estimate
+|T_kk - T_k,k-1| meets a tolerance, and is halved where the last one misses it) is the C step's
+only: this graph is fixed-order, K columns in every basic step (a data-dependent number of columns
+would be an if_else over all of them here, the cost of fixed order anyway).
 """
 from __future__ import annotations
 

@@ -2,7 +2,10 @@
 
 CasADi generates C for the plant's right-hand side (the ODE form with the affine input inside),
 its dense Jacobian and the end-of-step outputs; templates/limex_step.c is the extrapolation table
-around them, the same operations as LimexStep's CasADi graph (equal to roundoff, tested). The
+around them, at fixed order the same operations as LimexStep's CasADi graph (equal to roundoff,
+tested), and with order control (CompiledLimex's tolerance, the plant slave's default) fewer
+columns where they suffice: paper_2d's 4 ms steps take 2.7 columns and 3.6 right-hand sides on
+average instead of 6 and 15.5 (cosim/plant_slave.py has the measurements). The
 library is compiled once into the compile cache (solver/cache.py `library`), so a later process
 loads it. A communication step is then one ctypes call on preallocated arrays: about 1 us of
 Python, against ~15 us for the CasADi graph's call (its MX virtual machine around the compiled

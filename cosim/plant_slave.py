@@ -13,8 +13,9 @@ Jacobian coupling (below) without being rebuilt. Two integrators:
            (one compiled CasADi Function);
   "limex"  the extrapolated linearly implicit Euler step of cosim/limex.py: no start-up cost, for
            large communication steps (Jacobian coupling). With jit (the default) it runs as one C
-           function through ctypes (cosim/limex_c.py: ~20 us for paper_2d's 4 ms step, against
-           ~100 us for the CasADi graph), compiled once into the cache; without, on CasADi's graph.
+           function through ctypes (cosim/limex_c.py: ~12 us for paper_2d's 4 ms step with its order
+           control, 31 us at fixed order 6, against ~100 us for the CasADi graph), compiled once
+           into the cache; without, on CasADi's graph (fixed order).
 
 Contact modes (coulomb tips, cosim/plant_modes.py): a plant whose tips switch stick / slip /
 separated steps on IDA with root finding instead (method "idas"; "limex" refuses it): the modes are

@@ -1,13 +1,17 @@
 """The fast co-simulation path (issue 7, item 5): the plant step in generated C, the FMU calls
 direct, the directional derivatives compressed. Same numbers as the paths they replace.
 
-- The C step (cosim/limex_c.py) is the CasADi graph's method (cosim/limex.py), the linear systems
-  solved differently (reduced LU against a dense inverse; condition ~1e6): equal to 1e-8 relative
+- The C step (cosim/limex_c.py) at fixed order is the CasADi graph's method (cosim/limex.py), the
+  linear systems solved differently (reduced LU against a dense inverse; condition ~1e6): equal to 1e-8 relative
   on a 4 ms step with an affine input, one and two basic steps, order 6.
-- Closed loop, 4 ms, Jacobian coupling, full 6 s: the fast path (C step, the Jacobian kept for two
-  steps) follows the IDAS plant slave's trajectory to 1e-5 rad in theta and 2e-5 rad in the joint
-  angles (measured 6.4e-6 and 1.3e-5; the coupling error of either path against the monolithic
-  run is 9e-5 rad in theta) and stays within the acceptance bound of 1e-4 rad of the monolithic run.
+- The C step's order control (at fixed order it is the graph above) meets its tolerance: a looser
+  one takes fewer columns, each within its scale, a basic step whose last column misses it halved.
+- Closed loop, 4 ms, Jacobian coupling, full 6 s: the fast path (C step with order control, the
+  Jacobian kept for two steps) follows the IDAS plant slave's trajectory within the order
+  control's tolerance, atol + rtol max |x| (measured 8.2e-8 rad in theta, 1.6e-7 in the joint
+  angles; fixed order 6: 6.4e-6 and 1.3e-5; the coupling error of either path against the
+  monolithic run is 9e-5 rad in theta) and stays within the acceptance bound of 1e-4 rad of the
+  monolithic run.
 - The compressed directional derivatives are the column-by-column ones, to roundoff.
 Speed is measured by `python -m blindgrasp.bench.cosim`, not here.
 """
@@ -183,13 +187,16 @@ def test_fast_path_follows_the_idas_path(loops, problem):
     assert fast.ok and ref.ok, (fast.message, ref.message)
     assert fast.time[-1] == pytest.approx(problem.stop_time)
     assert np.all(fast["tip1.f"][1:] > 0) and np.all(fast["tip2.f"][1:] > 0)      # contact kept
-    # measured: theta 6.4e-6 rad, joint angles <= 1.3e-5 rad (finger2.q[2]); each path's own error
-    # against the monolithic run is 9e-5 (theta) and 6-7e-5 (those joints)
+    # within the tolerance the LIMEX step's order control holds each step to, atol + rtol max |x|
+    # (IDAS at the scenario's 1e-10 is exact at this scale): measured theta 8.2e-8 rad, joint
+    # angles <= 1.6e-7 rad (finger2.q[2]); at fixed order 6 (no control) 6.4e-6 and 1.3e-5, theta's
+    # far over its bound (1e-7 + 1e-5 * 0.02 rad). Each path's own error against the monolithic run is 9e-5 (theta) and 6-7e-5.
+    rtol, atol = loops["fast_plant"].limex_tolerance
     joints = [n for n in ref.columns if ".q[" in n]
     assert len(joints) == 5
-    for name, bound in [("object.theta", 1e-5)] + [(n, 2e-5) for n in joints]:
+    for name in ["object.theta"] + joints:
         d = np.max(np.abs(fast[name] - ref[name]))
-        assert d < bound, (name, d)
+        assert d < atol + rtol * np.max(np.abs(ref[name])), (name, d, np.max(np.abs(ref[name])))
     assert loops["fast_plant"]._c_limex is not None         # it ran in C, not on CasADi's graph
 
 

@@ -1,7 +1,7 @@
 """Benchmark (not a test): the co-simulation against the monolithic integration, in one process.
 
     python -m blindgrasp.bench.cosim [SCENARIO.yaml] [--step H ...] [--stop T] [--method limex|idas ...]
-                                     [--jacobian-every N ...] [--repeat R]
+                                     [--jacobian-every N ...] [--limex-rtol RTOL|fixed ...] [--repeat R]
 
 For paper_2d over its horizon: the compile cache warmed first by the reference run (Prepared.simulate,
 as `blindgrasp run`); then Gauss-Seidel with the Jacobian coupling (plant slave + the exported
@@ -19,22 +19,25 @@ samples, microseconds per communication step, split into the plant step, the cou
 directional derivatives (the controller FMU's, taken before each plant step, with the coupled
 parameters), the controller's doStep, and the master (the rest: reading, setting, recording, and the
 run's set-up: the FMU's instantiation, the plant's consistent start). The fused loop times its
-parts with CLOCK_MONOTONIC (vDSO, no system call), the same split.
+parts with CLOCK_MONOTONIC (vDSO, no system call), the same split. For the LIMEX plant in C, its
+counters over the run: columns of the extrapolation table a basic step (order control), right-hand
+sides and Jacobians a communication step, basic steps halved and accepted unconverged.
 
 The master's own overhead is also measured alone: the same connections between two slaves that do
 nothing (outputs constant, do_step empty), microseconds per step (the Python path's).
 
-Measured (paper_2d, 6 s, `--repeat 5`, three runs, 2 shared cores at load average 2.2-3.1;
+Measured (paper_2d, 6 s, `--repeat 5`, three runs, 2 shared cores at load average 2.2-2.8;
 docs/plant-fmu.md has the table): monolithic 13.8-13.9 ms. Jacobian coupling at 4 ms with the
-plant's LIMEX step in C (the Jacobian kept for two steps, the default), theta within 9.14e-5 rad:
-fused loop 54-55 ms = 3.35-3.95x (min of the pairs; median 3.73-3.96x), 36-37 us a step (plant step
-31, coupling derivatives 2.2, controller doStep 0.2, master + get/set + recording 3.2, of which
-~0.5 in the loop and the rest the run's fixed ~4 ms of set-up); the Python path 149-152 ms =
-7.1-10.9x (min; median 10.7-11.0x), 100 us a step (45 / 15 / 3.7 / 36). 2 ms 7.5x (1.24e-5 rad),
-1 ms 12-15x (1.50e-6 rad). The 3x target is not met: the LIMEX step itself (31 us) is now the cost
-(at order 5 instead of 6 it takes ~25 % less, but theta is 1.18e-4 rad off, over the 1e-4 bound);
-reusing the controller's derivatives for two steps would save ~1 us a step and puts theta 2.6e-4
-rad off (measured, not kept).
+plant's LIMEX step in C, its order control at the default rtol 1e-5, atol 1e-7 (the Jacobian kept
+for two steps, the default), theta within 8.99e-5 rad: fused loop 27 ms = 1.55-1.93x (min of the
+pairs; median 1.86-2.03x), 18.0 us a step (plant step 12.4, coupling derivatives 2.2, controller
+doStep 0.2, master 3.1: ~0.5 in the loop, the rest the run's fixed ~4 ms of set-up: fmpy's
+instantiation of the FMU, the plant's consistent start); 2.70 columns a basic step, 3.64
+right-hand sides and 0.55 Jacobians a step (64 of the 1500 basic steps halved). At fixed order 6
+(--limex-rtol fixed) the same run took 47-76 ms = 3.4-4.1x (9.14e-5 rad). 2 ms: 43 ms, 3.1x
+median (1.26e-5 rad); 1 ms: 77-97 ms, 5.6-8.7x (1.47e-6 rad). The Python path: 122-140 ms,
+~80-90 us a step. A min of pairs below the fastest-to-fastest ratio (27 / 13.8 = 1.96x) is a pair
+whose monolithic run was slowed by the load (a pair even printed 0.29x): the median is the figure.
 """
 from __future__ import annotations
 

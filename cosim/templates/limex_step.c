@@ -1,12 +1,15 @@
 /* One communication step of the plant: extrapolated linearly implicit Euler (LIMEX), in C.
  *
- * The same method, in the same order of operations, as the CasADi graph of cosim/limex.py
- * (LimexStep._basic); see that module for the method. Per basic step of normalised length ds:
+ * At fixed order the same method, in the same order of operations, as the CasADi graph of
+ * cosim/limex.py (LimexStep._basic); see that module for the method. Per basic step of normalised length ds:
  * J = [dF/dx, dF/dtau] once at its start, then for column j (n_j = j + 1 substeps of hj = ds/n_j)
  *     (I - hj dF/dx) dx = hj (F(x_i, tau_i) + hj dF/dtau),   x_i+1 = x_i + dx,  tau_i+1 = tau_i + hj
  * (the tau row of the autonomous form w = [x; tau], w' = [F; 1], solved by hand), one LU with
  * partial pivoting per column (of the reduced system, see bg_reduced), and the Aitken-Neville table T_j,k+1 = T_j,k + (T_j,k - T_j-1,k) /
- * (n_j / n_j-k - 1). The generated functions (CasADi's C, prepended to this file) are
+ * (n_j / n_j-k - 1), fixed order: T_KK, K = `order` (the CasADi graph's). With order control
+ * (ctl, see bg_basic and bg_limex_step) the table stops at the first column whose subdiagonal
+ * estimate meets the tolerance, and a basic step whose last column misses it is halved; the
+ * CasADi graph has no order control. The generated functions (CasADi's C, prepended to this file) are
  *     BG_RHS(x, P, tau, h) -> h x'       BG_JAC(x, P, tau, h) -> [the dynamic rows of [d(h x')/dx, d(h x')/dtau]; h x']
  *     BG_OUT(x, P) -> (z, monitors) at tau = 1.
  * Preamble #defines: BG_NX, BG_ND, BG_NK, BG_NZERO, BG_NZ, BG_NM, BG_ORDER_MAX, BG_SZ_ARG, BG_SZ_RES,
