@@ -207,3 +207,7 @@ def test_limex_plant_step_matches_idas(problem, fmus, runs):
         np.testing.assert_allclose(r[name], ref[name][: len(r.time)], rtol=0, atol=2e-5, err_msg=name)
     with pytest.raises(CosimError, match="method"):
         PlantSlave(problem, method="euler")
+    with pytest.raises(CosimError, match="slave 'plant': limex_rtol and limex_atol must be >= 0"):
+        PlantSlave(problem, method="limex", limex_rtol=-1e-5)
+    with pytest.raises(CosimError, match="not both 0"):
+        PlantSlave(problem, method="limex", limex_rtol=0.0, limex_atol=0.0)

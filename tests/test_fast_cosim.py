@@ -132,7 +132,8 @@ def _compare_with_the_graph(plant, c, x, P, xdot, z):
 
 def test_order_control_meets_its_tolerance(fast_plant, transient):
     """Order control (templates/limex_step.c): one 4 ms step from the grasp transient, against 64
-    basic steps of order 6 (truncation error ~1e-14 there). Each tolerance's error is within its
+    basic steps of order 6 (within 2e-11 of 128 basic steps: roundoff, 1e-3 of the
+    tightest tolerance's scale here). Each tolerance's error is within its
     scale: the subdiagonal estimate bounds the error of T_k,k-1 and the step takes T_kk, one order
     higher, so the scaled error is <= 1 but for the estimate's own uncertainty (bound 3; measured
     0.40, 0.10, 0.41), and a tighter tolerance takes more columns. At these tolerances even the
