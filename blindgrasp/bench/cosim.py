@@ -1,7 +1,7 @@
 """Benchmark (not a test): the co-simulation against the monolithic integration, in one process.
 
     python -m blindgrasp.bench.cosim [SCENARIO.yaml] [--step H ...] [--stop T] [--method limex|idas ...]
-                                     [--jacobian-every N ...] [--repeat R]
+                                     [--jacobian-every N ...] [--limex-rtol RTOL|fixed ...] [--repeat R]
 
 For paper_2d over its horizon: the compile cache warmed first by the reference run (Prepared.simulate,
 as `blindgrasp run`); then Gauss-Seidel with the Jacobian coupling (plant slave + the exported
@@ -19,22 +19,25 @@ samples, microseconds per communication step, split into the plant step, the cou
 directional derivatives (the controller FMU's, taken before each plant step, with the coupled
 parameters), the controller's doStep, and the master (the rest: reading, setting, recording, and the
 run's set-up: the FMU's instantiation, the plant's consistent start). The fused loop times its
-parts with CLOCK_MONOTONIC (vDSO, no system call), the same split.
+parts with CLOCK_MONOTONIC (vDSO, no system call), the same split. For the LIMEX plant in C, its
+counters over the run: columns of the extrapolation table a basic step (order control), right-hand
+sides and Jacobians a communication step, basic steps halved and accepted unconverged.
 
 The master's own overhead is also measured alone: the same connections between two slaves that do
 nothing (outputs constant, do_step empty), microseconds per step (the Python path's).
 
-Measured (paper_2d, 6 s, `--repeat 5`, three runs, 2 shared cores at load average 2.2-3.1;
+Measured (paper_2d, 6 s, `--repeat 5`, three runs, 2 shared cores at load average 2.2-2.8;
 docs/plant-fmu.md has the table): monolithic 13.8-13.9 ms. Jacobian coupling at 4 ms with the
-plant's LIMEX step in C (the Jacobian kept for two steps, the default), theta within 9.14e-5 rad:
-fused loop 54-55 ms = 3.35-3.95x (min of the pairs; median 3.73-3.96x), 36-37 us a step (plant step
-31, coupling derivatives 2.2, controller doStep 0.2, master + get/set + recording 3.2, of which
-~0.5 in the loop and the rest the run's fixed ~4 ms of set-up); the Python path 149-152 ms =
-7.1-10.9x (min; median 10.7-11.0x), 100 us a step (45 / 15 / 3.7 / 36). 2 ms 7.5x (1.24e-5 rad),
-1 ms 12-15x (1.50e-6 rad). The 3x target is not met: the LIMEX step itself (31 us) is now the cost
-(at order 5 instead of 6 it takes ~25 % less, but theta is 1.18e-4 rad off, over the 1e-4 bound);
-reusing the controller's derivatives for two steps would save ~1 us a step and puts theta 2.6e-4
-rad off (measured, not kept).
+plant's LIMEX step in C, its order control at the default rtol 1e-5, atol 1e-7 (the Jacobian kept
+for two steps, the default), theta within 8.99e-5 rad: fused loop 27 ms = 1.55-1.93x (min of the
+pairs; median 1.86-2.03x), 18.0 us a step (plant step 12.4, coupling derivatives 2.2, controller
+doStep 0.2, master 3.1: ~0.5 in the loop, the rest the run's fixed ~4 ms of set-up: fmpy's
+instantiation of the FMU, the plant's consistent start); 2.70 columns a basic step, 3.64
+right-hand sides and 0.55 Jacobians a step (64 of the 1500 basic steps halved). At fixed order 6
+(--limex-rtol fixed) the same run took 47-76 ms = 3.4-4.1x (9.14e-5 rad). 2 ms: 43 ms, 3.1x
+median (1.26e-5 rad); 1 ms: 77-97 ms, 5.6-8.7x (1.47e-6 rad). The Python path: 122-140 ms,
+~80-90 us a step. A min of pairs below the fastest-to-fastest ratio (27 / 13.8 = 1.96x) is a pair
+whose monolithic run was slowed by the load (a pair even printed 0.29x): the median is the figure.
 """
 from __future__ import annotations
 
@@ -110,6 +113,11 @@ def _line(r, fused, label, h, ratios, error) -> str:
     split = (f"per step {us(wall)} us (plant step {us(st['plant'] - t_coupling)}, coupling derivatives "
              f"{us(t_coupling)}, controller doStep {us(st['controller'])}, master + get/set + recording "
              f"{us(wall - st['plant'] - st['controller'])})")
+    lx = r.stats.get("limex")
+    if lx:
+        split += (f"; LIMEX: {lx['columns'] / lx['basic steps']:.2f} columns a basic step, "
+                  f"{lx['right-hand sides'] / n:.2f} right-hand sides and {lx['Jacobians'] / n:.2f} Jacobians a "
+                  f"step, {lx['rejected']:g} basic steps halved, {lx['unconverged']:g} accepted unconverged")
     if not fused:
         return f"    the same on the Python path (fused=False): fastest {wall * 1e3:.0f} ms, {ratios}; {split}"
     return (f"  jacobian coupling, plant {label}, h = {h * 1e3:g} ms ({r.stats['fused_steps']} of {r.stats['steps']} "
@@ -126,6 +134,9 @@ def main(argv=None):
     ap.add_argument("--method", action="append", choices=PlantSlave.METHODS, help="plant integrator (default limex)")
     ap.add_argument("--jacobian-every", type=int, action="append",
                     help="limex: the plant's Jacobian every so many steps (default 1 and 2)")
+    ap.add_argument("--limex-rtol", action="append", type=lambda v: None if v == "fixed" else float(v),
+                    help="limex: the order control's rtol (atol rtol / 100), or 'fixed' (order 6); "
+                         "default the plant slave's")
     ap.add_argument("--repeat", type=int, default=3, help="interleaved pairs co-simulation / monolithic (default 3)")
     args = ap.parse_args(argv)
     steps = args.step or [4e-3, 2e-3, 1e-3]
@@ -146,10 +157,15 @@ def main(argv=None):
     connections = controller_connections(problem.build())
     with tempfile.TemporaryDirectory() as tmp:
         fmu = export_controller(problem, Path(tmp) / "controller.fmu", 2)
-        variants = [(m, e) for m in methods for e in ((args.jacobian_every or [1, 2]) if m == "limex" else [1])]
-        for method, every in variants:
-            plant = PlantSlave(problem, method=method, limex_jacobian_every=every)
-            label = f"{method}" + (f" (J every {every})" if method == "limex" else "")
+        rtols = args.limex_rtol or ["default"]
+        variants = [(m, e, t) for m in methods for e in ((args.jacobian_every or [1, 2]) if m == "limex" else [1])
+                    for t in (rtols if m == "limex" else ["default"])]
+        for method, every, rtol in variants:
+            tol = {} if rtol == "default" else {"limex_rtol": rtol, "limex_atol": (rtol or 0) / 100}
+            plant = PlantSlave(problem, method=method, limex_jacobian_every=every, **tol)
+            label = f"{method}" + (f" (J every {every}, " + ("fixed order" if plant.limex_tolerance is None else
+                                                           "rtol %g, atol %g" % plant.limex_tolerance) + ")"
+                                   if method == "limex" else "")
             for h in steps:
                 theta = {}
                 for fused in (True, False):
@@ -161,8 +177,11 @@ def main(argv=None):
                     runs = []
 
                     def cosim():
+                        before = plant.limex_stats
                         r = GaussSeidel([plant, ctrl], connections, h, fused=fused).run(problem.stop_time)
                         r.stats["coupling_time"] = coupling.time
+                        if before is not None:
+                            r.stats["limex"] = {k: v - before[k] for k, v in plant.limex_stats.items()}
                         runs.append(r)
                         return r.stats["wall_time"]
                     ratios = pairs(cosim, monolithic, args.repeat)
