@@ -33,8 +33,9 @@ FMI_HEADERS = {
 # Everything but the FMI API has internal linkage in the sources themselves (see model_core.inc);
 # -fvisibility=hidden is a second fence for our own build.
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-fvisibility=hidden")
-# $BLINDGRASP_FMU_OPT (read at each build) replaces -O2: the test suite builds its FMUs at -O0
-# (tests/conftest.py), where the compile, not the few steps they take, is the cost.
+# $BLINDGRASP_FMU_OPT (read at each build) replaces -O2, here and for the plant slave's compiled step
+# (cosim/limex_c.py): the test suite builds its slaves at -O0 (tests/conftest.py), where the
+# compile, not the few steps they take, is the cost.
 OPT_ENV = "BLINDGRASP_FMU_OPT"
 # what the sources must compile cleanly with (tests/test_fmu_conformance.py)
 STRICT_WARNINGS = ("-Wall", "-Wextra", "-Werror")

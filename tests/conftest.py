@@ -8,7 +8,7 @@ from blindgrasp.runner import prepare
 from blindgrasp.scenario import Scenario
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
-# The tests' FMUs at -O0 (fmu/codegen.py OPT_ENV; the same numbers): a fresh cache compiles every one,
+# The tests' FMUs and plant-slave steps at -O0 (fmu/codegen.py OPT_ENV; the same numbers): a fresh cache compiles every one,
 # and the compile, not the few steps a test takes, is their cost. CLI subprocesses inherit it.
 os.environ.setdefault("BLINDGRASP_FMU_OPT", "-O0")
 # A background compile starts at once (solver/cache.py WORKER_DELAY): a test that waits for one
