@@ -45,6 +45,11 @@ TORQUE = ["finger1.torque.u[1]", "finger1.torque.u[2]", "finger1.torque.u[3]", "
 COMPARED = ["finger1.q[1]", "finger1.q[2]", "finger1.q[3]", "finger2.q[1]", "finger2.q[2]", "object.theta"]
 
 
+# The warnings the sources must compile cleanly with; the module's FMUs are built with them, so that
+# test_sources_compile_strictly's exports find the same libraries in the compile cache.
+STRICT = ("-O0", "-Wall", "-Wextra", "-Wpedantic", "-Werror")
+
+
 def _load(scenario_dir, t_end, grid):
     return Scenario.load(scenario_dir / "paper_2d.yaml", [f"simulation.stop_time={t_end}",
                                                           f"simulation.output_interval={grid}", "solver.jit=false"])
@@ -74,7 +79,7 @@ def recorded(scenario_dir):
 def fmus(problem, tmp_path_factory):
     """plant FMUs by (version, kind) and controller FMUs by version, built once."""
     d = tmp_path_factory.mktemp("plant_fmus")
-    out = {(v, k): export_plant(problem, d / f"plant{v}{k}.fmu", v, k) for v in (2, 3) for k in ("me", "cs")}
+    out = {(v, k): export_plant(problem, d / f"plant{v}{k}.fmu", v, k, cflags=STRICT) for v in (2, 3) for k in ("me", "cs")}
     out.update({v: export_controller(problem, d / f"controller{v}.fmu", v) for v in (2, 3)})
     return out
 
@@ -182,8 +187,7 @@ def test_passes_fmpy_validation(fmus, version, kind):
 def test_sources_compile_strictly(problem, tmp_path):
     """-Wall -Wextra -Werror, as the controller's sources (ME: no Jacobian in the code)."""
     for v in (2, 3):
-        export_plant(problem, tmp_path / f"p{v}.fmu", v, "me", cflags=("-O0", "-Wall", "-Wextra", "-Wpedantic",
-                                                                        "-Werror"))
+        export_plant(problem, tmp_path / f"p{v}.fmu", v, "me", cflags=STRICT)
 
 
 @pytest.mark.parametrize("version", [2, 3])

@@ -50,10 +50,15 @@ def recorded(scenario):
     return r
 
 
+# The warnings the sources must compile cleanly with; the module's FMUs are built with them, so that
+# test_sources_with_modes_compile_strictly's exports find the same libraries in the compile cache.
+STRICT = ("-O0", "-Wall", "-Wextra", "-Wpedantic", "-Werror")
+
+
 @pytest.fixture(scope="module")
 def fmus(scenario, tmp_path_factory):
     d = tmp_path_factory.mktemp("coulomb_plant_fmus")
-    return {(v, k): export_plant(scenario.problem(), d / f"plant{v}{k}.fmu", v, k)
+    return {(v, k): export_plant(scenario.problem(), d / f"plant{v}{k}.fmu", v, k, cflags=STRICT)
             for v in (2, 3) for k in ("me", "cs")}
 
 
@@ -200,7 +205,6 @@ def test_cs_fmu_equals_the_plant_slave_given_the_same_held_torques(fmus, scenari
 
 def test_sources_with_modes_compile_strictly(scenario, tmp_path):
     """-Wall -Wextra -Wpedantic -Werror, as the rolling plant's (the mode switch and the CS event search)."""
-    strict = ("-O0", "-Wall", "-Wextra", "-Wpedantic", "-Werror")
     for v, kind in ((2, "cs"), (3, "me")):
-        export_plant(scenario.problem(), tmp_path / f"p{v}{kind}.fmu", v, kind, cflags=strict)
+        export_plant(scenario.problem(), tmp_path / f"p{v}{kind}.fmu", v, kind, cflags=STRICT)
 
