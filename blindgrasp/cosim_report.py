@@ -43,7 +43,6 @@ import time as _time
 from dataclasses import dataclass
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
 
 from blindgrasp.solver.cache import cache_dir
@@ -244,28 +243,20 @@ def recorded_columns(prepared, cosim, p, missing) -> "object":
 def monolithic_columns(prepared, cosim, p) -> "object":
     """The co-simulated states with every column `blindgrasp run` writes (see the module docstring)."""
     from blindgrasp.solver import Result
-    from blindgrasp.solver.prepared import add_balances, run_outputs
+    from blindgrasp.solver.initialize import algebraic_states
+    from blindgrasp.solver.prepared import add_balances
 
-    flat, roles = prepared.flat, prepared.roles
+    flat, sim = prepared.flat, prepared.simulator
     missing = [n for n in flat.x_names if n not in cosim.columns]
     if missing:
         raise ScenarioError(f"the co-simulation records no {', '.join(missing[:3])}: the diagnostics need every "
                             "state of the plant (a {from: components} slave)")
     X = np.array([cosim[n] for n in flat.x_names])                 # nx x N, every communication point
     N = X.shape[1]
-    z0 = ca.DM.zeros(flat.z.numel())
-    # z from 0 = g(x, z, p): affine in z (two Newton steps from z = 0 settle it to roundoff)
-    g, J = flat.alg, ca.jacobian(flat.alg, flat.z)
-    z1 = -ca.solve(ca.substitute(J, flat.z, z0), ca.substitute(g, flat.z, z0))
-    z2 = z1 - ca.solve(ca.substitute(J, flat.z, z1), ca.substitute(g, flat.z, z1))
-    zfun = ca.Function("z_of_x", [flat.x, flat.p], [z2])
-    Z = np.array(zfun.map(N)(X, p)).reshape(flat.z.numel(), N) if N else np.zeros((flat.z.numel(), 0))
-    outputs = run_outputs(prepared.system, flat)[1]        # the columns `blindgrasp run` writes (2-D or 3-D)
-    quad = {"work_in": flat.power_in, "dissipated": flat.dissipation}
-    if roles:
-        quad["damping_work"] = flat.expr(f"{roles.controller}.damping_power")
-    fn = flat.function("cosim_outputs", list(outputs.values()) + list(quad.values()))
-    V = np.array(fn.map(N)(X, Z, p)).reshape(len(outputs) + len(quad), N) if N else np.zeros((len(outputs) + len(quad), 0))
+    Z = algebraic_states(flat, X, p)
+    # the columns `blindgrasp run` writes (2-D or 3-D) and the integrands of its quadratures, from its simulator
+    V = sim.outputs_at(X.T, Z.T, p) if N else np.zeros((len(sim.output_names), 0))
+    Q = sim.integrands_at(X.T, Z.T, p) if N else np.zeros((len(sim.quad_names), 0))
     t = np.asarray(cosim.time)
     rows = _output_rows(t, prepared.problem.output_interval)
     cols = {"time": t[rows]}
@@ -273,11 +264,10 @@ def monolithic_columns(prepared, cosim, p) -> "object":
         cols[n] = X[k, rows]
     for k, n in enumerate(flat.z_names):
         cols[n] = Z[k, rows]
-    for k, n in enumerate(quad):                       # trapezoidal sums over every step
-        q = V[len(outputs) + k]
+    for n, q in zip(sim.quad_names, Q):                 # trapezoidal sums over every step
         cols[n] = np.concatenate([[0.0], np.cumsum(0.5 * (q[1:] + q[:-1]) * np.diff(t))])[rows] if N else q
-    for k, n in enumerate(outputs):
-        cols[n] = V[k, rows]
+    for n, v in zip(sim.output_names, V):
+        cols[n] = v[rows]
     result = Result(cols["time"], cols, cosim.status, cosim.message, dict(cosim.stats), np.asarray(p))
     result.mismatches = flat.mismatches(p)
     add_balances(result)

@@ -128,6 +128,18 @@ def _initial_functions(flat: FlatSystem, free: tuple, conditions: tuple):
     return flat.memo[key]
 
 
+def algebraic_states(flat: FlatSystem, X: np.ndarray, p) -> np.ndarray:
+    """z at many states at once (X: nx x n -> nz x n), one mapped call: g is affine in z (the
+    accelerations and multipliers), so two Newton steps from z = 0 settle it to roundoff."""
+    n = X.shape[1]
+    if not n:
+        return np.zeros((flat.z.numel(), 0))
+    g, J, z0 = flat.alg, ca.jacobian(flat.alg, flat.z), ca.DM.zeros(flat.z.numel())
+    z1 = -ca.solve(ca.substitute(J, flat.z, z0), ca.substitute(g, flat.z, z0))
+    z2 = z1 - ca.solve(ca.substitute(J, flat.z, z1), ca.substitute(g, flat.z, z1))
+    return np.array(ca.Function("z_of_x", [flat.x, flat.p], [z2]).map(n)(X, p)).reshape(flat.z.numel(), n)
+
+
 def algebraic_state(flat: FlatSystem, x0, p, guess=None):
     """z solving 0 = g(x0, z, p); the DAE is index 1 only if dg/dz is nonsingular here."""
     G = flat.consistency

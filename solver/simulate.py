@@ -219,6 +219,19 @@ class Simulator:
                 message = (message + "; " if message else "") + note + ", run continued as the scenario asks"
         return status, message, X, Z, Q
 
+    def outputs_at(self, X, Z, p) -> np.ndarray:
+        """The outputs (output_names) at n states, one mapped call: X n x nx, Z n x nz -> outputs x n."""
+        n = X.shape[0]
+        return np.array(self._outputs.map(n)(X.T, Z.T, p)).reshape(len(self.output_names), n)
+
+    def integrands_at(self, X, Z, p) -> np.ndarray:
+        """The quadratures' integrands (quad_names: work_in's power, the dissipation, ...) at n states,
+        for integrating them over samples that did not come from this integrator (a co-simulation)."""
+        if not hasattr(self, "_integrands"):
+            self._integrands = self.flat.function("integrands", [self._quad])
+        n = X.shape[0]
+        return np.array(self._integrands.map(n)(X.T, Z.T, p)).reshape(len(self.quad_names), n)
+
     def _first_event(self, X, Z, p):
         """First sample at which a monitored expression (e.g. a contact force) is no longer > 0."""
         if self._monitor is None or not len(X):
@@ -242,8 +255,7 @@ class Simulator:
         for k, name in enumerate(self.quad_names):
             cols[name] = Q[:, k]
         if self._outputs is not None and n:
-            out = (evaluate(X, Z, p) if evaluate is not None
-                   else np.array(self._outputs.map(n)(X.T, Z.T, p)).reshape(len(self.output_names), n))
+            out = evaluate(X, Z, p) if evaluate is not None else self.outputs_at(X, Z, p)
             for k, name in enumerate(self.output_names):
                 cols[name] = out[k]
         return Result(t, cols, status, message, {"wall_time": wall, "setup_time": self.setup_time,

@@ -5,7 +5,6 @@ Physics: with the damping term -c q' inside the plant's implicit integration, th
 holds at steps three times the zero-order hold's critical step (1.31 ms for paper_2d) and keeps
 every paper claim over the full 6 s; the error in theta is second order in h.
 """
-import casadi as ca
 import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
@@ -15,7 +14,7 @@ from blindgrasp.cosim.coupling import JacobianCoupling
 from blindgrasp.fmu.controller import controller_of, export_controller
 from blindgrasp.scenario import Scenario
 from blindgrasp.solver.diagnostics import grasp_diagnostics
-from blindgrasp.solver.initialize import algebraic_state, consistent_state
+from blindgrasp.solver.initialize import algebraic_states, consistent_state
 from blindgrasp.solver.prepared import prepare
 from grasp_claims import BALANCE, tail
 
@@ -62,21 +61,16 @@ def runs(problem, fmus):
 
 def paper_columns(problem, result):
     """The paper's diagnostics (grasp_claims' columns) of the co-simulated states, evaluated with the
-    monolithic DAE's own expressions (z from its algebraic equations at each sample: they are affine
-    in z, so z = -(dg/dz)^-1 g(x, 0, p) exactly; all samples in one mapped call)."""
+    monolithic DAE's own expressions (z from its algebraic equations at each sample; all samples in
+    one mapped call)."""
     pr = prepare(problem)
     flat = pr.flat
-    x0, z0, p = consistent_state(flat, flat.p_vector(), problem.initial)
+    _, _, p = consistent_state(flat, flat.p_vector(), problem.initial)
     diag = grasp_diagnostics(flat, pr.roles)
-    g, dg, _ = flat.consistency(flat.x, ca.DM.zeros(flat.z.numel()), flat.p)
-    z_of = ca.Function("z_of", [flat.x, flat.p], [-ca.solve(dg, g)])
-    assert np.allclose(np.array(z_of(x0, p)).ravel(), algebraic_state(flat, x0, p, z0), rtol=1e-9, atol=1e-12)
     F = flat.function("diagnostics", list(diag.values()))
     X = np.array([result[n] for n in flat.x_names])
     n = X.shape[1]
-    Z = z_of.map(n)(X, ca.repmat(ca.DM(p), 1, n))
-    rows = np.array(F.map(n)(X, Z, ca.repmat(ca.DM(p), 1, n)))
-    cols = dict(zip(diag, rows))
+    cols = dict(zip(diag, np.array(F.map(n)(X, algebraic_states(flat, X, p), p))))
     cols["time"] = result.time
     return cols
 
