@@ -128,9 +128,7 @@ class MeSlave(FmuSlave):
         self._require()
         if self.terminated is not None:          # asked at this communication point (an input event)
             raise self.terminated
-        if not abs(t - self.t) <= 1e-9 * max(1.0, abs(t)):
-            raise SlaveError(f"{self.name}: asked to step from t = {t:.9g} s, but it is at t = {self.t:.9g} s",
-                             slave=self.name, time=t)
+        self._check_step_start(t)
         t_end = t + h
         time, handled = self.t, 0
         if self._restart:

@@ -443,8 +443,7 @@ class MujocoSlave(Slave):
         return x
 
     def do_step(self, t: float, h: float):
-        if not abs(t - self.t) <= 1e-9 * max(1.0, abs(t)):
-            raise SlaveError(f"{self.name}: asked to step from t = {t:.9g} s, but it is at t = {self.t:.9g} s")
+        self._check_step_start(t)
         mj, m, d = self._mj, self.model, self.data
         if abs(h - self.plant.h) <= 1e-6 * self.plant.h:
             n, m.opt.timestep = self.plant.substeps, self.plant.timestep

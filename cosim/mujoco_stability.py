@@ -132,12 +132,12 @@ class MujocoLoopModel(LoopModel):
         h_c = self.critical_step(algorithm)
         limit = 2.0 if algorithm == "gauss-seidel" else 1.0
         k = int(np.argmin(np.abs(lam.real + limit / h_c))) if h_c > 0 else int(np.argmax(np.abs(lam)))
-        fingers = [n for n in self.x_names if ".qd[" in n and n.split(".")[0] in self.damping]
+        fingers = [n for n in self.x_names if n in self.gains]
         rows = [int(np.flatnonzero(self.P[:, self.x_names.index(n)])[0]) for n in fingers]
         state = fingers[int(np.argmax(np.abs(V[rows, k])))]
         finger, var = state.split(".", 1)
         joint = int(var[var.index("[") + 1: -1])
-        c = self.damping[finger]
+        c = self.gains[state]
         mus, _ = self.sampling_eigs(h, algorithm)
         return Mode(complex(mus[int(np.argmax(np.abs(mus)))]), finger, joint, state, c, c / abs(lam[k].real),
                     float(lam[k].real))

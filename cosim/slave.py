@@ -147,6 +147,12 @@ class Slave(ABC):
     def terminate(self) -> None:
         """End the run and release resources (setup may start a new run afterwards)."""
 
+    def _check_step_start(self, t: float):
+        """A slave that keeps its own time (`self.t`) steps only from where it is: the master's t to 1e-9."""
+        if not abs(t - self.t) <= 1e-9 * max(1.0, abs(t)):
+            raise SlaveError(f"{self.name}: asked to step from t = {t:.9g} s, but it is at t = {self.t:.9g} s",
+                             slave=self.name, time=t)
+
     def _checked_inputs(self, values: Mapping[str, float], index: Mapping[str, int]):
         """(position, value) for each input set; unknown names and non-finite values are errors."""
         for n, v in values.items():

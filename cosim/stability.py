@@ -192,7 +192,6 @@ class LoopModel:
         self.C, self.x0 = C, x0
         self.x_names, self.in_names = flat.x_names, in_names
         self.gains = _gains(ctrl)                          # finger<i>.qd[k] -> its damping gain
-        self.damping = {s.split(".")[0]: c for s, c in self.gains.items()}     # per finger (a planar joint's)
         if at == "initial":
             self.relinearise(x0, "the consistent initial state (t = 0)")
         elif at == "rest":
