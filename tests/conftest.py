@@ -4,6 +4,7 @@ from pathlib import Path
 
 import pytest
 
+from blindgrasp.fmu.controller import export_controller
 from blindgrasp.runner import prepare
 from blindgrasp.scenario import Scenario
 
@@ -63,6 +64,20 @@ def _compile_paper_2d(path):
 @pytest.fixture(scope="session")
 def scenario_dir():
     return SCENARIOS
+
+
+@pytest.fixture(scope="session")
+def paper_2d_4ms():
+    """paper_2d sampled every 4 ms: the Jacobian-coupled co-simulation's problem (tests/test_coupling.py,
+    tests/test_fused.py), its communication step the output interval."""
+    return Scenario.load(SCENARIOS / "paper_2d.yaml", ["simulation.output_interval=0.004"]).problem()
+
+
+@pytest.fixture(scope="session")
+def controller_fmus(paper_2d_4ms, tmp_path_factory):
+    """paper_2d_4ms's controller as Co-Simulation FMUs, by FMI version (2, 3)."""
+    d = tmp_path_factory.mktemp("controller_fmus")
+    return {v: export_controller(paper_2d_4ms, d / f"controller{v}.fmu", v) for v in (2, 3)}
 
 
 def _run(name):

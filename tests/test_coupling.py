@@ -12,8 +12,7 @@ from fmpy.validation import validate_fmu
 
 from blindgrasp.cosim import CosimError, FmuSlave, FunctionSlave, GaussSeidel, PlantSlave, controller_connections
 from blindgrasp.cosim.coupling import JacobianCoupling
-from blindgrasp.fmu.controller import controller_of, export_controller
-from blindgrasp.scenario import Scenario
+from blindgrasp.fmu.controller import controller_of
 from blindgrasp.solver.diagnostics import grasp_diagnostics
 from blindgrasp.solver.initialize import algebraic_state, consistent_state
 from blindgrasp.solver.prepared import prepare
@@ -24,37 +23,26 @@ GRID = 4e-3                     # monolithic output interval = the coarsest comm
 
 
 @pytest.fixture(scope="module")
-def problem(scenario_dir):
-    return Scenario.load(scenario_dir / "paper_2d.yaml", [f"simulation.output_interval={GRID}"]).problem()
-
-
-@pytest.fixture(scope="module")
-def fmus(problem, tmp_path_factory):
-    d = tmp_path_factory.mktemp("coupling")
-    return {v: export_controller(problem, d / f"controller{v}.fmu", v) for v in (2, 3)}
-
-
-@pytest.fixture(scope="module")
-def monolithic(problem):
-    r = prepare(problem).simulate()
+def monolithic(paper_2d_4ms):
+    r = prepare(paper_2d_4ms).simulate()
     assert r.ok, r.message
     return r
 
 
 @pytest.fixture(scope="module")
-def runs(problem, fmus):
+def runs(paper_2d_4ms, controller_fmus):
     """run(h) -> Result of the full horizon, Gauss-Seidel, Jacobian coupling, controller FMU (FMI 2);
     the plant steps with LIMEX in C, as `blindgrasp cosim` does (tests/test_fast_cosim.py: it follows the
     IDAS plant step; here it is 1 s of CPU for the three horizons instead of 11)."""
-    plant = PlantSlave(problem, method="limex", observe=["tip1.f", "tip2.f"])
-    connections = controller_connections(problem.build())
+    plant = PlantSlave(paper_2d_4ms, method="limex", observe=["tip1.f", "tip2.f"])
+    connections = controller_connections(paper_2d_4ms.build())
     cache = {}
 
     def run(h):
         if h not in cache:
-            ctrl = FmuSlave(fmus[2], "controller")
+            ctrl = FmuSlave(controller_fmus[2], "controller")
             coupling = JacobianCoupling(plant, ctrl, connections, "gauss-seidel")
-            cache[h] = GaussSeidel([plant, ctrl], connections, h).run(problem.stop_time)
+            cache[h] = GaussSeidel([plant, ctrl], connections, h).run(paper_2d_4ms.stop_time)
             coupling.detach()
         return cache[h]
     return run
@@ -97,16 +85,16 @@ def check_paper_claims(c):
 
 
 @pytest.mark.parametrize("version", [2, 3])
-def test_fmu_directional_derivatives_are_the_law_jacobian(problem, fmus, version):
+def test_fmu_directional_derivatives_are_the_law_jacobian(paper_2d_4ms, controller_fmus, version):
     """du/dy from fmiXGetDirectionalDerivative = CasADi's Jacobian of the law, to 1e-12, at random states."""
     import casadi as ca
 
     from blindgrasp.cosim.coupling import controller_jacobian
 
-    law = FunctionSlave.from_controller(controller_of(problem.build()))
+    law = FunctionSlave.from_controller(controller_of(paper_2d_4ms.build()))
     y, p, c = (ca.SX.sym(n, law.fn.numel_in(k)) for k, n in enumerate("ypc"))
     J = ca.Function("J", [y, p, c], [ca.jacobian(law.fn(y, p, c), y)])
-    slave = FmuSlave(fmus[version], "controller")
+    slave = FmuSlave(controller_fmus[version], "controller")
     rng = np.random.default_rng(7)
     slave.setup(0.0)
     y0 = rng.uniform(-1, 1, len(slave.inputs))
@@ -124,22 +112,22 @@ def test_fmu_directional_derivatives_are_the_law_jacobian(problem, fmus, version
 
 
 @pytest.mark.parametrize("version", [2, 3])
-def test_fmu_with_derivatives_validates(fmus, version):
-    assert validate_fmu(str(fmus[version])) == []
+def test_fmu_with_derivatives_validates(controller_fmus, version):
+    assert validate_fmu(str(controller_fmus[version])) == []
     import zipfile
 
     from fmpy import read_model_description
 
-    xml = zipfile.ZipFile(fmus[version]).read("modelDescription.xml").decode()
+    xml = zipfile.ZipFile(controller_fmus[version]).read("modelDescription.xml").decode()
     assert ('providesDirectionalDerivative="true"' if version == 2 else 'providesDirectionalDerivatives="true"') in xml
-    md = read_model_description(str(fmus[version]))
+    md = read_model_description(str(controller_fmus[version]))
     assert all(u.dependencies for u in md.outputs)     # ModelStructure: which inputs each output needs
 
 
-def test_fmu_refuses_derivatives_of_non_outputs(problem, fmus):
+def test_fmu_refuses_derivatives_of_non_outputs(paper_2d_4ms, controller_fmus):
     from fmpy.fmi1 import FMICallException
 
-    slave = FmuSlave(fmus[2], "controller")
+    slave = FmuSlave(controller_fmus[2], "controller")
     slave.setup(0.0)
     slave.exit_initialization()
     f = slave._fmu
@@ -153,14 +141,14 @@ def test_fmu_refuses_derivatives_of_non_outputs(problem, fmus):
 # ---------------------------------------------------------------- the coupled co-simulation
 
 
-def test_jacobian_coupling_keeps_every_paper_claim(problem, runs):
+def test_jacobian_coupling_keeps_every_paper_claim(paper_2d_4ms, runs):
     """Full 6 s at 4, 2 and 1 ms (the zero-order hold is unstable beyond 1.31 ms)."""
     for h in STEPS:
         r = runs(h)
         assert r.ok, (h, r.message)
-        assert r.time[-1] == pytest.approx(problem.stop_time)
+        assert r.time[-1] == pytest.approx(paper_2d_4ms.stop_time)
         assert np.all(r["tip1.f"][1:] > 0) and np.all(r["tip2.f"][1:] > 0)
-        check_paper_claims(paper_columns(problem, r))
+        check_paper_claims(paper_columns(paper_2d_4ms, r))
 
 
 def test_jacobian_coupling_error_in_theta(runs, monolithic):
@@ -174,18 +162,18 @@ def test_jacobian_coupling_error_in_theta(runs, monolithic):
     assert errs[0] / errs[1] > 3 and errs[1] / errs[2] > 3, errs     # second order or better
 
 
-def test_zero_order_hold_fails_where_the_jacobian_coupling_holds(problem, fmus):
+def test_zero_order_hold_fails_where_the_jacobian_coupling_holds(paper_2d_4ms, controller_fmus):
     """Same plant, same FMU, 4 ms: without the coupling the grasp is lost within 0.1 s."""
-    plant = PlantSlave(problem, observe=["tip1.f"])
-    connections = controller_connections(problem.build())
-    r = GaussSeidel([plant, FmuSlave(fmus[2], "controller")], connections, 4e-3).run(0.3)
+    plant = PlantSlave(paper_2d_4ms, observe=["tip1.f"])
+    connections = controller_connections(paper_2d_4ms.build())
+    r = GaussSeidel([plant, FmuSlave(controller_fmus[2], "controller")], connections, 4e-3).run(0.3)
     assert r.status in ("contact_lost", "failed") and r.time[-1] < 0.1, r.message
 
 
-def test_coupling_refuses_what_it_cannot_do(problem, fmus):
-    plant = PlantSlave(problem)
-    connections = controller_connections(problem.build())
-    ctrl = FmuSlave(fmus[2], "controller")
+def test_coupling_refuses_what_it_cannot_do(paper_2d_4ms, controller_fmus):
+    plant = PlantSlave(paper_2d_4ms)
+    connections = controller_connections(paper_2d_4ms.build())
+    ctrl = FmuSlave(controller_fmus[2], "controller")
     with pytest.raises(CosimError, match="algorithm"):
         JacobianCoupling(plant, ctrl, connections, "newton")
     with pytest.raises(CosimError, match="no connections"):
@@ -194,15 +182,15 @@ def test_coupling_refuses_what_it_cannot_do(problem, fmus):
         JacobianCoupling(ctrl, ctrl, connections)
 
 
-def test_limex_plant_step_matches_idas(problem, fmus, runs):
+def test_limex_plant_step_matches_idas(paper_2d_4ms, controller_fmus, runs):
     """The start-up-free plant step (extrapolated linearly implicit Euler, cosim/limex.py) against
     the IDAS plant slave in the same coupled loop, 4 ms over 0.2 s (no jit: a short run)."""
     import dataclasses
 
-    opts = dataclasses.replace(problem.solver, jit=False)
-    plant = PlantSlave(problem, observe=["tip1.f"], options=opts, method="limex", limex_order=6, limex_step=4e-3)
-    connections = controller_connections(problem.build())
-    ctrl = FmuSlave(fmus[2], "controller")
+    opts = dataclasses.replace(paper_2d_4ms.solver, jit=False)
+    plant = PlantSlave(paper_2d_4ms, observe=["tip1.f"], options=opts, method="limex", limex_order=6, limex_step=4e-3)
+    connections = controller_connections(paper_2d_4ms.build())
+    ctrl = FmuSlave(controller_fmus[2], "controller")
     JacobianCoupling(plant, ctrl, connections)
     r = GaussSeidel([plant, ctrl], connections, 4e-3).run(0.2)
     assert r.ok, r.message
@@ -210,8 +198,8 @@ def test_limex_plant_step_matches_idas(problem, fmus, runs):
     for name in ["object.theta", "finger1.q[3]", "finger2.q[2]"]:
         np.testing.assert_allclose(r[name], ref[name][: len(r.time)], rtol=0, atol=2e-5, err_msg=name)
     with pytest.raises(CosimError, match="method"):
-        PlantSlave(problem, method="euler")
+        PlantSlave(paper_2d_4ms, method="euler")
     with pytest.raises(CosimError, match="slave 'plant': limex_rtol and limex_atol must be >= 0"):
-        PlantSlave(problem, method="limex", limex_rtol=-1e-5)
+        PlantSlave(paper_2d_4ms, method="limex", limex_rtol=-1e-5)
     with pytest.raises(CosimError, match="not both 0"):
-        PlantSlave(problem, method="limex", limex_rtol=0.0, limex_atol=0.0)
+        PlantSlave(paper_2d_4ms, method="limex", limex_rtol=0.0, limex_atol=0.0)

@@ -12,27 +12,15 @@ from blindgrasp.cosim import FmuSlave, GaussSeidel, PlantSlave, SlaveError, cont
 from blindgrasp.cosim import fused as fused_module
 from blindgrasp.cosim.coupling import JacobianCoupling
 from blindgrasp.fmu import export_function
-from blindgrasp.fmu.controller import controller_of, controller_spec, export_controller
-from blindgrasp.scenario import Scenario
+from blindgrasp.fmu.controller import controller_of, controller_spec
 
 H = 4e-3
 HORIZON = 0.3
 
 
 @pytest.fixture(scope="module")
-def problem(scenario_dir):
-    return Scenario.load(scenario_dir / "paper_2d.yaml", [f"simulation.output_interval={H}"]).problem()
-
-
-@pytest.fixture(scope="module")
-def fmus(problem, tmp_path_factory):
-    d = tmp_path_factory.mktemp("fused")
-    return {v: export_controller(problem, d / f"controller{v}.fmu", v) for v in (2, 3)}
-
-
-@pytest.fixture(scope="module")
-def plant(problem):
-    return PlantSlave(problem, method="limex")
+def plant(paper_2d_4ms):
+    return PlantSlave(paper_2d_4ms, method="limex")
 
 
 def run(problem, plant, fmu, fused, t_end=HORIZON, parameters=None, on_contact_loss="stop", **kw):
@@ -70,9 +58,9 @@ def assert_same(a, b):
 
 
 @pytest.mark.parametrize("v", [2, 3])
-def test_the_fused_loop_is_the_python_path(problem, plant, fmus, v):
-    python = run(problem, plant, fmus[v], fused=False)
-    fused = run(problem, plant, fmus[v], fused=True)
+def test_the_fused_loop_is_the_python_path(paper_2d_4ms, plant, controller_fmus, v):
+    python = run(paper_2d_4ms, plant, controller_fmus[v], fused=False)
+    fused = run(paper_2d_4ms, plant, controller_fmus[v], fused=True)
     assert python[0].ok and python[0].stats["fused_steps"] == 0
     steps = round(HORIZON / H)
     assert fused[0].stats["fused_steps"] == steps                  # every step in C
@@ -81,16 +69,16 @@ def test_the_fused_loop_is_the_python_path(problem, plant, fmus, v):
     assert fused[0].stats["slave_time"]["plant"] > 0 and fused[0].stats["slave_time"]["controller"] > 0
 
 
-def test_switched_off_by_the_environment(problem, plant, fmus, monkeypatch):
+def test_switched_off_by_the_environment(paper_2d_4ms, plant, controller_fmus, monkeypatch):
     monkeypatch.setenv("BLINDGRASP_FUSED", "0")
-    r, _ = run(problem, plant, fmus[2], fused=True, t_end=0.02)
+    r, _ = run(paper_2d_4ms, plant, controller_fmus[2], fused=True, t_end=0.02)
     assert r.ok and r.stats["fused_steps"] == 0
 
 
-def test_progress_is_reported_between_chunks(problem, plant, fmus, monkeypatch):
+def test_progress_is_reported_between_chunks(paper_2d_4ms, plant, controller_fmus, monkeypatch):
     monkeypatch.setattr(fused_module, "CHUNK", 16)
     seen = []
-    r, _ = run(problem, plant, fmus[2], fused=True, progress=seen.append, progress_interval=0.0)
+    r, _ = run(paper_2d_4ms, plant, controller_fmus[2], fused=True, progress=seen.append, progress_interval=0.0)
     n = round(HORIZON / H)
     assert r.ok and r.stats["fused_steps"] == n
     assert [p.steps for p in seen] == list(range(16, n, 16)) + [n]
@@ -98,14 +86,14 @@ def test_progress_is_reported_between_chunks(problem, plant, fmus, monkeypatch):
 
 
 @pytest.mark.parametrize("v", [2, 3])
-def test_a_discarded_step_ends_the_run_as_in_python(problem, plant, tmp_path, v):
+def test_a_discarded_step_ends_the_run_as_in_python(paper_2d_4ms, plant, tmp_path, v):
     """The controller FMU rejects every step ending after 0.102 s (fmiXDiscard, and logs why): the
     fused loop stops at that step and the master reports it as the Python path does."""
-    ctrl = controller_of(problem.build())
-    spec = controller_spec(ctrl, (0.0, problem.stop_time, problem.output_interval))
+    ctrl = controller_of(paper_2d_4ms.build())
+    spec = controller_spec(ctrl, (0.0, paper_2d_4ms.stop_time, paper_2d_4ms.output_interval))
     fmu = export_function(ctrl.law, spec, tmp_path / "discard.fmu", v, cflags=("-DBG_TEST_DISCARD_FROM=0.102",))
-    python = run(problem, plant, fmu, fused=False)
-    fused = run(problem, plant, fmu, fused=True)
+    python = run(paper_2d_4ms, plant, fmu, fused=False)
+    fused = run(paper_2d_4ms, plant, fmu, fused=True)
     r = fused[0]
     assert r.status == "failed" and f"returned fmi{v}Discard" in r.message
     assert "rejected" in r.message                                  # the FMU's own message, quoted
@@ -118,7 +106,7 @@ def test_a_discarded_step_ends_the_run_as_in_python(problem, plant, tmp_path, v)
                                                         (-0.2, "continue", "ok", True),
                                                         (-1.0, "continue", "ok", True),
                                                         (-1.0, "continue", "failed", False)])
-def test_contact_loss_as_in_python(problem, plant, fmus, f_d, mode, status, control):
+def test_contact_loss_as_in_python(paper_2d_4ms, plant, controller_fmus, f_d, mode, status, control):
     """f_d < 0 pulls the fingers off the object: a tip's monitor (contact force f) falls to 0 at the
     first step. "stop" ends the run there (ContactLost); "continue" notes it once and runs on in C;
     with f_d = -1 the object then flies off: the LIMEX step's order control follows it (halving the
@@ -128,8 +116,8 @@ def test_contact_loss_as_in_python(problem, plant, fmus, f_d, mode, status, cont
     kept = c.tolerance
     c.control(kept if control else None)
     try:
-        python = run(problem, plant, fmus[2], fused=False, parameters={"f_d": f_d}, on_contact_loss=mode)
-        fused = run(problem, plant, fmus[2], fused=True, parameters={"f_d": f_d}, on_contact_loss=mode)
+        python, fused = (run(paper_2d_4ms, plant, controller_fmus[2], fused=f, parameters={"f_d": f_d},
+                             on_contact_loss=mode) for f in (False, True))
     finally:
         c.control(kept)
     r, state = fused
@@ -145,20 +133,20 @@ def test_contact_loss_as_in_python(problem, plant, fmus, f_d, mode, status, cont
 
 
 @pytest.fixture(scope="module")
-def observing(problem):
-    return PlantSlave(problem, method="limex", observe=["tip1.f", "tip2.lambda"])
+def observing(paper_2d_4ms):
+    return PlantSlave(paper_2d_4ms, method="limex", observe=["tip1.f", "tip2.lambda"])
 
 
-def test_observed_outputs_as_in_python(problem, observing, fmus):
+def test_observed_outputs_as_in_python(paper_2d_4ms, observing, controller_fmus):
     """Recorded plant outputs of z (a tip's force and rolling multiplier) are computed after each
     chunk from the stored steps, by the plant's own compiled functions: the same numbers."""
-    python = run(problem, observing, fmus[2], fused=False)
-    fused = run(problem, observing, fmus[2], fused=True)
+    python = run(paper_2d_4ms, observing, controller_fmus[2], fused=False)
+    fused = run(paper_2d_4ms, observing, controller_fmus[2], fused=True)
     assert fused[0].stats["fused_steps"] == round(HORIZON / H) and np.all(fused[0]["tip1.f"][1:] > 0)
     assert_same(python, fused)
 
 
-def test_an_observed_output_that_fails_as_in_python(problem, observing, fmus):
+def test_an_observed_output_that_fails_as_in_python(paper_2d_4ms, observing, controller_fmus):
     """The plant's consistent z with the new inputs not finite at the 40th sample (its solve made to
     give NaN at exactly that state): the run ends at that step with the Python path's message,
     samples and plant state (the C loop, ahead by then, is cut back)."""
@@ -167,7 +155,7 @@ def test_an_observed_output_that_fails_as_in_python(problem, observing, fmus):
     from blindgrasp.cosim.fastcall import FastCall
 
     real = observing._z_of
-    r0, _ = run(problem, observing, fmus[2], fused=False)
+    r0, _ = run(paper_2d_4ms, observing, controller_fmus[2], fused=False)
     x40 = np.array([r0[n][40] for n in observing.flat.x_names])
     f = real.fn
     x, zg, P = (ca.MX.sym(n, f.nnz_in(k)) for k, n in enumerate(("x", "zg", "P")))
@@ -177,7 +165,7 @@ def test_an_observed_output_that_fails_as_in_python(problem, observing, fmus):
     for fused in (False, True):
         observing._z_of = FastCall(ca.Function("z_of_fails_at_40", [x, zg, P], [z + at40, xd]))
         try:
-            results.append(run(problem, observing, fmus[2], fused=fused))
+            results.append(run(paper_2d_4ms, observing, controller_fmus[2], fused=fused))
         finally:
             observing._z_of = real
     r = results[1][0]
