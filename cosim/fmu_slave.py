@@ -422,10 +422,7 @@ class FmuSlave(Slave):
             raise SlaveError(f"{self.name}: reading {', '.join(names)} after setting inputs without a doStep in "
                              "between: FMI 3.0 (4.2.1, Step Mode) forbids it; the outputs would be stale",
                              slave=self.name)
-        key = tuple(names)
-        plan = self._plans.get(key)
-        if plan is None:
-            plan = self._plans[key] = self._direct_plan(names, False) or self._read_plan(names)
+        plan = self._planned(names, False)
         if type(plan) is Values:             # Float64 scalars only: one direct call (cosim/fmi_direct.py)
             return self._call(plan.name, plan).copy()
         out = np.empty(len(names))
@@ -444,6 +441,15 @@ class FmuSlave(Slave):
         for k, n in enumerate(names):
             groups.setdefault(key(self._elements[n]), []).append(k)
         return groups
+
+    def _planned(self, names, setter: bool):
+        """The Get (or Set) plan for names, made on first use: one direct call (Values) when they are all
+        Float64 scalars of a live instance, else one call per FMI type."""
+        plans, key = (self._set_plans if setter else self._plans), tuple(names)
+        plan = plans.get(key)
+        if plan is None:
+            plan = plans[key] = self._direct_plan(key, setter) or (self._write_plan if setter else self._read_plan)(key)
+        return plan
 
     def _direct_plan(self, names, setter: bool) -> Values | None:
         """One direct Get/Set call for names that are all Float64 (Real) scalars, else None."""
@@ -590,10 +596,7 @@ class FmuSlave(Slave):
     def _set_values(self, values: Mapping[str, float], what):
         """Set elements by name: one setter call per FMI type (planned once per set of names); an
         array is set whole (FMI 3.0 2.2.6.3: the serialised values of all its elements)."""
-        key = tuple(values)
-        plan = self._set_plans.get(key)
-        if plan is None:
-            plan = self._set_plans[key] = self._direct_plan(key, True) or self._write_plan(key)
+        plan = self._planned(tuple(values), True)
         given = list(values.values())
         if type(plan) is Values:
             if not math.isfinite(sum(given)):     # cheap: a sum is finite unless a term is not

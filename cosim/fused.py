@@ -102,9 +102,9 @@ class FusedLoop:
     def __init__(self, master, points, plant, ctrl, coupling, jac, coupled, plans):
         self.master, self.plant, self.ctrl, self.coupling = master, plant, ctrl, coupling
         self.points = np.ascontiguousarray(points, dtype=float)
-        self.jac, self.coupled, self.c = jac, coupled, plant._c_limex
-        set_plan, get_plan, rec_plan, self.stepper = plans
-        self.calls = {"jac": jac, "set": set_plan, "get": get_plan, "rec": rec_plan, "dostep": self.stepper}
+        self.coupled, self.c = coupled, plant._c_limex
+        set_plan, get_plan, rec_plan, stepper = plans
+        self.calls = {"jac": jac, "set": set_plan, "get": get_plan, "rec": rec_plan, "dostep": stepper}
         s = self.s = _Struct()
         keep = self._keep = []
 
@@ -115,7 +115,7 @@ class FusedLoop:
 
         fmu, c = ctrl._fmu, self.c
         s.instance, s.fmi = _address(fmu.component), ctrl.fmi_version
-        s.dd, s.set, s.get, s.dostep = (_pointer(o._fn) for o in (jac, set_plan, get_plan, self.stepper))
+        s.dd, s.set, s.get, s.dostep = (_pointer(o._fn) for o in (jac, set_plan, get_plan, stepper))
         s.ngroups, s.nunknowns, s.nscatter = len(jac._knowns), len(jac.unknowns), len(jac._to)
         s.unknowns, s.sens, s.J = jac.unknowns.ctypes.data, jac._sens.ctypes.data, jac.J.ctypes.data
         s.knowns = ptr([k.ctypes.data for k in jac._knowns], np.uint64)
@@ -129,7 +129,7 @@ class FusedLoop:
                 setattr(s, f"{name}_val", plan.values.ctypes.data)
         route = master._routes[plant.name]
         names, [(_, _, pos)] = route
-        x_of = plant._plans.get(tuple(names)) or plant._plan(tuple(names))
+        x_of = _plant_plan(plant, names)
         s.set_from = ptr(x_of[1][np.arange(len(names))[pos]], np.int64)
         cnames, [(_, inputs, cpos)] = master._routes[ctrl.name]
         got = list(cnames) if ctrl.outputs_after_set else list(master._needed[ctrl.name])
@@ -138,7 +138,7 @@ class FusedLoop:
         route_to = np.array([plant._input_index[n] for n in inputs], dtype=np.intp)
         s.route_from, s.route_to = ptr(route_from, np.int64), ptr(route_to, np.int64)
         if ctrl.fmi_version == 3:
-            s.flags, s.last = ctypes.addressof(self.stepper._flags), ctypes.addressof(self.stepper._last)
+            s.flags, s.last = ctypes.addressof(stepper._flags), ctypes.addressof(stepper._last)
         s.logged = ctrl._logged.ctypes.data
         lib = c._lib
         s.limex, s.coupled = _pointer(lib.bg_limex_step), _pointer(lib.bg_coupled_parameters)
@@ -172,8 +172,7 @@ class FusedLoop:
         plant, rec = self.plant, self.master._record.get(self.plant.name)
         if rec is None or all(n in plant._x_index for n in rec[0]):
             return None
-        key = tuple(rec[0])
-        fn = plant._plans.get(key) or plant._plans.setdefault(key, plant._plan(key))
+        fn = _plant_plan(plant, rec[0])
         # the same compiled functions, column by column (Function.map): the single calls' numbers
         mapped = [FastCall(f.fn.map(self.chunk)) for f in (plant._z_of, fn[1])]
         return rec[1], mapped, route_from, route_to
@@ -184,7 +183,7 @@ class FusedLoop:
         for sname, (names, idx) in m._record.items():
             if sname == self.plant.name:
                 if self._observed is None:
-                    plan.append((idx, "x", self.plant._plans.get(tuple(names)) or self.plant._plan(tuple(names))))
+                    plan.append((idx, "x", _plant_plan(self.plant, names)))
             elif rec_plan is not None:
                 plan.append((idx, "rec", ("x", np.arange(len(names)))))
             else:
@@ -300,8 +299,7 @@ class FusedLoop:
     def _arm(self):
         """Replays of the calls the C made in the step it stopped at (stage, status)."""
         s, stage, status = self.s, self.s.stage, int(self.s.status)
-        ng = len(self.jac._knowns)
-        seq = [("jac", [0] * s.group + [status] if stage == DERIV else [0] * ng)]
+        seq = [("jac", [0] * s.group + [status] if stage == DERIV else [0] * s.ngroups)]
         seq += [(name, [status if stage == at else 0]) for name, at in
                 (("limex", LIMEX), ("set", SET), ("dostep", DOSTEP), ("get", GET), ("rec", RECGET)) if stage >= at]
         # the FMU's messages logged during the last call made here re-appear when it is replayed
@@ -329,6 +327,13 @@ class FusedLoop:
             for obj, attr, real in self._armed or ():
                 setattr(obj, attr, real)
             self._armed = None
+
+
+def _plant_plan(plant, names):
+    """The plant's get plan for names (PlantSlave._plan: state positions or its outputs function), kept as
+    its get keeps it."""
+    key = tuple(names)
+    return plant._plans.get(key) or plant._plans.setdefault(key, plant._plan(key))
 
 
 def _parts(master):
@@ -365,19 +370,9 @@ def _parts(master):
     reads = cnames if ctrl.outputs_after_set else master._needed[ctrl.name]
     rec = master._record.get(ctrl.name)
     rec_names = rec[0] if rec is not None and ctrl.outputs_after_set and list(rec[0]) != list(cnames) else None
-    plans = (_plan(ctrl._set_plans, ctrl, inputs, True), _plan(ctrl._plans, ctrl, reads, False),
-             _plan(ctrl._plans, ctrl, rec_names, False) if rec_names is not None else None, stepper)
-    if type(stepper) is not DoStep or None in plans[:2] or (rec_names is not None and plans[2] is None):
+    plans = (ctrl._planned(inputs, True), ctrl._planned(reads, False),
+             ctrl._planned(rec_names, False) if rec_names is not None else None, stepper)
+    direct = plans[:2] if rec_names is None else plans[:3]      # one direct call each (cosim/fmi_direct.py)
+    if type(stepper) is not DoStep or any(type(p) is not Values for p in direct):
         return None
     return plant, ctrl, coupling, jac, coupling._in_c, plans
-
-
-def _plan(store, ctrl, names, setter) -> Values | None:
-    """The slave's direct Get/Set plan for names (made as its first get/set would), or None."""
-    key = tuple(names)
-    plan = store.get(key)
-    if plan is None:
-        plan = ctrl._direct_plan(key, setter)
-        if plan is not None:
-            store[key] = plan
-    return plan if type(plan) is Values else None
