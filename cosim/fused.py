@@ -191,8 +191,8 @@ class FusedLoop:
         return plan
 
     # -- a chunk --------------------------------------------------------------------------------
-    def advance(self, k: int, n: int) -> int:
-        """Steps k, k + 1, ... (at most CHUNK, up to n) in C; how many completed. A stop before that
+    def advance(self, k: int) -> int:
+        """Steps k, k + 1, ... (at most CHUNK, up to the run's last point) in C; how many completed. A stop before that
         arms the replays for the next step, which the master then makes in Python (0 while armed)."""
         if self._armed is not None:
             return 0
@@ -207,7 +207,7 @@ class FusedLoop:
         s.jac_h, s.jac_n = c._jac_of or (0.0, 0)
         s.check_monitors = int(plant.on_contact_loss == "stop" or not plant.contact_note)
         s.t_plant = s.t_deriv = s.t_ctrl = 0.0
-        k1, self._k0 = min(n, k + self.chunk), k
+        k1, self._k0 = min(len(self.points) - 1, k + self.chunk), k
         m = int(_library()[1](ctypes.byref(s), self.points.ctypes.data, k, k1))
         observed, bad = self._observe(m) if self._observed is not None and m else (None, None)
         if bad is not None:                   # the Python path fails at step k + bad: done up to there

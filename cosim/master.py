@@ -346,7 +346,7 @@ class Master:
             last_report = _time.perf_counter()
             fused, k = self._fused_loop(points), 0
             while k < n:
-                m = fused.advance(k, n) if fused is not None else 0    # steps done in C (cosim/fused.py)
+                m = fused.advance(k) if fused is not None else 0    # steps done in C (cosim/fused.py)
                 if m:
                     self._now = float(points[k + m])
                     self.fused_steps += m
