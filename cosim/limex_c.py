@@ -141,6 +141,7 @@ class CompiledLimex:
         self._ptr = [ctypes.c_void_p(a.ctypes.data)
                      for a in (self.x0, self.P, self.xf, self.zf, self.extra, self._work, self._iw)]
         self._stats = ctypes.c_void_p(self.stats.ctypes.data)
+        self._int = [ctypes.c_int(k) for k in range(max(self.order, 64) + 1)]
         self.control(tolerance, kmin, depth)
 
     def control(self, tolerance: tuple[float, float] | None, kmin: int = 2, depth: int = 4):
@@ -153,7 +154,6 @@ class CompiledLimex:
             self.ctl[:] = rtol, atol, kmin, depth
         self.tolerance = tolerance
         self._ctl = ctypes.c_void_p(self.ctl.ctypes.data if tolerance is not None else None)
-        self._int = [ctypes.c_int(k) for k in range(max(self.order, 64) + 1)]
 
     def coupled(self, n_p: int, rows, cols, input_positions, curvature: bool):
         """f(p, J, x, first): P assembled in C for a Jacobian-coupled step (see bg_coupled_parameters
