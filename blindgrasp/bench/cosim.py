@@ -38,6 +38,8 @@ right-hand sides and 0.55 Jacobians a step (64 of the 1500 basic steps halved). 
 median (1.26e-5 rad); 1 ms: 77-97 ms, 5.6-8.7x (1.47e-6 rad). The Python path: 122-140 ms,
 ~80-90 us a step. A min of pairs below the fastest-to-fastest ratio (27 / 13.8 = 1.96x) is a pair
 whose monolithic run was slowed by the load (a pair even printed 0.29x): the median is the figure.
+On the idle machine (load 0.2, `--step 4e-3 --repeat 3`) the monolithic run is faster, 12.8 ms, and
+the same 27 ms (18.1 us a step) are 2.11-2.12x; J every step 33 ms = 2.59x.
 """
 from __future__ import annotations
 
