@@ -341,8 +341,7 @@ class PlantSlave(Slave):
     def do_step(self, t: float, h: float):
         if self.x is None:
             raise SlaveError(f"{self.name}: not set up (call setup(t0) first)")
-        if not abs(t - self.t) <= 1e-9 * max(1.0, abs(t)):
-            raise SlaveError(f"{self.name}: asked to step from t = {t:.9g} s, but it is at t = {self.t:.9g} s")
+        self._check_step_start(t)
         t_next = t + h                  # the master's next communication point, exactly
         if self.coupling is not None:
             self.coupling.before_step(self)
