@@ -252,16 +252,8 @@ def produce(directory: Path, F: ca.Function, alias: str | None) -> dict[str, ca.
             raise RuntimeError(f"no C compiler found (CC={os.environ.get('CC', 'cc')!r})")
         names, source = generated_code(F)
         key = entry_key(source, cc)
-        functions = load(directory, key, names)
-        if functions is None:
-            with exclusive(directory, key):
-                functions = load(directory, key, names)     # compiled by another while we waited
-                if functions is None:
-                    stats["compiles"] += 1
-                    error = compile_entry(directory, key, source, cc[0], FLAGS, names)
-                    functions = None if error else load(directory, key, names)
-                    if functions is None:
-                        raise RuntimeError(error or f"the library compiled for entry {key} does not load")
+        functions = _found_or_compiled(directory, key, source, cc[0], FLAGS, names,
+                                       lambda: load(directory, key, names))
     except (RuntimeError, OSError) as err:
         stats["failures"] += 1
         if alias:
@@ -298,27 +290,37 @@ def library_by_alias(what: str, source, label: str | None = "a compiled library"
 
 def library(source: str, flags=FLAGS) -> Path:
     """The shared library of the C `source` (a complete translation unit) from the cache, compiled
-    now on a miss (FLAGS, keyed like the DAE entries: code, compiler, flags, CasADi version), for
-    callers that load it themselves (ctypes). RuntimeError if there is no compiler or it fails."""
+    now on a miss (`flags`, FLAGS unless given; keyed like the DAE entries: code, compiler, flags,
+    CasADi version), for callers that load it themselves (ctypes). RuntimeError if there is no
+    compiler or it fails."""
     cc = compiler()
     if cc is None:
         raise RuntimeError(f"no C compiler found (CC={os.environ.get('CC', 'cc')!r})")
     directory = cache_dir()
     key = entry_key(source, cc, flags)
-    meta = _entry_meta(directory, key)
-    if meta is None:
-        with exclusive(directory, key):
-            meta = _entry_meta(directory, key)              # compiled by another while we waited
-            if meta is None:
-                stats["compiles"] += 1
-                error = compile_entry(directory, key, source, cc[0], flags, [])
-                if error:
-                    stats["failures"] += 1
-                    raise RuntimeError(error)
-                meta = _entry_meta(directory, key)
-                if meta is None:
-                    raise RuntimeError(f"the library compiled for entry {key} does not load")
+    try:
+        meta = _found_or_compiled(directory, key, source, cc[0], flags, [], lambda: _entry_meta(directory, key))
+    except RuntimeError:
+        stats["failures"] += 1
+        raise
     return directory / meta["library"]
+
+
+def _found_or_compiled(directory: Path, key: str, source: str, cc: str, flags, names, find):
+    """find() -> the entry `key` (its functions, its manifest) or None; on None, compile it and find
+    it. One process at a time compiles a key (_compile.exclusive): the others wait, then find it.
+    RuntimeError if the compile fails or its library does not load."""
+    found = find()
+    if found is None:
+        with exclusive(directory, key):
+            found = find()                          # compiled by another while we waited
+            if found is None:
+                stats["compiles"] += 1
+                error = compile_entry(directory, key, source, cc, flags, names)
+                found = None if error else find()
+                if found is None:
+                    raise RuntimeError(error or f"the library compiled for entry {key} does not load")
+    return found
 
 
 def _write_quietly(path: Path, text: str):
