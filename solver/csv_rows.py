@@ -25,8 +25,6 @@ class Formatter:
         self._rows = lib.bg_csv_rows
         self._rows.restype = ctypes.c_long
         self._rows.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_long, ctypes.c_void_p]
-        self._number = lib.bg_csv_number
-        self._number.argtypes = [ctypes.c_double, ctypes.c_char_p]
         self.number_max = lib.bg_csv_number_max()
         self._buf = ctypes.create_string_buffer(1)
 
@@ -38,11 +36,6 @@ class Formatter:
             self._buf = ctypes.create_string_buffer(need)
         n = self._rows(block.ctypes.data, rows, cols, self._buf)
         return ctypes.string_at(self._buf, n)
-
-    def number(self, v: float) -> str:
-        buf = ctypes.create_string_buffer(self.number_max)
-        n = self._number(float(v), buf)
-        return ctypes.string_at(buf, n).decode()
 
 
 @functools.cache

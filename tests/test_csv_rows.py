@@ -37,7 +37,7 @@ def test_every_kind_of_double_is_spelled_as_python_spells_it(fast):
     block = values.reshape(1, -1)
     assert fast.rows(block).decode() == python_lines(block)
     for v in (0.0, -0.0, np.nan, -1.5e-7, 123456.789, 1e100):
-        assert fast.number(v) == "%.15g" % v
+        assert fast.rows(np.array([[v]])).decode() == "%.15g\r\n" % v
 
 
 def test_a_table_written_in_c_equals_the_python_one(fast, tmp_path, monkeypatch):

@@ -97,7 +97,4 @@ BG_EXPORT long bg_csv_rows(const double *data, long rows, long cols, char *out) 
     return (long)(o - out);
 }
 
-/* One number (the tests compare it with Python's "%.15g" % v) -> its length. */
-BG_EXPORT int bg_csv_number(double v, char *out) { return bg_number(v, out); }
-
 BG_EXPORT int bg_csv_number_max(void) { return BG_NUMBER_MAX; }
