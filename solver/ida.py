@@ -143,7 +143,7 @@ def dispatch(ng: int) -> str:
             f"    switch (i) {{\n{cases}    default: (void)arg, (void)res, (void)iw, (void)w; return 1;\n    }}\n}}\n")
 
 
-def substitutions(order, lptr, lrow, uptr, ucol, algebraic=frozenset()) -> str:
+def substitutions(order, lptr, lrow, uptr, ucol, algebraic) -> str:
     """The triangular solves of `elimination`'s LU as straight-line C (the pattern is fixed: no index
     loads, ~3 instructions per multiply-add against the dense solve's ~6): bg_lu_lower(l, x) applies
     the differential pivots' L (values l in the order of lrow) to the rows not in `algebraic`,
