@@ -345,6 +345,7 @@ def _load_alias(directory: Path, alias: str) -> dict[str, ca.Function] | None:
 
 def _start_background(directory: Path, name: str, alias: str, serialized: str, opts: dict) -> bool:
     """Start the detached worker unless one runs for this alias; whether one now runs for it."""
+    delay = _worker_delay()
     try:
         directory.mkdir(parents=True, exist_ok=True)
         lock = _lock(directory / f"{alias}.lock")
@@ -362,8 +363,17 @@ def _start_background(directory: Path, name: str, alias: str, serialized: str, o
                       "virtual machine", RuntimeWarning, stacklevel=3)
         return False
     stats["background"] += 1
-    _spawn([sys.executable, "-I", "-S", "-c", _WORKER, str(job_path), str(os.getpid())])
+    _spawn([sys.executable, "-I", "-S", "-c", _WORKER, str(job_path), str(os.getpid()), str(delay)])
     return True
+
+
+def _worker_delay() -> float:
+    """WORKER_DELAY, or $BLINDGRASP_COMPILE_DELAY [s] where set."""
+    text = os.environ.get(DELAY_ENV)
+    try:
+        return WORKER_DELAY if text is None else float(text)
+    except ValueError:
+        raise ValueError(f"${DELAY_ENV} = {text!r}: expected a delay in seconds") from None
 
 
 def _spawn(argv: list[str]):
@@ -419,14 +429,16 @@ def _younger(path: Path, seconds: float) -> bool:
 # WORKER_DELAY: a command line run ends within it; a long-lived process gets its compile soon
 # after), and only then imports casadi and this package (~0.3 s CPU) and compiles: on a machine
 # with a free core the compile would otherwise still share its caches and memory with the run.
-WORKER_DELAY = float(os.environ.get("BLINDGRASP_COMPILE_DELAY", 3.0))   # [s] (the test suite: 0)
-_WORKER = f"""import os, sys, time
+# $BLINDGRASP_COMPILE_DELAY replaces it, read at each start (the test suite sets 0 after importing this).
+WORKER_DELAY = 3.0          # [s]
+DELAY_ENV = "BLINDGRASP_COMPILE_DELAY"
+_WORKER = """import os, sys, time
 try:
     os.nice(19)
     os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
 except (OSError, AttributeError):
     pass
-end = time.monotonic() + {WORKER_DELAY}
+end = time.monotonic() + float(sys.argv[3])
 while os.getppid() == int(sys.argv[2]) and time.monotonic() < end:
     time.sleep(0.02)
 import site

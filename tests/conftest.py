@@ -11,8 +11,8 @@ SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 # The tests' FMUs and plant-slave steps at -O0 (fmu/codegen.py OPT_ENV; the same numbers): a fresh cache compiles every one,
 # and the compile, not the few steps a test takes, is their cost. CLI subprocesses inherit it.
 os.environ.setdefault("BLINDGRASP_FMU_OPT", "-O0")
-# A background compile starts at once (solver/cache.py WORKER_DELAY): a test that waits for one
-# would otherwise sleep 3 s first while its worker's core idles.
+# A background compile starts at once (solver/cache.py WORKER_DELAY; read at each start, so also for
+# the compiles this process starts): a test that waits for one would otherwise sleep 3 s first.
 os.environ.setdefault("BLINDGRASP_COMPILE_DELAY", "0")
 
 
