@@ -26,10 +26,16 @@ def exclusive(directory: Path, key: str):
     workers, pytest-xdist's, that miss the same structure at once pay one compile, not one each).
     An flock: released when its holder ends, however it ends, so a dead compile blocks nobody. The
     holder removes the file before it lets go: whoever locked it meanwhile finds the entry, whoever
-    comes later locks a new file and finds it too."""
-    directory.mkdir(parents=True, exist_ok=True)
+    comes later locks a new file and finds it too. Where the lock file cannot be written (a
+    read-only cache) there is no lock: it only saves duplicate compiles."""
     path = directory / f".{key}.compiling"
-    with open(path, "w") as lock:
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        lock = open(path, "w")
+    except OSError:
+        yield
+        return
+    with lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         try:
             yield
