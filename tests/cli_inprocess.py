@@ -25,14 +25,12 @@ def blindgrasp(*args, env: dict[str, str] | None = None, cwd=None) -> subprocess
         os.environ.update(env or {})
         if cwd is not None:
             os.chdir(cwd)
+        # catch_warnings: main() routes warnings to its one-line form (showwarning), restored after
         with warnings.catch_warnings(), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            shown = warnings.showwarning                  # main() routes warnings to its one-line form
             try:
                 code = main(argv)
             except SystemExit as stop:                    # argparse: --help, or bad arguments (2)
                 code = stop.code if isinstance(stop.code, int) else (0 if stop.code is None else 2)
-            finally:
-                warnings.showwarning = shown
     finally:
         os.chdir(here)
         for k, v in saved.items():
