@@ -49,10 +49,8 @@ from ._compile import compile_entry, exclusive, sha256_file, write_atomic
 # short runs, where the compile dominates (the test suite's: paper_3d's driver 5.8 s at -O2, 3.8 s at -O1);
 # the numbers are the same at any level (no fast-math, no contraction: IEEE arithmetic as written).
 FLAGS = (os.environ.get("BLINDGRASP_OPT", "-O2"), "-ffp-contract=off", "-fPIC", "-shared")
-# The IDA driver (solver/ida.py) at -O3: paper_3d's process 5 % less CPU than at -O2 (3 interleaved pairs of
-# 100 s runs, the integration ~7 %), every number the same to the last bit (results.csv compared); its
-# compile 7.4 s of CPU against 6.5 s, once. No -march: an entry must run on any machine of its architecture.
-DRIVER_FLAGS = (os.environ.get("BLINDGRASP_OPT", "-O3"), *FLAGS[1:])
+# A library with a level of its own (`library(source, flags)`) keeps FLAGS[1:] (solver/ida.py
+# DRIVER_FLAGS, cosim/limex_c.py slave_flags).
 LOCK_STALE = 900.0          # [s] a lock older than this belongs to a compile that died
 RETRY_FAILED = 3600.0       # [s] a failed compile is not retried before (it would fail again)
 FORMAT = 2                  # bump when the entry layout changes

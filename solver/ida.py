@@ -16,6 +16,7 @@ from __future__ import annotations
 import ctypes
 import functools
 import importlib.util
+import os
 import time
 from importlib import resources
 from pathlib import Path
@@ -26,6 +27,11 @@ import numpy as np
 from . import cache
 
 TEMPLATE = "ida_driver.c"
+# The driver at -O3 (the cache's other flags): paper_3d's process 5 % less CPU than at -O2 (3 interleaved
+# pairs of 100 s runs, the integration ~7 %), every number the same to the last bit (results.csv
+# compared); its compile 7.4 s of CPU against 6.5 s, once. No -march: an entry must run on any machine
+# of its architecture. $BLINDGRASP_OPT sets the level as for the rest of the cache.
+DRIVER_FLAGS = (os.environ.get("BLINDGRASP_OPT", "-O3"), *cache.FLAGS[1:])
 LIBRARIES = ("core", "nvecserial", "sunmatrixdense", "sunlinsoldense", "ida")
 SUNDIALS_FUNCTIONS = (   # the order of struct bg_sundials in the template, and the library of each
     ("core", "SUNContext_Create"), ("core", "SUNContext_Free"), ("core", "SUNContext_ClearErrHandlers"),
@@ -246,7 +252,7 @@ class IdaDriver:
         before = cache.stats["compiles"]
         try:
             self.library = cache.library_by_alias(what, source, "the DAE's IDA driver with its event search",
-                                                  cache.DRIVER_FLAGS)
+                                                  DRIVER_FLAGS)
         except RuntimeError as err:
             raise Unavailable(str(err)) from None
         self.compile_time = time.perf_counter() - t0 if cache.stats["compiles"] > before else 0.0
