@@ -49,10 +49,8 @@ from ._compile import compile_entry, exclusive, sha256_file, write_atomic
 # short runs, where the compile dominates (the test suite's: paper_3d's driver 5.8 s at -O2, 3.8 s at -O1);
 # the numbers are the same at any level (no fast-math, no contraction: IEEE arithmetic as written).
 FLAGS = (os.environ.get("BLINDGRASP_OPT", "-O2"), "-ffp-contract=off", "-fPIC", "-shared")
-# The IDA driver (solver/ida.py) at -O3: paper_3d's process 5 % less CPU than at -O2 (3 interleaved pairs of
-# 100 s runs, the integration ~7 %), every number the same to the last bit (results.csv compared); its
-# compile 7.4 s of CPU against 6.5 s, once. No -march: an entry must run on any machine of its architecture.
-DRIVER_FLAGS = (os.environ.get("BLINDGRASP_OPT", "-O3"), *FLAGS[1:])
+# A library with a level of its own (`library(source, flags)`) keeps FLAGS[1:] (solver/ida.py
+# DRIVER_FLAGS, cosim/limex_c.py slave_flags).
 LOCK_STALE = 900.0          # [s] a lock older than this belongs to a compile that died
 RETRY_FAILED = 3600.0       # [s] a failed compile is not retried before (it would fail again)
 FORMAT = 2                  # bump when the entry layout changes
@@ -252,16 +250,8 @@ def produce(directory: Path, F: ca.Function, alias: str | None) -> dict[str, ca.
             raise RuntimeError(f"no C compiler found (CC={os.environ.get('CC', 'cc')!r})")
         names, source = generated_code(F)
         key = entry_key(source, cc)
-        functions = load(directory, key, names)
-        if functions is None:
-            with exclusive(directory, key):
-                functions = load(directory, key, names)     # compiled by another while we waited
-                if functions is None:
-                    stats["compiles"] += 1
-                    error = compile_entry(directory, key, source, cc[0], FLAGS, names)
-                    functions = None if error else load(directory, key, names)
-                    if functions is None:
-                        raise RuntimeError(error or f"the library compiled for entry {key} does not load")
+        functions = _found_or_compiled(directory, key, source, cc[0], FLAGS, names,
+                                       lambda: load(directory, key, names))
     except (RuntimeError, OSError) as err:
         stats["failures"] += 1
         if alias:
@@ -298,27 +288,37 @@ def library_by_alias(what: str, source, label: str | None = "a compiled library"
 
 def library(source: str, flags=FLAGS) -> Path:
     """The shared library of the C `source` (a complete translation unit) from the cache, compiled
-    now on a miss (FLAGS, keyed like the DAE entries: code, compiler, flags, CasADi version), for
-    callers that load it themselves (ctypes). RuntimeError if there is no compiler or it fails."""
+    now on a miss (`flags`, FLAGS unless given; keyed like the DAE entries: code, compiler, flags,
+    CasADi version), for callers that load it themselves (ctypes). RuntimeError if there is no
+    compiler or it fails."""
     cc = compiler()
     if cc is None:
         raise RuntimeError(f"no C compiler found (CC={os.environ.get('CC', 'cc')!r})")
     directory = cache_dir()
     key = entry_key(source, cc, flags)
-    meta = _entry_meta(directory, key)
-    if meta is None:
-        with exclusive(directory, key):
-            meta = _entry_meta(directory, key)              # compiled by another while we waited
-            if meta is None:
-                stats["compiles"] += 1
-                error = compile_entry(directory, key, source, cc[0], flags, [])
-                if error:
-                    stats["failures"] += 1
-                    raise RuntimeError(error)
-                meta = _entry_meta(directory, key)
-                if meta is None:
-                    raise RuntimeError(f"the library compiled for entry {key} does not load")
+    try:
+        meta = _found_or_compiled(directory, key, source, cc[0], flags, [], lambda: _entry_meta(directory, key))
+    except RuntimeError:
+        stats["failures"] += 1
+        raise
     return directory / meta["library"]
+
+
+def _found_or_compiled(directory: Path, key: str, source: str, cc: str, flags, names, find):
+    """find() -> the entry `key` (its functions, its manifest) or None; on None, compile it and find
+    it. One process at a time compiles a key (_compile.exclusive): the others wait, then find it.
+    RuntimeError if the compile fails or its library does not load."""
+    found = find()
+    if found is None:
+        with exclusive(directory, key):
+            found = find()                          # compiled by another while we waited
+            if found is None:
+                stats["compiles"] += 1
+                error = compile_entry(directory, key, source, cc, flags, names)
+                found = None if error else find()
+                if found is None:
+                    raise RuntimeError(error or f"the library compiled for entry {key} does not load")
+    return found
 
 
 def _write_quietly(path: Path, text: str):
@@ -343,6 +343,7 @@ def _load_alias(directory: Path, alias: str) -> dict[str, ca.Function] | None:
 
 def _start_background(directory: Path, name: str, alias: str, serialized: str, opts: dict) -> bool:
     """Start the detached worker unless one runs for this alias; whether one now runs for it."""
+    delay = _worker_delay()
     try:
         directory.mkdir(parents=True, exist_ok=True)
         lock = _lock(directory / f"{alias}.lock")
@@ -360,8 +361,17 @@ def _start_background(directory: Path, name: str, alias: str, serialized: str, o
                       "virtual machine", RuntimeWarning, stacklevel=3)
         return False
     stats["background"] += 1
-    _spawn([sys.executable, "-I", "-S", "-c", _WORKER, str(job_path), str(os.getpid())])
+    _spawn([sys.executable, "-I", "-S", "-c", _WORKER, str(job_path), str(os.getpid()), str(delay)])
     return True
+
+
+def _worker_delay() -> float:
+    """WORKER_DELAY, or $BLINDGRASP_COMPILE_DELAY [s] where set."""
+    text = os.environ.get(DELAY_ENV)
+    try:
+        return WORKER_DELAY if text is None else float(text)
+    except ValueError:
+        raise ValueError(f"${DELAY_ENV} = {text!r}: expected a delay in seconds") from None
 
 
 def _spawn(argv: list[str]):
@@ -417,14 +427,16 @@ def _younger(path: Path, seconds: float) -> bool:
 # WORKER_DELAY: a command line run ends within it; a long-lived process gets its compile soon
 # after), and only then imports casadi and this package (~0.3 s CPU) and compiles: on a machine
 # with a free core the compile would otherwise still share its caches and memory with the run.
-WORKER_DELAY = float(os.environ.get("BLINDGRASP_COMPILE_DELAY", 3.0))   # [s] (the test suite: 0)
-_WORKER = f"""import os, sys, time
+# $BLINDGRASP_COMPILE_DELAY replaces it, read at each start (the test suite sets 0 after importing this).
+WORKER_DELAY = 3.0          # [s]
+DELAY_ENV = "BLINDGRASP_COMPILE_DELAY"
+_WORKER = """import os, sys, time
 try:
     os.nice(19)
     os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
 except (OSError, AttributeError):
     pass
-end = time.monotonic() + {WORKER_DELAY}
+end = time.monotonic() + float(sys.argv[3])
 while os.getppid() == int(sys.argv[2]) and time.monotonic() < end:
     time.sleep(0.02)
 import site
