@@ -15,7 +15,6 @@ import warnings
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import yaml
 from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, WithJsonSchema,  # noqa: F401
                       field_validator)
 
@@ -24,6 +23,7 @@ from blindgrasp.solver import InitialSpec, Problem, SolverOptions
 from blindgrasp.solver.outcome import PAPER_QUANTITIES, PAPER_QUANTITIES_3D, JudgementSettings
 
 from blindgrasp.components import plausible
+from . import yamlfile
 from .errors import ScenarioError, ScenarioWarning, suggest
 from .extends import Origins, merge, resolve, shown
 from .model_paths import constructor_parameters, schema_message
@@ -273,7 +273,7 @@ class Scenario:
 
     def to_yaml(self) -> str:
         """The resolved scenario (after extends and overrides) as YAML: what was actually run."""
-        return yaml.safe_dump(self.data, sort_keys=False, default_flow_style=None)
+        return yamlfile.dump(self.data)
 
     @classmethod
     def load(cls, path: str | Path, overrides: list[str] = ()) -> "Scenario":

@@ -28,7 +28,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Literal
 
-import yaml
 from pydantic import BeforeValidator, Field, ValidationError
 
 from blindgrasp.cosim import CosimError, SlaveSpec, System
@@ -95,7 +94,7 @@ class SystemFile:
         return self.origins.where(("cosimulation", *path))
 
     def to_yaml(self) -> str:
-        return yaml.safe_dump(self.data, sort_keys=False, default_flow_style=None)
+        return yamlfile.dump(self.data)
 
     def slaves(self) -> dict:
         """name -> the slave of each FMU; a wrong FMU, parameter or start value names its line."""

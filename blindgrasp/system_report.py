@@ -21,12 +21,11 @@ import sys
 import time as _time
 from pathlib import Path
 
-import yaml
-
 from blindgrasp.cosim import CosimError
 from blindgrasp.solver.files import atomic_path, write_text
 from blindgrasp.solver.table import units_path, write_csv
 
+from . import yamlfile
 from .report import output_dir, written_lines
 from .system_file import SystemFile, load
 
@@ -120,8 +119,7 @@ def run(path, overrides, out, step=None, algorithm=None, plots=False, progress=F
                "note": "units as the FMUs' modelDescription gives them (null: none given)"}
     written.append(write_text(units_path(out / "results.csv"), json.dumps(sidecar, indent=1) + "\n"))
     header = f"# The system as run: {sf.source}" + (f" with --set {' '.join(sf.overrides)}" if sf.overrides else "")
-    written.append(write_text(out / "system.yaml", header + "\n" + yaml.safe_dump(
-        resolved_document(sf, ran), sort_keys=False, default_flow_style=None)))
+    written.append(write_text(out / "system.yaml", header + "\n" + yamlfile.dump(resolved_document(sf, ran))))
     figures_error = None
     if plots and len(result.time):
         try:

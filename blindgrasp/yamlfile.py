@@ -17,9 +17,15 @@ import re
 from pathlib import Path
 
 import yaml
+from yaml.composer import Composer
+from yaml.constructor import SafeConstructor
 from yaml.nodes import MappingNode, ScalarNode, SequenceNode
+from yaml.resolver import Resolver
 
 from .errors import ScenarioError
+
+if yaml.__with_libyaml__:
+    from yaml.cyaml import CParser
 
 MAX_BYTES = 1 << 20          # 1 MiB of text; the paper's scenario is 5 kB
 MAX_DEPTH = 32               # levels of nesting; a scenario uses 5
@@ -30,7 +36,21 @@ ALLOWED_TAGS = {_STD + t for t in ("str", "int", "float", "bool", "null", "seq",
 _FLOAT_12 = re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$")
 
 
-class _Loader(yaml.SafeLoader):
+if yaml.__with_libyaml__:
+    class _Safe(Composer, CParser, SafeConstructor, Resolver):
+        """SafeLoader on libyaml's scanner and parser (a scenario reads in 2 ms instead of 30): the
+        composer stays PyYAML's, so the depth check below still runs before any recursion."""
+
+        def __init__(self, stream):
+            CParser.__init__(self, stream)
+            Composer.__init__(self)
+            SafeConstructor.__init__(self)
+            Resolver.__init__(self)
+else:
+    _Safe = yaml.SafeLoader
+
+
+class _Loader(_Safe):
     """SafeLoader refusing duplicate keys, non-text keys and documents nested beyond MAX_DEPTH."""
 
     def __init__(self, stream, name):
@@ -42,9 +62,7 @@ class _Loader(yaml.SafeLoader):
         self._depth += 1
         try:
             if self._depth > MAX_DEPTH:
-                mark = self.peek_event().start_mark
-                raise ScenarioError(f"{self.name}:{mark.line + 1}: nested deeper than {MAX_DEPTH} levels "
-                                    "(the limit for scenario files; a scenario needs about 5)")
+                raise _too_deep(self.name, self.peek_event().start_mark)
             return super().compose_node(parent, index)
         finally:
             self._depth -= 1
@@ -77,6 +95,11 @@ class _Loader(yaml.SafeLoader):
 
 _Loader.add_constructor(_STD + "int", _Loader.construct_yaml_int)
 _Loader.add_implicit_resolver(_STD + "float", _FLOAT_12, list("-+0123456789."))
+
+
+def _too_deep(name, mark) -> ScenarioError:
+    return ScenarioError(f"{name}:{mark.line + 1}: nested deeper than {MAX_DEPTH} levels "
+                         "(the limit for scenario files; a scenario needs about 5)")
 
 
 def _short(tag: str) -> str:
@@ -143,6 +166,13 @@ def _lines(node, path=(), out=None):
     return out
 
 
+def dump(data) -> str:
+    """data as block YAML in its own key order (libyaml's emitter where there is one: the same text,
+    4x faster; the resolved scenario is written for every Problem)."""
+    return yaml.dump(data, Dumper=getattr(yaml, "CSafeDumper", yaml.SafeDumper), sort_keys=False,
+                     default_flow_style=None)
+
+
 def parse(text: str, name: str):
     """-> (data, lines) of one YAML document; ScenarioError naming `name` and the line if it is not
     plain, well-formed data within the limits."""
@@ -158,6 +188,8 @@ def parse(text: str, name: str):
         data = loader.construct_document(node)
     except yaml.MarkedYAMLError as err:
         mark = err.problem_mark or err.context_mark
+        if mark and "maximum nesting depth" in (err.problem or ""):    # libyaml's own limit (1000),
+            raise _too_deep(name, mark) from None                      # met while it scans ahead
         where = f"{name}:{mark.line + 1}:{mark.column + 1}" if mark else name
         what = " ".join(s for s in (err.context, err.problem) if s)
         raise ScenarioError(f"{where}: not valid YAML: {what}") from None

@@ -25,12 +25,14 @@ would be an if_else over all of them here, the cost of fixed order anyway).
 """
 from __future__ import annotations
 
-from contextlib import nullcontext
+import os
 
 import casadi as ca
 import numpy as np
 
-from blindgrasp.solver.jit import jit_opts, jit_workdir
+from blindgrasp.fmu.codegen import OPT_ENV
+from blindgrasp.solver import cache
+from blindgrasp.solver.cache import compiled
 
 
 class NotAffineInZ(ValueError):
@@ -58,6 +60,16 @@ def normalised(xdot: ca.SX, z: ca.SX, zsym: ca.SX, tau: ca.SX, extra: ca.SX | No
     return h, h * xdot, z1, extra1
 
 
+def slave_flags() -> tuple[str, ...]:
+    """The compile cache's flags with the co-simulation slaves' optimisation level: the FMUs' own
+    ($BLINDGRASP_FMU_OPT, fmu/codegen.py OPT_ENV; default the cache's), for the plant slave's compiled
+    step (cosim/limex_c.py) and helpers. The test suite builds its slaves at -O0: there the compile
+    dominates (paper_2d's C step: 2 s at -O0, 12 s at -O1, 20 s at -O2, one function of ~30k
+    operations; at -O0 it runs 3.5x slower)."""
+    level = os.environ.get(OPT_ENV)
+    return (level, *cache.FLAGS[1:]) if level else cache.FLAGS
+
+
 class LimexStep:
     """Builds (x, p, h) -> (x(t + h), z(t + h), extra(t + h)) for a given number of basic steps.
 
@@ -75,13 +87,13 @@ class LimexStep:
         h, f, z1, extra1 = normalised(xdot, z, zsym, tau, extra)
         w = ca.vertcat(x, tau)
         Fw = ca.vertcat(f, 1)
-        opts = jit_opts() if jit else {}
-        with jit_workdir() if jit else nullcontext():
-            self.basic = self._basic(w, p, h, Fw, opts)
-            self.out = ca.Function(f"{name}_out", [x, p], [z1, extra1], opts)
+        self.basic = self._basic(w, p, h, Fw)
+        self.out = ca.Function(f"{name}_out", [x, p], [z1, extra1])
+        if jit:
+            self.basic, self.out = compiled([self.basic, self.out], name, slave_flags())
         self._steps: dict[int, ca.Function] = {}
 
-    def _basic(self, w, p, h, Fw, opts) -> ca.Function:
+    def _basic(self, w, p, h, Fw) -> ca.Function:
         """One basic step of normalised length ds: the extrapolation table (module docstring)."""
         F = ca.Function("F", [w, p, h], [Fw])
         J = ca.Function("J", [w, p, h], [ca.jacobian(Fw, w)])
@@ -101,7 +113,7 @@ class LimexStep:
             for k in range(1, len(T) + 1):              # Aitken-Neville
                 row.append(row[k - 1] + (row[k - 1] - T[-1][k - 1]) / (nj / seq[len(T) - k] - 1.0))
             T.append(row)
-        return ca.Function(f"{self.name}_basic", [w0, pm, hm, ds], [T[-1][-1]], opts)
+        return ca.Function(f"{self.name}_basic", [w0, pm, hm, ds], [T[-1][-1]])
 
     def function(self, n_basic: int) -> ca.Function:
         """The step with n_basic basic steps of length h / n_basic; built once per n_basic."""

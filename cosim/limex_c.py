@@ -15,16 +15,14 @@ linear system is one LU and triangular solves instead of CasADi's dense inverse 
 from __future__ import annotations
 
 import ctypes
-import os
 from importlib import resources
 
 import casadi as ca
 import numpy as np
 
-from blindgrasp.fmu.codegen import OPT_ENV
 from blindgrasp.solver import cache
 
-from .limex import normalised
+from .limex import normalised, slave_flags
 
 TEMPLATE = "limex_step.c"
 STATS = ("basic steps", "columns", "right-hand sides", "Jacobians", "rejected", "unconverged")
@@ -36,15 +34,6 @@ def same_step(kept: tuple[float, int] | None, h: float, n_basic: int) -> bool:
     scaled Jacobian d(h x')/dx is then off by that much, and a W-method takes any matrix). As the
     C loop's test (templates/fused_loop.c)."""
     return kept is not None and kept[1] == n_basic and abs(kept[0] - h) <= 1e-9 * h
-
-
-def slave_flags() -> tuple[str, ...]:
-    """The compile cache's flags with the co-simulation slaves' optimisation level: the FMUs' own
-    ($BLINDGRASP_FMU_OPT, fmu/codegen.py OPT_ENV; default the cache's). The test suite builds its
-    slaves at -O0: there the compile dominates (this step: 2 s at -O0, 12 s at -O1, 20 s at -O2,
-    one function of ~30k operations; at -O0 it runs 3.5x slower)."""
-    level = os.environ.get(OPT_ENV)
-    return (level, *cache.FLAGS[1:]) if level else cache.FLAGS
 
 
 class StepFailed(RuntimeError):

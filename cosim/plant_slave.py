@@ -55,16 +55,15 @@ import numpy as np
 
 from blindgrasp.components import ModelError, System
 from blindgrasp.solver.initialize import consistent_state
-from blindgrasp.solver.cache import build_integrator
+from blindgrasp.solver.cache import build_integrator, compiled
 from blindgrasp.solver.plant import plant_system as _plant_system
-from blindgrasp.solver.jit import jit_opts, jit_workdir
 from blindgrasp.solver import Problem
 from blindgrasp.solver.quiet import held_stderr
 from blindgrasp.solver.simulate import SolverOptions, first_line
 
 from .fastcall import FastCall
 from .limex import LimexStep, NotAffineInZ, basic_steps, ode_form
-from .limex_c import STATS, CompiledLimex
+from .limex_c import STATS, CompiledLimex, slave_flags
 from .plant_modes import ModeSteps
 from .slave import ContactLost, CosimError, Slave, SlaveError
 
@@ -218,13 +217,11 @@ class PlantSlave(Slave):
         self._mon = ca.vertcat(*[e for _, e, _ in self.monitors]) if self.monitors else ca.SX.zeros(0)
 
     def _compiled(self, name, inputs, outputs) -> ca.Function:
-        """A Function of SX expressions, compiled to C when the options say jit (evaluated every step:
-        the virtual machine costs ~0.1-0.3 ms a call for the symbolic solves here)."""
-        o = self.options
-        if not o.jit:
-            return ca.Function(name, inputs, outputs)
-        with jit_workdir():
-            return ca.Function(name, inputs, outputs, jit_opts())
+        """A Function of SX expressions, its C code from the compile cache when the options say jit
+        (evaluated every step: the virtual machine costs ~0.1-0.3 ms a call for the symbolic solves here),
+        at the slaves' level as the LIMEX step (limex.slave_flags)."""
+        fn = ca.Function(name, inputs, outputs)
+        return compiled([fn], f"slave '{self.name}': {name}", slave_flags())[0] if self.options.jit else fn
 
     def _full_p(self, out: np.ndarray | None = None) -> np.ndarray:
         """P = [p, vec(D), x_ref, r] (into `out` if given)."""

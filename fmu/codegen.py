@@ -175,25 +175,79 @@ def compiler() -> str:
     return path
 
 
-def compile_shared(sources: Path, files: list[str], output: Path, extra_flags: tuple[str, ...] = ()) -> Path:
+def compile_shared(sources: Path, files: list[str], output: Path, extra_flags: tuple[str, ...] = (),
+                   separate: str | None = None) -> Path:
     """Compile ``files`` (relative to ``sources``) into the shared library ``output``. The library is
     kept in the compile cache (solver/cache.py's directory), keyed by every file of ``sources`` (the
     translation units and what they include), the compiler and the flags: exporting the same FMU
-    again (another directory, another cosim run) copies it instead of compiling (1-3 s of gcc)."""
+    again (another directory, another cosim run) copies it instead of compiling (1-3 s of gcc).
+
+    separate: a generated fragment of ``sources`` that the translation units #include unless
+    BG_SEPARATE is defined (the plant's <model>_ode.inc, nearly all of its code), compiled instead on
+    its own into an object kept in the cache and linked in: every FMU of one model (FMI 2 and 3, other
+    start values and experiments) compiles it once. Its functions get external linkage there, hidden
+    (-fvisibility=hidden): the library still exports the FMI API only."""
     output.parent.mkdir(parents=True, exist_ok=True)
     cc = compiler()
     flags = [os.environ.get(OPT_ENV) or f if f == "-O2" else f for f in CFLAGS]
-    cmd = [cc, *flags, *extra_flags, f"-I{sources}", *LDFLAGS, "-o", str(output),
-           *(str(sources / f) for f in files), *LIBS]
-    cached = _cached_library(sources, files, [cc, *flags, *extra_flags, *LDFLAGS, *LIBS])
+    if _cache_directory() is None:
+        separate = None                                 # no cache to keep it in: one unit, as the sources say
+    define = ["-DBG_SEPARATE"] if separate else []
+    cached = _cached_library(sources, files, [cc, *flags, *extra_flags, *define, *LDFLAGS, *LIBS])
+
+    def build(keep: Path | None) -> Path:
+        objects = [str(_separate_object(sources, separate, [cc, *flags, *extra_flags]))] if separate else []
+        return _compile([cc, *flags, *extra_flags, *define, f"-I{sources}", *LDFLAGS, "-o", str(output),
+                         *(str(sources / f) for f in files), *objects, *LIBS], output, keep)
     if cached is None:
-        return _compile(cmd, output, None)
+        return build(None)
     from blindgrasp.solver._compile import exclusive
     with exclusive(cached.parent, cached.stem):         # the same FMU built at once: one compile
         if cached.is_file():
             shutil.copyfile(cached, output)
             return output
-        return _compile(cmd, output, cached)
+        return build(cached)
+
+
+# The translation unit of a separately compiled fragment: its CASADI_SYMBOL_EXPORT functions with
+# external linkage (hidden by -fvisibility=hidden), its helpers static as in the one-unit build.
+_SEPARATE_UNIT = """#if defined(__GNUC__)
+#define BG_UNUSED __attribute__((unused))
+#pragma GCC diagnostic ignored "-Wunused-parameter"
+#else
+#define BG_UNUSED
+#endif
+#define CASADI_SYMBOL_EXPORT
+#include "{name}"
+"""
+
+
+def _separate_object(sources: Path, name: str, cmd: list[str]) -> Path:
+    """The object file of the fragment ``sources/name`` compiled by ``cmd`` (compiler and flags), from
+    the compile cache or compiled into it now."""
+    from blindgrasp.solver._compile import exclusive
+    unit = _SEPARATE_UNIT.format(name=name)
+    h = hashlib.sha256("\0".join([*cmd, unit]).encode())
+    st = os.stat(cmd[0])
+    h.update(f"\0{st.st_size}\0{st.st_mtime_ns}\0".encode() + (sources / name).read_bytes())
+    directory = _cache_directory()
+    obj = directory / f"fmu-{h.hexdigest()[:40]}.o"
+    with exclusive(directory, obj.stem):                # the same model exported at once: one compile
+        if obj.is_file():
+            return obj
+        stub = directory / f".{obj.stem}.{os.getpid()}.c"
+        tmp = obj.with_name(f"{obj.name}.{os.getpid()}.tmp")
+        try:
+            stub.write_text(unit)
+            proc = subprocess.run([*cmd, f"-I{sources}", "-c", "-o", str(tmp), str(stub)],
+                                  capture_output=True, text=True)
+            if proc.returncode != 0:
+                raise FmuExportError(f"C compilation of {name} failed ({' '.join(proc.args)}):\n{proc.stderr}")
+            os.replace(tmp, obj)                        # complete or absent for the next export
+        finally:
+            stub.unlink(missing_ok=True)
+            tmp.unlink(missing_ok=True)
+    return obj
 
 
 def _compile(cmd: list[str], output: Path, cached: Path | None) -> Path:
@@ -213,15 +267,21 @@ def _compile(cmd: list[str], output: Path, cached: Path | None) -> Path:
 
 def _cached_library(sources: Path, files: list[str], flags: list[str]) -> Path | None:
     """The cache's path for this build, or None without a usable cache directory."""
-    from blindgrasp.solver.cache import cache_dir
     h = hashlib.sha256("\0".join([*flags, *files]).encode())
     st = os.stat(flags[0])
     h.update(f"\0{st.st_size}\0{st.st_mtime_ns}".encode())          # the compiler itself
     for path in sorted(p for p in sources.iterdir() if p.is_file()):
         h.update(b"\0" + path.name.encode() + b"\0" + path.read_bytes())
+    directory = _cache_directory()
+    return None if directory is None else directory / f"fmu-{h.hexdigest()[:40]}.so"
+
+
+def _cache_directory() -> Path | None:
+    """solver/cache.py's directory (created), or None if it cannot be made."""
+    from blindgrasp.solver.cache import cache_dir
     try:
         directory = cache_dir()
         directory.mkdir(parents=True, exist_ok=True)
     except OSError:
         return None
-    return directory / f"fmu-{h.hexdigest()[:40]}.so"
+    return directory

@@ -106,7 +106,7 @@ def export_plant(problem: Problem, output: str | os.PathLike, fmi_version: int =
             (sources / "buildDescription.xml").write_text(build_description_xml(model.name, [wrapper]))
         if compile:
             so = root / "binaries" / binary_dir(fmi_version) / (model.name + fmpy.sharedLibraryExtension)
-            codegen.compile_shared(sources, [wrapper], so, tuple(cflags))
+            codegen.compile_shared(sources, [wrapper], so, tuple(cflags), separate=f"{model.name}_ode.inc")
         _zip(root, path)
     return path
 
@@ -122,7 +122,8 @@ def _generate_ode(model: PlantOde, sources: Path, kind: str) -> None:
     modes = (model.modes, model.initial) if model.modes is not None else ()
     for f in (model.rhs, model.out, model.ind, model.fwd) + ((model.jac,) if kind == "cs" else ()) + modes:
         args = f.sx_in()
-        functions.append(ca.Function(f"{model.name}_{f.name()}", args, f.call(args), f.name_in(), f.name_out()))
+        outs = ca.cse([ca.SX(e) for e in f.call(args)])
+        functions.append(ca.Function(f"{model.name}_{f.name()}", args, outs, f.name_in(), f.name_out()))
     codegen.generate_inc(f"{model.name}_ode", functions, sources)
 
 

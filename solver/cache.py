@@ -31,6 +31,7 @@ import functools
 import hashlib
 import json
 import os
+import re
 import shlex
 import shutil
 import subprocess
@@ -50,7 +51,7 @@ from ._compile import compile_entry, exclusive, sha256_file, write_atomic
 # the numbers are the same at any level (no fast-math, no contraction: IEEE arithmetic as written).
 FLAGS = (os.environ.get("BLINDGRASP_OPT", "-O2"), "-ffp-contract=off", "-fPIC", "-shared")
 # A library with a level of its own (`library(source, flags)`) keeps FLAGS[1:] (solver/ida.py
-# DRIVER_FLAGS, cosim/limex_c.py slave_flags).
+# DRIVER_FLAGS, cosim/limex.py slave_flags).
 LOCK_STALE = 900.0          # [s] a lock older than this belongs to a compile that died
 RETRY_FAILED = 3600.0       # [s] a failed compile is not retried before (it would fail again)
 FORMAT = 2                  # bump when the entry layout changes
@@ -260,6 +261,43 @@ def produce(directory: Path, F: ca.Function, alias: str | None) -> dict[str, ca.
     if alias:
         _write_quietly(directory / f"{alias}.alias", key)     # only an accelerator
     return functions
+
+
+def compiled(functions: list[ca.Function], what: str, flags=FLAGS) -> list[ca.Function]:
+    """The functions (SX or MX) evaluated by their C code, generated together and kept in the cache
+    like a DAE entry (a hit loads it; a miss compiles now, at `flags`): helpers evaluated at every
+    step, for which CasADi's own JIT would compile again in every process. Without a working compiler,
+    or if the compile fails, the functions themselves (the virtual machine), with a warning naming
+    `what`."""
+    cc = compiler()
+    try:
+        if cc is None:
+            raise RuntimeError(f"no C compiler found (CC={os.environ.get('CC', 'cc')!r})")
+        gen = ca.CodeGenerator("blindgrasp_fn.c")
+        for f in functions:
+            gen.add(f)
+        names, source, directory = [f.name() for f in functions], gen.dump(), cache_dir()
+        key = entry_key(source, cc, flags)
+        loaded = _found_or_compiled(directory, key, source, cc[0], flags, names,
+                                    lambda: load(directory, key, names))
+    except (RuntimeError, OSError) as err:
+        stats["failures"] += 1
+        warnings.warn(f"{what}: compiling failed ({str(err).strip().splitlines()[-1][:300]}): it runs on "
+                      "CasADi's virtual machine", RuntimeWarning, stacklevel=2)
+        return list(functions)
+    return [loaded[n] for n in names]
+
+
+def at_level(code: str, name: str, level: str) -> str:
+    """CasADi-generated `code` with the body of its function `name` compiled at optimisation `level`
+    ("O0", "O1": GCC's optimize attribute; other compilers compile it as the rest). IEEE arithmetic
+    as written at any level (FLAGS), so only the compile time and the speed change."""
+    call = re.search(rf"int {name}\(const casadi_real\*\* arg[^{{]*\{{\s*return (casadi_f\d+)\(", code)
+    body = f"static int {call.group(1)}(const casadi_real** arg" if call else None
+    if body is None or code.count(body) != 1:
+        raise ValueError(f"{name}: no generated function of that name in the code")
+    return code.replace(body, f'#if defined(__GNUC__) && !defined(__clang__)\n__attribute__((optimize("{level}")))\n'
+                              f"#endif\n{body}", 1)
 
 
 def library_by_alias(what: str, source, label: str | None = "a compiled library", flags=FLAGS) -> Path:

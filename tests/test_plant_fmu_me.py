@@ -27,7 +27,7 @@ from blindgrasp.fmu.plant import INDICATOR_MARGIN, plant_ode
 from blindgrasp.fmu.plant_export import VR, export_plant
 from blindgrasp.runner import prepare
 from blindgrasp.scenario import Scenario
-from test_plant_fmu import COMPARED, TORQUE, U     # the rolling plant FMU's test (tests/)
+from test_plant_fmu import COMPARED, STRICT, TORQUE, U     # the rolling plant FMU's test (tests/)
 
 T_END, H = 0.05, 1e-4          # the open-loop plant with constant torques loses contact at 0.07 s
 RTOLS = (1e-4, 1e-6, 1e-8, 1e-10)
@@ -45,9 +45,11 @@ def scenarios(scenario_dir):
 @pytest.fixture(scope="module")
 def fmus(scenarios, tmp_path_factory):
     d = tmp_path_factory.mktemp("plant_me_fmus")
-    out = {(n, v, "me"): export_plant(s.problem(), d / f"{n}{v}me.fmu", v, "me")
+    # STRICT as test_plant_fmu's: the same compiler flags, so their FMUs of one model share its compiled ODE
+    out = {(n, v, "me"): export_plant(s.problem(), d / f"{n}{v}me.fmu", v, "me", cflags=STRICT)
            for n, s in scenarios.items() for v in (2, 3)}
-    out.update({("paper_2d", v, "cs"): export_plant(scenarios["paper_2d"].problem(), d / f"cs{v}.fmu", v, "cs") for v in (2, 3)})
+    out.update({("paper_2d", v, "cs"): export_plant(scenarios["paper_2d"].problem(), d / f"cs{v}.fmu", v, "cs",
+                                                    cflags=STRICT) for v in (2, 3)})
     return out
 
 

@@ -25,6 +25,7 @@
 #define BG_UNUSED
 #endif
 
+#ifndef BG_SEPARATE
 #define CASADI_SYMBOL_EXPORT static BG_UNUSED
 #if defined(__GNUC__)
 #pragma GCC diagnostic push
@@ -33,6 +34,26 @@
 #include BG_ODE_SOURCE
 #if defined(__GNUC__)
 #pragma GCC diagnostic pop
+#endif
+#else
+/* blindgrasp's own build compiles BG_ODE_SOURCE on its own, once for every FMU of the model, and
+ * links it in (fmu/codegen.py compile_shared): here only what the core calls, as CasADi declares it */
+#ifndef casadi_real
+#define casadi_real double
+#endif
+#ifndef casadi_int
+#define casadi_int long long int
+#endif
+#define BG_DECLARE(F, WORK) \
+    int F(const casadi_real **, casadi_real **, casadi_int *, casadi_real *, int); \
+    int WORK(casadi_int *, casadi_int *, casadi_int *, casadi_int *);
+BG_DECLARE(BG_RHS, BG_RHS_WORK)
+BG_DECLARE(BG_JAC, BG_JAC_WORK)
+BG_DECLARE(BG_OUT, BG_OUT_WORK)
+BG_DECLARE(BG_IND, BG_IND_WORK)
+BG_DECLARE(BG_FWD, BG_FWD_WORK)
+BG_DECLARE(BG_MODES, BG_MODES_WORK)
+BG_DECLARE(BG_INITIAL, BG_INITIAL_WORK)
 #endif
 
 #define BG_DIM(n) ((n) > 0 ? (n) : 1) /* C has no zero-length arrays */
