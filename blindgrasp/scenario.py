@@ -381,7 +381,20 @@ class Scenario:
 
     # -- building ------------------------------------------------------------------------------
     def build(self) -> System:
-        """Components in dependency order (a controller after the fingers it refers to), then connections."""
+        """Components in dependency order (a controller after the fingers it refers to), then connections.
+
+        Built once per Scenario (its document does not change after loading): a run, its plant slave,
+        its controller FMU and its report each ask for the system (37 ms for paper_2d, 55 ms for
+        paper_3d each time). Later calls return the same system with its bindings resolved again
+        against it (a plant system made from its components rebinds them; flatten does the same)."""
+        built = self.__dict__.get("_built")
+        if built is not None:
+            built.rebind()
+            return built
+        self._built = self._build()
+        return self._built
+
+    def _build(self) -> System:
         system = System(self.model.name)
         pending = dict(self.model.components)
         while pending:

@@ -47,10 +47,12 @@ class System:
         if component.name in self.components:
             raise ModelError(f"system '{self.name}': two components are named '{component.name}'")
         self.components[component.name] = component
-        self._bind()
+        self.rebind()
         return component
 
-    def _bind(self):
+    def rebind(self):
+        """Resolve every component's bindings against this system (components may be shared with
+        another system, e.g. a plant made of them, which rebinds them to itself)."""
         for comp in self.components.values():
             comp.bind(self)
 
@@ -106,7 +108,7 @@ class System:
         if why:
             raise ModelError(f"connect({a.path}, {b.path}): {why}")
         self.connections.append((a, b))
-        self._bind()
+        self.rebind()
 
     def flatten(self) -> "FlatSystem":
         """One semi-explicit index-1 DAE (FlatSystem); ModelError naming what does not fit."""
@@ -341,7 +343,7 @@ def _resolver(elim, sym):
 def _flatten(system: System) -> FlatSystem:
     comps = system.components
     _check_connected(system)
-    system._bind()
+    system.rebind()
     params = bnd.all_parameters(comps)
     bindings = bnd.resolve(params)                  # bound knowledge -> the plant's parameter
     sym, kind, defs = _port_scalars(system)

@@ -89,7 +89,9 @@ class CompiledLimex:
         # what determines the C (cache.library_by_alias): a warm build loads the library without the
         # Jacobian, ca.cse and the code generation (0.3 s for paper_2d, counted in every cosim run)
         what = (ca.Function("what", [x, p, tau, h], [f, z1, extra1]).serialize()
-                + repr((dyn, kin, zero, self.order)) + template)
+                + repr((dyn, kin, zero, self.order, cache.JACOBIAN_LEVEL)) + template)
+
+        flags = slave_flags()
 
         def source() -> str:
             fd = f[dyn]
@@ -110,13 +112,14 @@ class CompiledLimex:
                        "BG_SZ_ARG": max(sizes["arg"], 4), "BG_SZ_RES": max(sizes["res"], 2),
                        "BG_SZ_IW": max(sizes["iw"], 1), "BG_SZ_W": max(sizes["w"], 1),
                        "BG_RHS": "bg_rhs", "BG_JAC": "bg_jac", "BG_OUT": "bg_out"}
-            return (gen.dump() + "\n" + "".join(f"#define {k} {v}\n" for k, v in defines.items())
+            code = cache.jacobian_at_level(gen.dump(), "bg_jac", flags)      # (cache.JACOBIAN_LEVEL)
+            return (code + "\n" + "".join(f"#define {k} {v}\n" for k, v in defines.items())
                     + "".join(f"static const int {k}[] = {{{', '.join(map(str, v or [0]))}}};\n"
                               for k, v in arrays.items())
                     + template)
 
         self.library = cache.library_by_alias(what, source, "the co-simulation plant's LIMEX step",
-                                              flags=slave_flags())
+                                              flags=flags)
         lib = self._lib = ctypes.CDLL(str(self.library))
         self._step = lib.bg_limex_step
         self._step.restype = ctypes.c_int

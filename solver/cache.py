@@ -113,7 +113,8 @@ def generated_code(F: ca.Function) -> tuple[list[str], str]:
     gen = ca.CodeGenerator("blindgrasp_dae.c")
     for n in names:
         gen.add(F.get_function(n))
-    return names, gen.dump()
+    code = gen.dump()
+    return names, jacobian_at_level(code, "jacF", FLAGS) if "jacF" in names else code
 
 
 def entry_key(source: str, cc: tuple[str, str], flags=FLAGS) -> str:
@@ -286,6 +287,21 @@ def compiled(functions: list[ca.Function], what: str, flags=FLAGS) -> list[ca.Fu
                       "CasADi's virtual machine", RuntimeWarning, stacklevel=2)
         return list(functions)
     return [loaded[n] for n in names]
+
+
+# A generated Jacobian (most of a library's code, evaluated once per Newton matrix, not per residual)
+# compiles one level lower, at most -O1 (`jacobian_at_level`; measured, the same numbers to the bit):
+# paper_3d's IDA driver at -O3 in 5.0 s instead of 7.6 s, its integration as fast (10.45 s); the
+# co-simulation plant's LIMEX step at -O2 in 13 s instead of 20 s, and faster (4 ms Jacobian coupling
+# 2.10x the monolithic run instead of 2.23x, 5 pairs); at -O0 it would compile in 2.5 s but run at
+# 3.42x. At the suite's -O1 the driver's Jacobian at -O0: 1.9 s instead of 3.7 s, 7 % slower.
+JACOBIAN_LEVEL = {"-O3": "O1", "-O2": "O1", "-O1": "O0"}
+
+
+def jacobian_at_level(code: str, name: str, flags) -> str:
+    """code with its Jacobian function `name` at JACOBIAN_LEVEL[level of flags] (unchanged for a
+    level not in it)."""
+    return at_level(code, name, JACOBIAN_LEVEL[flags[0]]) if flags[0] in JACOBIAN_LEVEL else code
 
 
 def at_level(code: str, name: str, level: str) -> str:

@@ -32,11 +32,6 @@ TEMPLATE = "ida_driver.c"
 # compared); its compile 7.4 s of CPU against 6.5 s, once. No -march: an entry must run on any machine
 # of its architecture. $BLINDGRASP_OPT sets the level as for the rest of the cache.
 DRIVER_FLAGS = (os.environ.get("BLINDGRASP_OPT", "-O3"), *cache.FLAGS[1:])
-# The Jacobian bg_j (paper_3d: 6.6x the residual's operations, evaluated once per Newton setup, every
-# few steps) one level lower, at most -O1 (GCC's per-function optimize attribute): paper_3d's driver
-# compiles in 5.5 s instead of 7.6 s at -O3, its integration as fast (10.45 s, 2 warm runs each); at
-# the suite's -O1 in 1.9 s instead of 3.7 s, the integration 7 % slower. results.csv the same bytes.
-JACOBIAN_LEVEL = {"-O3": "O1", "-O2": "O1", "-O1": "O0"}
 LIBRARIES = ("core", "nvecserial", "sunmatrixdense", "sunlinsoldense", "ida")
 SUNDIALS_FUNCTIONS = (   # the order of struct bg_sundials in the template, and the library of each
     ("core", "SUNContext_Create"), ("core", "SUNContext_Free"), ("core", "SUNContext_ClearErrHandlers"),
@@ -244,9 +239,8 @@ class IdaDriver:
             gen = ca.CodeGenerator("bg_ida.c", {"with_header": False})
             for fn in fns:
                 gen.add(fn)
-            code = gen.dump()
-            if DRIVER_FLAGS[0] in JACOBIAN_LEVEL:
-                code = cache.at_level(code, "bg_j", JACOBIAN_LEVEL[DRIVER_FLAGS[0]])
+            # bg_j: paper_3d's Jacobian has 6.6x the residual's operations (cache.JACOBIAN_LEVEL)
+            code = cache.jacobian_at_level(gen.dump(), "bg_j", DRIVER_FLAGS)
             return (f"/* SUNDIALS {version} */\n" + code + "\n"
                     + "".join(f"#define {k} {v}\n" for k, v in defines.items())
                     + "".join(f"static const int {k}[] = {{{', '.join(map(str, v))}}};\n" for k, v in arrays.items())
@@ -255,7 +249,8 @@ class IdaDriver:
         # what determines the source: the expressions, the template, SUNDIALS (a warm build: this)
         raw = ca.Function("bg_raw", [x, z, p], [ode, alg, quad, g, outputs])
         # ... and this module, which generates part of it (elimination, substitutions, dispatch)
-        what = "\0".join([version, index, template, raw.serialize(), Path(__file__).read_text()])
+        what = "\0".join([version, index, template, raw.serialize(), Path(__file__).read_text(),
+                          repr(cache.JACOBIAN_LEVEL)])
         t0 = time.perf_counter()
         before = cache.stats["compiles"]
         try:

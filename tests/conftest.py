@@ -1,4 +1,3 @@
-import fcntl
 import os
 from pathlib import Path
 
@@ -52,13 +51,17 @@ def compile_cache(tmp_path_factory):
 
 def _compile_paper_2d(path):
     """paper_2d's IDA driver and DAE (most tests run it, with other parameters and horizons: one
-    library each) compiled now, once for all workers (a file lock; the others then load it): a miss would run on the VM and
-    compile at idle priority, which gets no CPU while the workers keep every core busy."""
-    with open(path / ".paper_2d.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        prepared = prepare(Scenario.load(SCENARIOS / "paper_2d.yaml"))
-        prepared.simulator.driver()          # what runs use (events on IDA's steps)
-        prepared.simulator.integrator(prepared.problem.output_interval, 1, restart=True, wait=True)   # engine idas
+    library each) compiled now, once for all workers (the cache's lock per entry: the others wait,
+    then load it; the second worker starts with the other one, so that both compile at once): a miss
+    would run on the VM and compile at idle priority, which gets no CPU while the workers keep every
+    core busy."""
+    prepared = prepare(Scenario.load(SCENARIOS / "paper_2d.yaml"))
+    builds = [prepared.simulator.driver,     # what runs use (events on IDA's steps); engine idas:
+              lambda: prepared.simulator.integrator(prepared.problem.output_interval, 1, restart=True, wait=True)]
+    if int(os.environ.get("PYTEST_XDIST_WORKER", "gw0")[2:]) % 2:
+        builds.reverse()
+    for build in builds:
+        build()
 
 
 @pytest.fixture(scope="session")

@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -249,6 +250,64 @@ def test_stale_lock_is_taken_over(cache_dir):
     while lock.exists() and time.monotonic() < deadline:
         time.sleep(0.1)
     assert cache.is_compiled(cache.upgrade(F))
+
+
+def _helpers():
+    """Two small functions of the kind a slave evaluates every step (an SX solve, an MX call of it)."""
+    x, p = ca.SX.sym("x", 3), ca.SX.sym("p", 2)
+    A = ca.vertcat(ca.horzcat(2 + p[0], x[0], 0), ca.horzcat(x[1], 3, p[1]), ca.horzcat(0, 1, 4 + x[2] ** 2))
+    z = ca.solve(A, ca.sin(x) * p[0])
+    f = ca.Function("helper_z", [x, p], [z, ca.dot(z, z)])
+    xm, pm = ca.MX.sym("x", 3), ca.MX.sym("p", 2)
+    g = ca.Function("helper_g", [xm, pm], [f(xm, pm)[0] * 2 + xm])
+    return [f, g]
+
+
+def test_compiled_helpers_equal_the_vm_and_load_from_the_cache(cache_dir):
+    """cache.compiled: the functions' C code, compiled once into the cache and loaded after that
+    (another slave, another process: no compile), the same numbers to the last bit."""
+    functions = _helpers()
+    before = cache.stats["compiles"]
+    fc, gc = cache.compiled(functions, "test helpers")
+    assert cache.stats["compiles"] == before + 1 and fc.class_name() == gc.class_name() == "External"
+    again = cache.compiled(_helpers(), "test helpers")
+    assert cache.stats["compiles"] == before + 1 and again[0].class_name() == "External"
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        x, p = rng.normal(size=3), rng.normal(size=2)
+        for vm, c in zip(functions, (fc, gc)):
+            for a, b in zip(vm(x, p) if vm.n_out() > 1 else [vm(x, p)], c(x, p) if c.n_out() > 1 else [c(x, p)]):
+                assert np.array_equal(np.array(a), np.array(b))
+    code = subprocess.run([sys.executable, "-c", "import casadi as ca, sys; sys.path[:0] = [sys.argv[1]]; "
+                           "from test_cache import _helpers; from blindgrasp.solver import cache; "
+                           "cache.compiled(_helpers(), 't'); print(cache.stats['compiles'])", str(Path(__file__).parent)],
+                          capture_output=True, text=True, env={**os.environ, "BLINDGRASP_CACHE_DIR": str(cache_dir)})
+    assert code.stdout.strip() == "0", code.stderr
+
+
+def test_compiled_helpers_without_a_compiler_run_on_the_vm(cache_dir, monkeypatch):
+    monkeypatch.setenv("CC", str(cache_dir / "no-such-cc"))
+    functions = _helpers()
+    with pytest.warns(RuntimeWarning, match="test helpers: compiling failed .*no C compiler.*virtual machine"):
+        got = cache.compiled(functions, "test helpers")
+    assert got == functions
+
+
+def test_a_function_at_its_own_level_is_the_one_the_wrapper_calls():
+    """at_level puts GCC's optimize attribute on the body that the exported function calls, and only
+    there; a name the code does not have is an error, not silently no attribute."""
+    gen = ca.CodeGenerator("t.c", {"with_header": False})
+    for f in _helpers():
+        gen.add(f)
+    code = gen.dump()
+    out = cache.at_level(code, "helper_z", "O0")
+    assert out.count('__attribute__((optimize("O0")))') == 1
+    body = re.search(r"int helper_z\(const casadi_real\*\* arg[^{]*\{\s*return (casadi_f\d+)\(", code).group(1)
+    assert re.search(rf'optimize\("O0"\)\)\)\n#endif\nstatic int {body}\(', out)
+    assert cache.jacobian_at_level(code, "helper_z", ("-O0",)) == code          # nothing below -O0
+    assert 'optimize("O1")' in cache.jacobian_at_level(code, "helper_z", ("-O3",))
+    with pytest.raises(ValueError, match="no_such: no generated function"):
+        cache.at_level(code, "no_such", "O0")
 
 
 def test_paper_2d_compiled_equals_virtual_machine(scenario_dir, cache_dir):

@@ -26,7 +26,7 @@ from cli_inprocess import blindgrasp
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER_3D = ROOT / "scenarios" / "paper_3d.yaml"
-SHORT = ["simulation.stop_time=0.2", "simulation.output_interval=0.002", "solver.jit=false"]
+SHORT = ["simulation.stop_time=0.2", "simulation.output_interval=0.002"]
 SETS = [*SHORT, "initial.values.finger2.q[1]=4 deg"]     # q_20(0): finger 2 out of the plane z = 0
 TYPES_3D = ("SpatialFinger", "SoftTip3D", "RigidObject3D", "BlindGraspController3D")
 

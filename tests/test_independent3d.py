@@ -52,7 +52,7 @@ from independent3d_scenario import ScenarioReadError, read
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 RELTOL = 1e-12                      # IDAS; CVODES at RELTOL / 10, abstol 100 times below each
 GROWTH = 1000.0                     # error growth over the horizon (module docstring)
-TIGHT = {"solver": {"reltol": RELTOL, "abstol": RELTOL / 100, "jit": False}}
+TIGHT = {"solver": {"reltol": RELTOL, "abstol": RELTOL / 100, "jit": True}}
 # name -> (scenario, horizon [s], output interval [s], changes to the scenario)
 CASES = {
     "paper_3d": ("paper_3d.yaml", 0.5, 0.01, {}),

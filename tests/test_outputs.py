@@ -12,7 +12,7 @@ from blindgrasp.runner import prepare
 from blindgrasp.scenario import Scenario
 from cli_inprocess import blindgrasp
 
-SETS = ["simulation.stop_time=0.3", "solver.jit=false", "components.tip1.k=2e5"]
+SETS = ["simulation.stop_time=0.3", "components.tip1.k=2e5"]
 
 
 @pytest.fixture(scope="module")

@@ -190,6 +190,41 @@ def test_sources_compile_strictly(problem, tmp_path):
         export_plant(problem, tmp_path / f"p{v}.fmu", v, "me", cflags=STRICT)
 
 
+def _exported(path) -> set[str]:
+    out = subprocess.run(["nm", "-D", "--defined-only", str(path)], capture_output=True, text=True,
+                         check=True).stdout
+    return {ln.split()[-1] for ln in out.splitlines() if ln.strip()}
+
+
+def _binary(fmu, tmp_path) -> Path:
+    root = tmp_path / fmu.stem
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(root)
+    return next((root / "binaries").rglob("*.so"))
+
+
+def test_fmus_of_one_model_compile_its_ode_once(scenario_dir, tmp_path, monkeypatch):
+    """FMI 2 and 3 exports of one plant, with other start values and another experiment, compile its
+    generated ODE (nearly all of the code) once, into the compile cache (fmu/codegen.py
+    compile_shared); without a cache it is one translation unit, as the sources say. Every binary
+    exports the same FMI functions, and both builds compute the same numbers."""
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("BLINDGRASP_CACHE_DIR", str(cache))
+    a = _load(scenario_dir, T_LOOP, GRID).problem()
+    b = Scenario.load(scenario_dir / "paper_2d.yaml", ["simulation.stop_time=2", "components.tip1.k=2e5"]).problem()
+    built = [export_plant(pr, tmp_path / f"p{v}{n}.fmu", v, "me", cflags=STRICT)
+             for v in (2, 3) for n, pr in (("a", a), ("b", b))]
+    assert len(list(cache.glob("fmu-*.o"))) == 1 and len(list(cache.glob("fmu-*.so"))) == 4
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a directory")
+    monkeypatch.setenv("BLINDGRASP_CACHE_DIR", str(blocker / "cache"))     # no cache: one unit
+    alone = export_plant(a, tmp_path / "alone2.fmu", 2, "me", cflags=STRICT)
+    assert _exported(_binary(alone, tmp_path)) == _exported(_binary(built[0], tmp_path))
+    assert _exported(_binary(built[2], tmp_path)) == _exported(_binary(built[3], tmp_path))
+    runs = [fmpy.simulate_fmu(str(f), stop_time=2e-3, output_interval=1e-4, output=COMPARED) for f in (alone, built[0])]
+    assert len(runs[0]) == len(runs[1]) >= 21 and all(np.array_equal(runs[0][n], runs[1][n]) for n in COMPARED)
+
+
 @pytest.mark.parametrize("version", [2, 3])
 def test_plain_rebuild_of_sources_exports_only_fmi_functions(fmus, tmp_path, version):
     """cc -shared -fPIC sources/*.c, as another tool would: one translation unit, only fmi* symbols,
@@ -204,15 +239,10 @@ def test_plain_rebuild_of_sources_exports_only_fmi_functions(fmus, tmp_path, ver
            "-lm"]
     assert subprocess.run(cmd, capture_output=True, text=True).returncode == 0
 
-    def exported(path):
-        out = subprocess.run(["nm", "-D", "--defined-only", str(path)], capture_output=True, text=True,
-                             check=True).stdout
-        return {ln.split()[-1] for ln in out.splitlines() if ln.strip()}
-
-    names = exported(so)
+    names = _exported(so)
     assert names and all(n.startswith(f"fmi{version}") for n in names), sorted(names)
     ours = next((root / "binaries").rglob("*.so"))
-    assert names == exported(ours)
+    assert names == _exported(ours)
     assert {f"fmi{version}GetContinuousStates", f"fmi{version}GetEventIndicators", f"fmi{version}DoStep"} <= names
 
 

@@ -29,6 +29,12 @@ from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 
+# What a case imports (the scenario and solver layers, CasADi, NumPy: ~0.6 s of CPU), imported once by
+# the forkserver, so that every worker (and every fresh one after a crash or a hang) starts forked
+# from it instead of importing them again. Named, not imported here: the engine layer stays below.
+PRELOAD = ["blindgrasp.sweep.case", "blindgrasp.runner", "blindgrasp.scenario"]
+
+
 def _marked_call(markers: str, fn, task, key: str):
     """Run fn(task) in a pool worker with a marker file naming the case (what a dead worker ran)."""
     mark = Path(markers) / str(os.getpid())
@@ -98,7 +104,10 @@ class PoolExecutor:
         self._generation += 1
         for m in Path(self._markers.name).iterdir():
             m.unlink(missing_ok=True)
-        self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context(self.context),
+        context = multiprocessing.get_context(self.context)
+        if self.context == "forkserver":     # before its server starts (once per driver process)
+            context.set_forkserver_preload(PRELOAD)
+        self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=context,
                                             initializer=_watch, initargs=(os.getpid(),))
         self._processes = {}
 
