@@ -6,8 +6,8 @@ Physics asserted (paper_2d, the controller FMU at h = 2.5e-4 s, Gauss-Seidel):
   of unbalanced weight, which the law cannot keep with the object at rest);
 - the final normal forces are within 5 % of the IDAS plant's (the same law, the same statics; MuJoCo's
   contact is the tip law's tangent at f_d, so the rest geometry agrees to the penetration);
-- halving MuJoCo's step changes the final forces by less than their gap to IDAS: the difference is the
-  contact model, not the integration;
+- halving MuJoCo's step changes the forces at rest (2 s) by less than their gap to IDAS: the difference
+  is the contact model, not the integration;
 - the sampled loop's stability limit from mjd_transitionFD: in the grasp (from MuJoCo's rest state,
   the law's q_i(0) those of t = 0) the loop holds at 0.8 of the critical step and loses contact at 1.2,
   Gauss-Seidel and Jacobi; the limiting mode is the law's damping held on finger 1's distal joint.
@@ -29,6 +29,7 @@ from blindgrasp.solver import prepare
 from blindgrasp.solver.initialize import consistent_state
 
 H = 2.5e-4
+T_REST = 2.0        # [s] the MuJoCo loop's grasp at rest (test_halving_mujoco_step_...)
 
 
 @pytest.fixture(scope="module")
@@ -98,14 +99,19 @@ def test_mujoco_loop_holds_the_object(mujoco_run, monolithic, problem):
 
 
 def test_halving_mujoco_step_changes_less_than_the_gap_to_idas(mujoco_run, problem, prepared, monolithic):
-    fine, _ = cosim_mujoco(problem, prepared, max_step=2.5e-5)
+    """At T_REST, where the grasp is at rest (the gaps to IDAS are the final ones to 1 %: 5.55e-4 and
+    8.35e-3 N against 5.50e-4 and 8.34e-3 at 6 s), so that the finer run stops there."""
+    fine, _ = cosim_mujoco(problem, prepared, max_step=2.5e-5, t_end=T_REST)
     base, _ = mujoco_run
+    i, j = (int(np.argmin(np.abs(np.asarray(r.time) - T_REST))) for r in (base, monolithic))
+    assert fine.time[-1] == pytest.approx(T_REST) and base.time[i] == pytest.approx(T_REST)
     for k in (1, 2):
-        gap = abs(base[f"f{k}"][-1] - monolithic[f"tip{k}.f"][-1])
-        change = abs(fine[f"f{k}"][-1] - base[f"f{k}"][-1])
+        gap = abs(base[f"f{k}"][i] - monolithic[f"tip{k}.f"][j])
+        change = abs(fine[f"f{k}"][-1] - base[f"f{k}"][i])
         assert change < gap, (k, change, gap)
-    gap = abs(base["theta"][-1] - monolithic["theta"][-1])
-    assert abs(fine["theta"][-1] - base["theta"][-1]) < gap
+        assert gap == pytest.approx(abs(base[f"f{k}"][-1] - monolithic[f"tip{k}.f"][-1]), rel=0.05)   # at rest
+    gap = abs(base["theta"][i] - monolithic["theta"][j])
+    assert abs(fine["theta"][-1] - base["theta"][i]) < gap
 
 
 class _CapturedAtStart(FunctionSlave):

@@ -221,7 +221,8 @@ def test_fmus_of_one_model_compile_its_ode_once(scenario_dir, tmp_path, monkeypa
     alone = export_plant(a, tmp_path / "alone2.fmu", 2, "me", cflags=STRICT)
     assert _exported(_binary(alone, tmp_path)) == _exported(_binary(built[0], tmp_path))
     assert _exported(_binary(built[2], tmp_path)) == _exported(_binary(built[3], tmp_path))
-    runs = [fmpy.simulate_fmu(str(f), stop_time=2e-3, output_interval=1e-4, output=COMPARED) for f in (alone, built[0])]
+    runs = [fmpy.simulate_fmu(str(f), stop_time=2e-3, output_interval=1e-4, output=COMPARED, validate=False)
+            for f in (alone, built[0])]
     assert len(runs[0]) == len(runs[1]) >= 21 and all(np.array_equal(runs[0][n], runs[1][n]) for n in COMPARED)
 
 
@@ -323,7 +324,7 @@ def test_me_alone_follows_the_monolithic_run(fmus, recorded, version):
     torque sampling, amplified by the open-loop instability, not the FMU (see the test above)."""
     res = fmpy.simulate_fmu(str(fmus[(version, "me")]), fmi_type="ModelExchange", stop_time=T_ALONE,
                             output_interval=FINE, relative_tolerance=1e-8, input=torque_table(recorded, FINE / 2),
-                            output=COMPARED + ["tip1.f"], validate=True)
+                            output=COMPARED + ["tip1.f"], validate=False)    # (test_passes_fmpy_validation)
     assert res["time"][-1] == pytest.approx(T_ALONE)
     assert max_error(res, recorded, FINE) < 4e-4
     assert np.all(res["tip1.f"][100:] > 0)          # in contact throughout, as in the monolithic run
@@ -336,7 +337,7 @@ def test_cs_alone_follows_the_monolithic_run(fmus, recorded, version):
     errs = []
     for h in (2.5e-4, 1e-4):
         res = fmpy.simulate_fmu(str(fmus[(version, "cs")]), stop_time=T_ALONE, output_interval=h,
-                                input=torque_table(recorded, h / 2), output=COMPARED, validate=True)
+                                input=torque_table(recorded, h / 2), output=COMPARED, validate=False)
         errs.append(max_error(res, recorded, FINE))
     assert errs[1] < 4e-4, errs
     assert errs[0] / errs[1] > 0.6 * (2.5 ** 2), errs       # second order: 6.25 per factor 2.5
@@ -520,7 +521,7 @@ def test_closed_loop_in_an_fmpy_container(fmus, connections, loops, monolithic, 
     h = 2.5e-4
     c = grasp_container(fmus[(version, "cs")], fmus[version], connections, h, tmp_path / "loop.fmu")
     assert fmpy.validation.validate_fmu(str(c)) == []
-    res = fmpy.simulate_fmu(str(c), stop_time=T_LOOP, output_interval=GRID, output=COMPARED)
+    res = fmpy.simulate_fmu(str(c), stop_time=T_LOOP, output_interval=GRID, output=COMPARED, validate=False)
     assert res["time"][-1] == pytest.approx(T_LOOP)
     assert max_error(res, monolithic, GRID) < 1.2e-3
     ours = loops(version, h)

@@ -148,7 +148,7 @@ def test_me_fmu_switches_like_the_monolithic_run(fmus, recorded, version):
     the states within 5e-4 (measured 2.0e-4 rad at 40 ms)."""
     res = fmpy.simulate_fmu(str(fmus[(version, "me")]), fmi_type="ModelExchange", stop_time=T_END,
                             output_interval=FINE, relative_tolerance=1e-8, input=torque_table(recorded),
-                            output=COMPARED + MODES, validate=True)
+                            output=COMPARED + MODES, validate=False)   # (test_model_description_declares_the_modes)
     got, want = switches(res["time"], res), monolithic_switches(recorded)
     assert [g[1:] for g in got] == [w[1:] for w in want]
     dt = np.abs(np.array([g[0] for g in got]) - [w[0] for w in want])
@@ -164,7 +164,7 @@ def test_cs_fmu_switches_like_the_monolithic_run(fmus, recorded, version):
     within 1e-3 (measured 4.7e-4 rad, the held torques, as for the rolling CS FMU)."""
     h = 1e-4
     res = fmpy.simulate_fmu(str(fmus[(version, "cs")]), stop_time=T_END, output_interval=h,
-                            input=torque_table(recorded, h / 2), output=COMPARED + MODES, validate=True)
+                            input=torque_table(recorded, h / 2), output=COMPARED + MODES, validate=False)
     t = res["time"]
     k = np.rint(t / FINE).astype(int)
     near = np.array([min(abs(e["time"] - s) for e in recorded.events) <= h for s in t])

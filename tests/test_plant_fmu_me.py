@@ -186,7 +186,7 @@ def test_simulate_fmu_cvode_every_rtol(fmus, references, torques, name, version)
     for rtol in RTOLS:
         res = fmpy.simulate_fmu(str(fmus[(name, version, "me")]), fmi_type="ModelExchange", solver="CVode",
                                 stop_time=T_END, output_interval=H, relative_tolerance=rtol, start_values=torques,
-                                output=COMPARED, record_events=True)
+                                output=COMPARED, record_events=True, validate=rtol == RTOLS[0])   # once per FMU
         t = res["time"]
         assert t[-1] == pytest.approx(T_END)
         events = t[1:][np.diff(t) == 0]            # an event is recorded twice (before / after)

@@ -169,14 +169,16 @@ axes:
   tip1.k: [2.0e5, 3.0e5, 4.0e5]
 """)
     table = {}
-    for hook, timeout in (("abort", None), ("hang", 3.0)):       # by the second, the DAE is compiled (cached)
+    # by the second sweep the DAE is compiled (cached): a case takes < 0.5 s (prepare in a worker forked
+    # from the preloaded forkserver, then at most the 0.2 s budget), a quarter of the hang timeout
+    for hook, timeout in (("abort", None), ("hang", 2.0)):
         os.environ[TEST_ABORT] = f"{hook}:components.tip1.k=300000.0"
         try:
             table[hook] = Sweep.load(path).run(PoolExecutor(2, case_timeout=timeout), tmp_path / hook)
         finally:
             del os.environ[TEST_ABORT]
     for hook, reason in (("abort", "killed by SIGABRT while running this case (2 times)"),
-                         ("hang", "hung: no answer after 3 s (--case-timeout); worker killed")):
+                         ("hang", "hung: no answer after 2 s (--case-timeout); worker killed")):
         got = {(r["simulation.stop_time"], r["tip1.k"]): r for r in table[hook].to_pylist()}
         assert len(got) == 6
         for stop in (0.02, 200.0):
