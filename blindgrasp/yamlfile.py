@@ -38,8 +38,9 @@ _FLOAT_12 = re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?
 
 if yaml.__with_libyaml__:
     class _Safe(Composer, CParser, SafeConstructor, Resolver):
-        """SafeLoader on libyaml's scanner and parser (a scenario reads in 2 ms instead of 30): the
-        composer stays PyYAML's, so the depth check below still runs before any recursion."""
+        """SafeLoader on libyaml's scanner and parser (Scenario.load of paper_3d.yaml: 3.8 ms instead
+        of 14.5): the composer stays PyYAML's, so the depth check below still runs before any
+        recursion."""
 
         def __init__(self, stream):
             CParser.__init__(self, stream)
