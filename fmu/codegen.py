@@ -196,8 +196,13 @@ def compile_shared(sources: Path, files: list[str], output: Path, extra_flags: t
     cached = _cached_library(sources, files, [cc, *flags, *extra_flags, *define, *LDFLAGS, *LIBS])
 
     def build(keep: Path | None) -> Path:
-        objects = [str(_separate_object(sources, separate, [cc, *flags, *extra_flags]))] if separate else []
-        return _compile([cc, *flags, *extra_flags, *define, f"-I{sources}", *LDFLAGS, "-o", str(output),
+        objects, unit = [], define
+        if separate:
+            try:
+                objects = [str(_separate_object(sources, separate, [cc, *flags, *extra_flags]))]
+            except OSError:                 # a cache that cannot be written: one unit, the same code
+                unit = []
+        return _compile([cc, *flags, *extra_flags, *unit, f"-I{sources}", *LDFLAGS, "-o", str(output),
                          *(str(sources / f) for f in files), *objects, *LIBS], output, keep)
     if cached is None:
         return build(None)
