@@ -270,6 +270,7 @@ class Scenario:
         self.overrides = list(overrides)                                 # as given (--set), in order
         self.origins = origins if origins is not None else Origins(source=source)  # path -> Origin
         self.files = list(files) or [source]                             # the extends chain, base first
+        self._built: System | None = None                                # build()'s, once built
 
     def to_yaml(self) -> str:
         """The resolved scenario (after extends and overrides) as YAML: what was actually run."""
@@ -387,11 +388,10 @@ class Scenario:
         its controller FMU and its report each ask for the system (37 ms for paper_2d, 55 ms for
         paper_3d each time). Later calls return the same system with its bindings resolved again
         against it (a plant system made from its components rebinds them; flatten does the same)."""
-        built = self.__dict__.get("_built")
-        if built is not None:
-            built.rebind()
-            return built
-        self._built = self._build()
+        if self._built is None:
+            self._built = self._build()
+        else:
+            self._built.rebind()
         return self._built
 
     def _build(self) -> System:

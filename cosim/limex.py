@@ -32,7 +32,6 @@ import numpy as np
 
 from blindgrasp.fmu.codegen import OPT_ENV
 from blindgrasp.solver import cache
-from blindgrasp.solver.cache import compiled
 
 
 class NotAffineInZ(ValueError):
@@ -90,7 +89,7 @@ class LimexStep:
         self.basic = self._basic(w, p, h, Fw)
         self.out = ca.Function(f"{name}_out", [x, p], [z1, extra1])
         if jit:
-            self.basic, self.out = compiled([self.basic, self.out], name, slave_flags())
+            self.basic, self.out = cache.compiled([self.basic, self.out], name, slave_flags())
         self._steps: dict[int, ca.Function] = {}
 
     def _basic(self, w, p, h, Fw) -> ca.Function:

@@ -89,7 +89,7 @@ class CompiledLimex:
         # what determines the C (cache.library_by_alias): a warm build loads the library without the
         # Jacobian, ca.cse and the code generation (0.3 s for paper_2d, counted in every cosim run)
         what = (ca.Function("what", [x, p, tau, h], [f, z1, extra1]).serialize()
-                + repr((dyn, kin, zero, self.order, cache.JACOBIAN_LEVEL)) + template)
+                + repr((dyn, kin, zero, self.order)) + template)
 
         flags = slave_flags()
 

@@ -62,8 +62,8 @@ from blindgrasp.solver.quiet import held_stderr
 from blindgrasp.solver.simulate import SolverOptions, first_line
 
 from .fastcall import FastCall
-from .limex import LimexStep, NotAffineInZ, basic_steps, ode_form
-from .limex_c import STATS, CompiledLimex, slave_flags
+from .limex import LimexStep, NotAffineInZ, basic_steps, ode_form, slave_flags
+from .limex_c import STATS, CompiledLimex
 from .plant_modes import ModeSteps
 from .slave import ContactLost, CosimError, Slave, SlaveError
 

@@ -190,16 +190,18 @@ def compile_shared(sources: Path, files: list[str], output: Path, extra_flags: t
     output.parent.mkdir(parents=True, exist_ok=True)
     cc = compiler()
     flags = [os.environ.get(OPT_ENV) or f if f == "-O2" else f for f in CFLAGS]
-    if _cache_directory() is None:
+    directory = _cache_directory()
+    if directory is None:
         separate = None                                 # no cache to keep it in: one unit, as the sources say
     define = ["-DBG_SEPARATE"] if separate else []
-    cached = _cached_library(sources, files, [cc, *flags, *extra_flags, *define, *LDFLAGS, *LIBS])
+    cached = None if directory is None else \
+        directory / f"fmu-{_build_key([cc, *flags, *extra_flags, *define, *LDFLAGS, *LIBS, *files], _contents(sources))}.so"
 
     def build(keep: Path | None) -> Path:
         objects, unit = [], define
         if separate:
             try:
-                objects = [str(_separate_object(sources, separate, [cc, *flags, *extra_flags]))]
+                objects = [str(_separate_object(directory, sources, separate, [cc, *flags, *extra_flags]))]
             except OSError:                 # a cache that cannot be written: one unit, the same code
                 unit = []
         return _compile([cc, *flags, *extra_flags, *unit, f"-I{sources}", *LDFLAGS, "-o", str(output),
@@ -227,16 +229,12 @@ _SEPARATE_UNIT = """#if defined(__GNUC__)
 """
 
 
-def _separate_object(sources: Path, name: str, cmd: list[str]) -> Path:
+def _separate_object(directory: Path, sources: Path, name: str, cmd: list[str]) -> Path:
     """The object file of the fragment ``sources/name`` compiled by ``cmd`` (compiler and flags), from
-    the compile cache or compiled into it now."""
+    the compile cache ``directory`` or compiled into it now."""
     from blindgrasp.solver._compile import exclusive
     unit = _SEPARATE_UNIT.format(name=name)
-    h = hashlib.sha256("\0".join([*cmd, unit]).encode())
-    st = os.stat(cmd[0])
-    h.update(f"\0{st.st_size}\0{st.st_mtime_ns}\0".encode() + (sources / name).read_bytes())
-    directory = _cache_directory()
-    obj = directory / f"fmu-{h.hexdigest()[:40]}.o"
+    obj = directory / f"fmu-{_build_key([*cmd, unit], [(name, (sources / name).read_bytes())])}.o"
     with exclusive(directory, obj.stem):                # the same model exported at once: one compile
         if obj.is_file():
             return obj
@@ -270,15 +268,20 @@ def _compile(cmd: list[str], output: Path, cached: Path | None) -> Path:
     return output
 
 
-def _cached_library(sources: Path, files: list[str], flags: list[str]) -> Path | None:
-    """The cache's path for this build, or None without a usable cache directory."""
-    h = hashlib.sha256("\0".join([*flags, *files]).encode())
-    st = os.stat(flags[0])
-    h.update(f"\0{st.st_size}\0{st.st_mtime_ns}".encode())          # the compiler itself
-    for path in sorted(p for p in sources.iterdir() if p.is_file()):
-        h.update(b"\0" + path.name.encode() + b"\0" + path.read_bytes())
-    directory = _cache_directory()
-    return None if directory is None else directory / f"fmu-{h.hexdigest()[:40]}.so"
+def _contents(sources: Path) -> list[tuple[str, bytes]]:
+    """(name, bytes) of every file of ``sources`` (the translation units and what they include)."""
+    return [(p.name, p.read_bytes()) for p in sorted(sources.iterdir()) if p.is_file()]
+
+
+def _build_key(cmd: list[str], contents: list[tuple[str, bytes]]) -> str:
+    """The cache key of a build: the command (compiler path first, flags, files), the compiler file
+    itself (size, mtime) and the contents it compiles."""
+    h = hashlib.sha256("\0".join(cmd).encode())
+    st = os.stat(cmd[0])
+    h.update(f"\0{st.st_size}\0{st.st_mtime_ns}".encode())
+    for name, data in contents:
+        h.update(b"\0" + name.encode() + b"\0" + data)
+    return h.hexdigest()[:40]
 
 
 def _cache_directory() -> Path | None:

@@ -44,6 +44,7 @@ import casadi as ca
 import fmpy
 
 from blindgrasp.solver import Problem
+from blindgrasp.solver.ida import shared
 
 from . import codegen
 from .export import _content_token, _zip, binary_dir
@@ -117,13 +118,14 @@ def export_plant(problem: Problem, output: str | os.PathLike, fmi_version: int =
 def _generate_ode(model: PlantOde, sources: Path, kind: str) -> None:
     """The (x, u, p) functions as <model>_ode.inc, a fragment #included by plant_core.inc; the
     directional derivatives (fwd) for both kinds, the dense Jacobian (90 % of the code) only for
-    Co-Simulation, whose integrator needs it."""
+    Co-Simulation, whose integrator needs it. Common subexpressions merged (solver/ida.py shared:
+    paper_2d's CS plant 653 kB of C instead of 864 kB, the same numbers)."""
     functions = []
     modes = (model.modes, model.initial) if model.modes is not None else ()
     for f in (model.rhs, model.out, model.ind, model.fwd) + ((model.jac,) if kind == "cs" else ()) + modes:
         args = f.sx_in()
-        outs = ca.cse([ca.SX(e) for e in f.call(args)])
-        functions.append(ca.Function(f"{model.name}_{f.name()}", args, outs, f.name_in(), f.name_out()))
+        functions.append(ca.Function(f"{model.name}_{f.name()}", args, shared(*f.call(args)), f.name_in(),
+                                     f.name_out()))
     codegen.generate_inc(f"{model.name}_ode", functions, sources)
 
 

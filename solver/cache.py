@@ -106,6 +106,18 @@ def compiler() -> tuple[str, str] | None:
     return _compiler(os.environ.get("CC", "cc"))
 
 
+def _no_compiler() -> str:
+    return f"no C compiler found (CC={os.environ.get('CC', 'cc')!r})"
+
+
+def _required_compiler() -> tuple[str, str]:
+    """compiler(), or RuntimeError saying there is none."""
+    cc = compiler()
+    if cc is None:
+        raise RuntimeError(_no_compiler())
+    return cc
+
+
 def generated_code(F: ca.Function) -> tuple[list[str], str]:
     """The functions an integrator evaluates (names) and their C code, generated together."""
     stats["generated"] += 1
@@ -148,13 +160,14 @@ NUMERIC_OPTIONS = frozenset({"abstol", "reltol", "abstolv", "max_num_steps", "in
 def alias_key(name: str, serialized_dae: str, opts: dict, flags=FLAGS) -> str | None:
     """A cheap key over what determines the generated code: the serialized DAE, the integrator's
     name and options (but NUMERIC_OPTIONS), the compiler file (path, size, mtime), the flags, the
-    CasADi version."""
+    levels of the Jacobians (JACOBIAN_LEVEL), the CasADi version."""
     opts = {k: v for k, v in opts.items() if k not in NUMERIC_OPTIONS}
     try:
         cc = os.path.realpath(shutil.which(os.environ.get("CC", "cc")) or "")
         st = os.stat(cc)
         head = json.dumps({"format": FORMAT, "casadi": ca.__version__, "name": name, "opts": opts,
-                           "flags": list(flags), "compiler": [cc, st.st_size, st.st_mtime_ns]},
+                           "flags": list(flags), "compiler": [cc, st.st_size, st.st_mtime_ns],
+                           "jacobian_level": JACOBIAN_LEVEL},
                           sort_keys=True, default=_jsonable)
     except (OSError, TypeError, ValueError):
         return None
@@ -209,7 +222,7 @@ def build_integrator(name: str, dae: dict, t0: float, grid, opts: dict, jit: boo
     stats["misses"] += 1
     F = ca.integrator(name, "idas", dae, t0, grid, opts)
     if shutil.which(os.environ.get("CC", "cc")) is None:    # (its --version: where it compiles)
-        return _vm(F, f"no C compiler found (CC={os.environ.get('CC', 'cc')!r})")
+        return _vm(F, _no_compiler())
     failed = directory / f"{alias}.failed"
     if alias and _younger(failed, RETRY_FAILED):
         return _vm(F, f"{name}: compiling the DAE failed before (see {failed})")
@@ -246,14 +259,9 @@ def upgrade(F: ca.Function) -> ca.Function:
 def produce(directory: Path, F: ca.Function, alias: str | None) -> dict[str, ca.Function]:
     """Generate the code of integrator F, load its entry or compile it, and point the alias at
     it. RuntimeError (its reason also in `<alias>.failed`) if that fails."""
-    cc = compiler()
     try:
-        if cc is None:
-            raise RuntimeError(f"no C compiler found (CC={os.environ.get('CC', 'cc')!r})")
         names, source = generated_code(F)
-        key = entry_key(source, cc)
-        functions = _found_or_compiled(directory, key, source, cc[0], FLAGS, names,
-                                       lambda: load(directory, key, names))
+        functions, key = _loaded_or_compiled(directory, names, source, FLAGS)
     except (RuntimeError, OSError) as err:
         stats["failures"] += 1
         if alias:
@@ -270,17 +278,12 @@ def compiled(functions: list[ca.Function], what: str, flags=FLAGS) -> list[ca.Fu
     step, for which CasADi's own JIT would compile again in every process. Without a working compiler,
     or if the compile fails, the functions themselves (the virtual machine), with a warning naming
     `what`."""
-    cc = compiler()
     try:
-        if cc is None:
-            raise RuntimeError(f"no C compiler found (CC={os.environ.get('CC', 'cc')!r})")
         gen = ca.CodeGenerator("blindgrasp_fn.c")
         for f in functions:
             gen.add(f)
-        names, source, directory = [f.name() for f in functions], gen.dump(), cache_dir()
-        key = entry_key(source, cc, flags)
-        loaded = _found_or_compiled(directory, key, source, cc[0], flags, names,
-                                    lambda: load(directory, key, names))
+        names = [f.name() for f in functions]
+        loaded, _ = _loaded_or_compiled(cache_dir(), names, gen.dump(), flags)
     except (RuntimeError, OSError) as err:
         stats["failures"] += 1
         warnings.warn(f"{what}: compiling failed ({str(err).strip().splitlines()[-1][:300]}): it runs on "
@@ -345,9 +348,7 @@ def library(source: str, flags=FLAGS) -> Path:
     now on a miss (`flags`, FLAGS unless given; keyed like the DAE entries: code, compiler, flags,
     CasADi version), for callers that load it themselves (ctypes). RuntimeError if there is no
     compiler or it fails."""
-    cc = compiler()
-    if cc is None:
-        raise RuntimeError(f"no C compiler found (CC={os.environ.get('CC', 'cc')!r})")
+    cc = _required_compiler()
     directory = cache_dir()
     key = entry_key(source, cc, flags)
     try:
@@ -356,6 +357,13 @@ def library(source: str, flags=FLAGS) -> Path:
         stats["failures"] += 1
         raise
     return directory / meta["library"]
+
+
+def _loaded_or_compiled(directory: Path, names: list[str], source: str, flags) -> tuple[dict, str]:
+    """(the functions `names` of the entry of `source`, loaded or compiled now; its key)."""
+    cc = _required_compiler()
+    key = entry_key(source, cc, flags)
+    return _found_or_compiled(directory, key, source, cc[0], flags, names, lambda: load(directory, key, names)), key
 
 
 def _found_or_compiled(directory: Path, key: str, source: str, cc: str, flags, names, find):

@@ -249,8 +249,7 @@ class IdaDriver:
         # what determines the source: the expressions, the template, SUNDIALS (a warm build: this)
         raw = ca.Function("bg_raw", [x, z, p], [ode, alg, quad, g, outputs])
         # ... and this module, which generates part of it (elimination, substitutions, dispatch)
-        what = "\0".join([version, index, template, raw.serialize(), Path(__file__).read_text(),
-                          repr(cache.JACOBIAN_LEVEL)])
+        what = "\0".join([version, index, template, raw.serialize(), Path(__file__).read_text()])
         t0 = time.perf_counter()
         before = cache.stats["compiles"]
         try:

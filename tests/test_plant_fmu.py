@@ -36,6 +36,7 @@ from blindgrasp.runner import prepare
 from blindgrasp.scenario import Scenario
 from blindgrasp.solver.initialize import consistent_state
 from cli_inprocess import blindgrasp
+from test_fmu_conformance import _exported        # nm -D: the library's exported symbols
 
 T_LOOP, GRID = 0.5, 5e-4          # closed loop: the horizon of tests/test_cosim.py
 T_ALONE, FINE = 0.05, 1e-5        # open loop: short (unstable plant), torques recorded finely
@@ -188,12 +189,6 @@ def test_sources_compile_strictly(problem, tmp_path):
     """-Wall -Wextra -Werror, as the controller's sources (ME: no Jacobian in the code)."""
     for v in (2, 3):
         export_plant(problem, tmp_path / f"p{v}.fmu", v, "me", cflags=STRICT)
-
-
-def _exported(path) -> set[str]:
-    out = subprocess.run(["nm", "-D", "--defined-only", str(path)], capture_output=True, text=True,
-                         check=True).stdout
-    return {ln.split()[-1] for ln in out.splitlines() if ln.strip()}
 
 
 def _binary(fmu, tmp_path) -> Path:
